@@ -1,0 +1,105 @@
+"""Lubricated tooth and journal contact forces (MODEL.md §5).
+
+Per unit length of contact line, then per flank from the mesh integrals of
+MODEL.md §3 (``Σ∫ r_eq ρ_p``, ``Σ∫ r_eq ρ_w``, ``Σ∫ r_eq^{3/2}``, and the
+friction integrals split at the pitch point). Everything in SI.
+"""
+
+import math
+
+from .jit import kernel
+
+ROLL_COEFF = 4.0  # half-Sommerfeld rolling load, with u the mean surface speed
+SQUEEZE_COEFF = 3.0 * math.sqrt(2.0) * math.pi  # exact normal approach of a cylinder
+FRICTION_COEFF = math.pi / math.sqrt(2.0)  # Couette shear over the inlet half (eq. 4)
+
+
+@kernel
+def rolling_load_per_length(eta, u, r_eq, h):
+    """Rolling (entraining) film load per unit length, eq. (2) first term [N/m].
+
+    ``w_roll = 4 η u r_eq / h`` with ``u`` the mean surface speed [m/s],
+    ``r_eq`` the normal-plane equivalent radius [m], ``h`` the film [m].
+    """
+    return ROLL_COEFF * eta * u * r_eq / h
+
+
+@kernel
+def squeeze_load_per_length(eta, r_eq, h, hdot):
+    """Squeeze film load per unit length, eq. (2) second term [N/m].
+
+    ``w_sq = 3√2 π η (r_eq/h)^{3/2} max(-ḣ, 0)``: only while the film closes.
+    """
+    closing = -hdot if hdot < 0.0 else 0.0
+    return SQUEEZE_COEFF * eta * (r_eq / h) ** 1.5 * closing
+
+
+@kernel
+def friction_per_length(eta, u_s, r_eq, h):
+    """Flank friction force per unit length, eq. (4) [N/m]: ``π η |u_s| √(r_eq/(2h))``."""
+    return math.pi * eta * abs(u_s) * math.sqrt(r_eq / (2.0 * h))
+
+
+@kernel
+def flank_loads(eta, h, hdot, omega_p, omega_w, s_rp, s_rw, s_r32):
+    """Rolling and squeeze load of one flank from its mesh integrals [N].
+
+    Parameters
+    ----------
+    eta : float [Pa s]
+    h, hdot : float [m], [m/s]
+        Film thickness of the flank and its rate.
+    omega_p, omega_w : float [rad/s]
+        Driver and driven speeds, each in its own sense of rotation.
+    s_rp, s_rw, s_r32 : float [m^3], [m^3], [m^2.5]
+        ``Σ∫ r_eq ρ_p dl``, ``Σ∫ r_eq ρ_w dl``, ``Σ∫ r_eq^{3/2} dl``.
+
+    Returns
+    -------
+    w_roll, w_sq : float [N]
+    """
+    w_roll = 2.0 * eta / h * (omega_p * s_rp + omega_w * s_rw)
+    closing = -hdot if hdot < 0.0 else 0.0
+    w_sq = SQUEEZE_COEFF * eta * closing * s_r32 / h**1.5
+    return w_roll, w_sq
+
+
+@kernel
+def flank_friction_torques(eta, h, omega_p, omega_w, a_lo, b_lo, c_lo, a_hi, b_hi, c_hi, signed):
+    """Friction torques of one flank on the driven and the driving body [N m].
+
+    The ``_lo`` integrals cover ``ξ < ξ_P`` (``u_s < 0`` at kinematic speeds),
+    the ``_hi`` ones ``ξ > ξ_P``: ``a = Σ∫ √r_eq ρ_w ρ_p``, ``b = Σ∫ √r_eq ρ_w²``,
+    ``c = Σ∫ √r_eq ρ_p²`` [m^2.5].
+
+    Returns
+    -------
+    t_driven, t_driver : float [N m]
+        Paper's reading (``signed`` false): ``-∫ f ρ_w`` and ``-∫ f ρ_p``, always
+        resisting. Signed: ``+∫ f ρ_w sgn(u_s)`` and ``-∫ f ρ_p sgn(u_s)``.
+    """
+    k = FRICTION_COEFF * eta / math.sqrt(h)
+    # ∫ |u_s| √r_eq ρ_w split at the pitch point (MODEL.md §3).
+    w_lo = omega_w * b_lo - omega_p * a_lo
+    w_hi = omega_p * a_hi - omega_w * b_hi
+    p_lo = omega_w * a_lo - omega_p * c_lo
+    p_hi = omega_p * c_hi - omega_w * a_hi
+    if signed:
+        return k * (w_hi - w_lo), -k * (p_hi - p_lo)
+    return -k * (w_lo + w_hi), -k * (p_lo + p_hi)
+
+
+@kernel
+def petrov_torque(eta, omega_w, radius, length, clearance):
+    """Petrov journal drag torque, eq. (5), opposing the wheel's rotation [N m].
+
+    ``F_p = π η v l r_s / C`` with ``v = ω r_s``; torque ``F_p r_s``.
+    """
+    return -math.pi * eta * omega_w * radius**3 * length / clearance
+
+
+@kernel
+def extra_drag_torque(omega_w, t0, c1):
+    """Optional synchroniser/churning drag ``T_0 + c_1 ω`` opposing rotation [N m]."""
+    sense = 1.0 if omega_w >= 0.0 else -1.0
+    return -(t0 * sense + c1 * omega_w)

@@ -1,0 +1,435 @@
+"""Fixed-step Newmark-beta integration of the whole gearbox (MODEL.md §4, §6-§8).
+
+State: ``x = [q_0 .. q_{nw-1}, u_0x, u_0y, ...]``. ``q_i`` [rad] is wheel ``i``'s
+deviation from its kinematic angle (``φ_i = κ_i φ_in + q_i``), which keeps the
+state well conditioned over long runs; ``u`` [m] are the lateral shaft
+displacements in each shaft's own frame. The whole time loop is one compiled
+call writing into caller-allocated arrays; it returns a status code.
+"""
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from .bearings import bearing_force
+from .excitation import input_motion
+from .films import flank_friction_torques, flank_loads, petrov_torque
+from .jit import kernel
+
+OK, FILM_COLLAPSE, NO_CONVERGENCE, NON_FINITE = 0, 1, 2, 3
+STATUS_NAMES = ("ok", "film_collapse", "no_convergence", "non_finite")
+
+# Per-wheel stored channels (block means), in this order.
+WHEEL_CHANNELS = ("h_drive", "h_coast", "hdot_drive", "hdot_coast", "accel", "abs_accel",
+                  "sr", "abs_driver_accel")
+# Per lateral DOF stored channels.
+SHAFT_CHANNELS = ("disp", "accel", "bearing_force")
+# Per-wheel trackers over the analysis window (every step).
+TRACKERS = ("max_abs_accel", "max_abs_driver_accel", "max_sr", "min_h", "drag_sum",
+            "max_pressure", "petrov_sum", "friction_sum", "extra_sum", "passed_sum")
+
+
+class Params(NamedTuple):
+    """Packed model for the kernel, all SI float64 (int64 for indices)."""
+
+    # wheels (nw)
+    inertia: np.ndarray
+    kin_ratio: np.ndarray  # κ_i: φ_i,kin = κ_i φ_in
+    petrov: np.ndarray  # π r_s^3 l / C [m^3]: T = -η petrov ω
+    extra_t0: np.ndarray
+    extra_c1: np.ndarray
+    # meshes (nm), mesh m drives wheel driven[m]
+    driver: np.ndarray  # wheel index, -1 for the input
+    driven: np.ndarray
+    r_bp: np.ndarray
+    r_bw: np.ndarray
+    cos_bb: np.ndarray
+    half_backlash: np.ndarray  # C_b / 2 [m]
+    base_pitch: np.ndarray
+    phase: np.ndarray
+    coast_shift: np.ndarray  # ψ_c − b tan β_b [m]
+    table: np.ndarray  # (nm, N, 10) line integrals over one base pitch
+    n_drive: np.ndarray  # (nm, 2) global LOA unit vectors, force on the driven wheel
+    n_coast: np.ndarray
+    driver_dof: np.ndarray  # first lateral DOF of the driver's shaft, -1 if none
+    driven_dof: np.ndarray
+    r_eq_pitch: np.ndarray
+    # lateral shafts (ns): DOFs nw + 2s, nw + 2s + 1
+    mass: np.ndarray
+    frame: np.ndarray  # (ns, 2, 2): rows x, y of the shaft frame in global coords
+    bearing_dof: np.ndarray  # (nb,) first DOF of the bearing's shaft
+    bearing_k: np.ndarray  # [N/m^1.11]
+    bearing_gap: np.ndarray  # radial clearance [m]
+    bearing_c: np.ndarray  # viscous damping [N s/m]
+    # excitation
+    mean_speed: float
+    exc_omega: np.ndarray
+    exc_accel: np.ndarray
+    exc_phase: np.ndarray
+    exc_offset: float
+    # lubricant and options
+    eta: float
+    both_flanks: bool
+    signed_friction: bool
+    driver_reaction: bool
+    pv_coeff: float  # pressure-viscosity coefficient [1/Pa]
+
+
+class Work(NamedTuple):
+    """Scratch arrays for one force evaluation."""
+
+    acc: np.ndarray  # (ndof,)
+    force: np.ndarray  # (ndof,) generalised forces [N m | N]
+    h: np.ndarray  # (nm, 2) drive, coast films [m]
+    hdot: np.ndarray  # (nm, 2)
+    w_roll: np.ndarray  # (nm, 2) [N]
+    w_sq: np.ndarray  # (nm, 2) [N]
+    t_fric: np.ndarray  # (nm,) friction torque on the driven wheel [N m]
+    t_petrov: np.ndarray  # (nw,)
+    t_extra: np.ndarray  # (nw,)
+    wheel_acc_abs: np.ndarray  # (nw,) absolute angular acceleration [rad/s^2]
+    bearing: np.ndarray  # (ndof,) bearing force per lateral DOF [N]
+
+
+def make_work(p):
+    """Allocate the scratch arrays for ``p``."""
+    nw = p.inertia.size
+    nm = p.driver.size
+    ndof = nw + 2 * p.mass.size
+    return Work(np.zeros(ndof), np.zeros(ndof), np.zeros((nm, 2)), np.zeros((nm, 2)),
+                np.zeros((nm, 2)), np.zeros((nm, 2)), np.zeros(nm), np.zeros(nw),
+                np.zeros(nw), np.zeros(nw), np.zeros(ndof))
+
+
+@kernel
+def _interp_row(table, m, offset, pitch, col):
+    n = table.shape[1]
+    pos = offset / pitch * n
+    i0 = int(math.floor(pos))
+    frac = pos - i0
+    i0 = i0 % n
+    i1 = (i0 + 1) % n
+    return table[m, i0, col] * (1.0 - frac) + table[m, i1, col] * frac
+
+
+@kernel
+def _global_disp(x, p, dof, s):
+    """Global displacement (x, y) [m] of a lateral shaft from its local DOFs."""
+    if dof < 0:
+        return 0.0, 0.0
+    k = (dof - p.inertia.size) // 2
+    ux, uy = x[dof], x[dof + 1]
+    return (p.frame[k, 0, 0] * ux + p.frame[k, 1, 0] * uy,
+            p.frame[k, 0, 1] * ux + p.frame[k, 1, 1] * uy)
+
+
+@kernel
+def films(t, x, v, p, h, hdot):
+    """Drive and coast film thickness and rate of every mesh (MODEL.md §4)."""
+    for m in range(p.driver.size):
+        d = p.driver[m]
+        w = p.driven[m]
+        qp = x[d] if d >= 0 else 0.0
+        qpd = v[d] if d >= 0 else 0.0
+        tors = p.r_bp[m] * qp - p.r_bw[m] * x[w]
+        tors_d = p.r_bp[m] * qpd - p.r_bw[m] * v[w]
+        upx, upy = _global_disp(x, p, p.driver_dof[m], 0)
+        uwx, uwy = _global_disp(x, p, p.driven_dof[m], 0)
+        vpx, vpy = _global_disp(v, p, p.driver_dof[m], 0)
+        vwx, vwy = _global_disp(v, p, p.driven_dof[m], 0)
+        dux, duy = upx - uwx, upy - uwy
+        dvx, dvy = vpx - vwx, vpy - vwy
+        nd0, nd1 = p.n_drive[m, 0], p.n_drive[m, 1]
+        nc0, nc1 = p.n_coast[m, 0], p.n_coast[m, 1]
+        cb = p.cos_bb[m]
+        h[m, 0] = p.half_backlash[m] - (tors + dux * nd0 + duy * nd1) * cb
+        h[m, 1] = p.half_backlash[m] - (-tors + dux * nc0 + duy * nc1) * cb
+        hdot[m, 0] = -(tors_d + dvx * nd0 + dvy * nd1) * cb
+        hdot[m, 1] = -(-tors_d + dvx * nc0 + dvy * nc1) * cb
+
+
+@kernel
+def forces(t, x, v, p, wk):
+    """Evaluate every force at ``(t, x, v)``; accelerations of the DOFs into ``wk.acc``.
+
+    Wheel DOFs get ``q̈_i = T_i / I_i − κ_i φ̈_in`` (eqs. 1, 6, 7); shaft DOFs
+    ``ü = F / M`` (eqs. 8, 9). Returns the input's ``(φ, φ̇, φ̈)``.
+    """
+    nw = p.inertia.size
+    phi_in, w_in, a_in = input_motion(t, p.mean_speed, p.exc_omega, p.exc_accel,
+                                      p.exc_phase, p.exc_offset)
+    films(t, x, v, p, wk.h, wk.hdot)
+    wk.force[:] = 0.0
+    eta = p.eta
+    for m in range(p.driver.size):
+        d = p.driver[m]
+        w = p.driven[m]
+        if d >= 0:
+            phi_p = p.kin_ratio[d] * phi_in + x[d]
+            om_p = p.kin_ratio[d] * w_in + v[d]
+        else:
+            phi_p = phi_in
+            om_p = w_in
+        om_w = p.kin_ratio[w] * w_in + v[w]
+        pitch = p.base_pitch[m]
+        off_d = (p.r_bp[m] * phi_p + p.phase[m]) % pitch
+        off_c = (p.coast_shift[m] - off_d) % pitch
+        h_d, h_c = wk.h[m, 0], wk.h[m, 1]
+        load_d = p.both_flanks or h_d <= h_c
+        load_c = p.both_flanks or h_c < h_d
+        t_w = 0.0
+        t_p = 0.0
+        for f in range(2):
+            wk.w_roll[m, f] = 0.0
+            wk.w_sq[m, f] = 0.0
+            if (f == 0 and not load_d) or (f == 1 and not load_c):
+                continue
+            off = off_d if f == 0 else off_c
+            hf = wk.h[m, f]
+            srp = _interp_row(p.table, m, off, pitch, 1)
+            srw = _interp_row(p.table, m, off, pitch, 2)
+            sr32 = _interp_row(p.table, m, off, pitch, 3)
+            wr, ws = flank_loads(eta, hf, wk.hdot[m, f], om_p, om_w, srp, srw, sr32)
+            wk.w_roll[m, f] = wr
+            wk.w_sq[m, f] = ws
+            tw, tp = flank_friction_torques(
+                eta, hf, om_p, om_w,
+                _interp_row(p.table, m, off, pitch, 4), _interp_row(p.table, m, off, pitch, 5),
+                _interp_row(p.table, m, off, pitch, 6), _interp_row(p.table, m, off, pitch, 7),
+                _interp_row(p.table, m, off, pitch, 8), _interp_row(p.table, m, off, pitch, 9),
+                p.signed_friction)
+            t_w += tw
+            t_p += tp
+        wd = wk.w_roll[m, 0] + wk.w_sq[m, 0]
+        wc = wk.w_roll[m, 1] + wk.w_sq[m, 1]
+        cb = p.cos_bb[m]
+        wk.t_fric[m] = t_w
+        wk.force[w] += p.r_bw[m] * cb * (wd - wc) + t_w
+        if d >= 0:
+            wk.force[d] -= p.r_bp[m] * cb * (wd - wc)
+            if p.driver_reaction:
+                wk.force[d] += t_p
+        fx = cb * (wd * p.n_drive[m, 0] + wc * p.n_coast[m, 0])
+        fy = cb * (wd * p.n_drive[m, 1] + wc * p.n_coast[m, 1])
+        for dof, sign in ((p.driven_dof[m], 1.0), (p.driver_dof[m], -1.0)):
+            if dof >= 0:
+                k = (dof - nw) // 2
+                wk.force[dof] += sign * (p.frame[k, 0, 0] * fx + p.frame[k, 0, 1] * fy)
+                wk.force[dof + 1] += sign * (p.frame[k, 1, 0] * fx + p.frame[k, 1, 1] * fy)
+    for i in range(nw):
+        om = p.kin_ratio[i] * w_in + v[i]
+        tp = petrov_torque(eta, om, 1.0, 1.0, 1.0) * p.petrov[i]
+        sense = 1.0 if om >= 0.0 else -1.0
+        te = -(p.extra_t0[i] * sense + p.extra_c1[i] * om)
+        wk.t_petrov[i] = tp
+        wk.t_extra[i] = te
+        wk.force[i] += tp + te
+        wk.acc[i] = wk.force[i] / p.inertia[i] - p.kin_ratio[i] * a_in
+        wk.wheel_acc_abs[i] = wk.force[i] / p.inertia[i]
+    wk.bearing[:] = 0.0
+    for b in range(p.bearing_dof.size):
+        dof = p.bearing_dof[b]
+        for j in range(2):
+            lam = bearing_force(x[dof + j], p.bearing_k[b], p.bearing_gap[b])
+            lam += p.bearing_c[b] * v[dof + j]
+            wk.bearing[dof + j] += lam
+            wk.force[dof + j] -= lam
+    for s in range(p.mass.size):
+        for j in range(2):
+            dof = nw + 2 * s + j
+            wk.acc[dof] = wk.force[dof] / p.mass[s]
+    return phi_in, w_in, a_in
+
+
+@kernel
+def _film_change(h_new, h_old, tol):
+    """True when ``max |Δh| ≤ tol · min h`` over the thinner film of each mesh."""
+    dmax = 0.0
+    hmin = 1e300
+    for m in range(h_new.shape[0]):
+        f = 0 if h_new[m, 0] <= h_new[m, 1] else 1
+        dmax = max(dmax, abs(h_new[m, f] - h_old[m, f]))
+        hmin = min(hmin, h_new[m, f])
+    return dmax <= tol * hmin
+
+
+@kernel
+def integrate(p, x0, dt, n_steps, n_settle, block, beta, gamma, tol, max_iter,
+              wheel_out, shaft_out, trackers, info):
+    """Run ``n_steps`` Newmark steps from the static state ``x0`` at ``t = 0``.
+
+    Parameters
+    ----------
+    p : Params
+    x0 : ndarray (ndof,) initial deviations [rad | m]; velocities start at zero
+    dt : float [s]
+    n_steps, n_settle, block : int
+        Total steps, steps before the analysis window, steps per stored sample.
+    beta, gamma, tol : float
+        Newmark parameters and the relative convergence tolerance (MODEL.md §7).
+    max_iter : int
+    wheel_out : ndarray (n_steps // block, nw, len(WHEEL_CHANNELS))  block means
+    shaft_out : ndarray (n_steps // block, 2 ns, len(SHAFT_CHANNELS)) block means
+    trackers : ndarray (nw, len(TRACKERS)) over the window, every step
+    info : ndarray (4,) float: [fail_step, fail_index, force_evaluations, fail_iter]
+
+    Returns
+    -------
+    int status: OK, FILM_COLLAPSE, NO_CONVERGENCE or NON_FINITE
+    """
+    nw = p.inertia.size
+    nm = p.driver.size
+    ndof = x0.size
+    wk = make_work(p)
+    x = x0.copy()
+    v = np.zeros(ndof)
+    forces(0.0, x, v, p, wk)
+    a = wk.acc.copy()
+    a_prev = a.copy()
+    x_new = np.empty(ndof)
+    v_new = np.empty(ndof)
+    a_new = np.empty(ndof)
+    h_old = np.empty((nm, 2))
+    hd_tmp = np.empty((nm, 2))
+    acc_block_w = np.zeros((nw, wheel_out.shape[2]))
+    acc_block_s = np.zeros((2 * p.mass.size, shaft_out.shape[2]))
+    trackers[:, :] = 0.0
+    trackers[:, 3] = 1e300
+    mesh_of = np.empty(nw, dtype=np.int64)
+    for m in range(nm):
+        mesh_of[p.driven[m]] = m
+    evaluations = 0
+    c1 = dt * dt * (0.5 - beta)
+    c2 = dt * dt * beta
+    for n in range(n_steps):
+        t1 = (n + 1) * dt
+        # Predictor: linear extrapolation of the acceleration.
+        for i in range(ndof):
+            a_new[i] = 2.0 * a[i] - a_prev[i]
+        converged = False
+        it = 0
+        for it in range(max_iter):
+            for i in range(ndof):
+                x_new[i] = x[i] + dt * v[i] + c1 * a[i] + c2 * a_new[i]
+                v_new[i] = v[i] + dt * ((1.0 - gamma) * a[i] + gamma * a_new[i])
+            if it > 0:
+                h_old[:, :] = wk.h
+            _a_in = forces(t1, x_new, v_new, p, wk)
+            evaluations += 1
+            for i in range(ndof):
+                a_new[i] = wk.acc[i]
+            if it == 0:
+                films(t1, x_new, v_new, p, h_old, hd_tmp)
+            # Re-place with the new accelerations and compare films and shafts.
+            ok_u = True
+            for i in range(ndof):
+                xn = x[i] + dt * v[i] + c1 * a[i] + c2 * a_new[i]
+                if i >= nw and abs(xn - x_new[i]) > tol * max(abs(xn), 1e-9):
+                    ok_u = False
+                x_new[i] = xn
+                v_new[i] = v[i] + dt * ((1.0 - gamma) * a[i] + gamma * a_new[i])
+            films(t1, x_new, v_new, p, wk.h, wk.hdot)
+            if ok_u and _film_change(wk.h, h_old, tol):
+                converged = True
+                break
+        # Final state of the step: forces consistent with the accepted x_new.
+        for i in range(ndof):
+            a_prev[i] = a[i]
+            a[i] = a_new[i]
+            x[i] = x_new[i]
+            v[i] = v_new[i]
+        for m in range(nm):
+            if not (wk.h[m, 0] > 0.0 and wk.h[m, 1] > 0.0):
+                if math.isnan(wk.h[m, 0]) or math.isnan(wk.h[m, 1]):
+                    info[0], info[1], info[2] = n + 1, m, evaluations
+                    return NON_FINITE
+                info[0], info[1], info[2] = n + 1, m, evaluations
+                return FILM_COLLAPSE
+        for i in range(ndof):
+            if not math.isfinite(x[i]) or not math.isfinite(a[i]):
+                info[0], info[1], info[2] = n + 1, i, evaluations
+                return NON_FINITE
+        if not converged:
+            info[0], info[1], info[2], info[3] = n + 1, -1, evaluations, it + 1
+            return NO_CONVERGENCE
+        _record(n, n_settle, block, p, wk, a, mesh_of, acc_block_w, acc_block_s,
+                wheel_out, shaft_out, trackers, x)
+    info[2] = evaluations
+    return OK
+
+
+@kernel
+def _record(n, n_settle, block, p, wk, a, mesh_of, acc_w, acc_s, wheel_out, shaft_out,
+            trackers, x):
+    """Accumulate block means and, inside the window, the per-step trackers.
+
+    The stored state is the last force evaluation's (``wk``), one fixed-point
+    iterate behind the accepted step, which is within the convergence tolerance.
+    """
+    nw = p.inertia.size
+    for i in range(nw):
+        m = mesh_of[i]
+        acc_abs = wk.wheel_acc_abs[i]
+        d = p.driver[m]
+        drv_acc = abs(wk.wheel_acc_abs[d]) if d >= 0 else abs(
+            wk.wheel_acc_abs[i] - a[i]) / p.kin_ratio[i]
+        # Squeeze-to-roll on the flank carrying the larger load.
+        f = 0 if wk.w_roll[m, 0] + wk.w_sq[m, 0] >= wk.w_roll[m, 1] + wk.w_sq[m, 1] else 1
+        sr = wk.w_sq[m, f] / wk.w_roll[m, f] if wk.w_roll[m, f] > 0.0 else 0.0
+        acc_w[i, 0] += wk.h[m, 0]
+        acc_w[i, 1] += wk.h[m, 1]
+        acc_w[i, 2] += wk.hdot[m, 0]
+        acc_w[i, 3] += wk.hdot[m, 1]
+        acc_w[i, 4] += acc_abs
+        acc_w[i, 5] += abs(acc_abs)
+        acc_w[i, 6] += sr
+        acc_w[i, 7] += drv_acc
+        if n >= n_settle:
+            tr = trackers[i]
+            tr[0] = max(tr[0], abs(acc_abs))
+            tr[1] = max(tr[1], drv_acc)
+            tr[2] = max(tr[2], sr)
+            tr[3] = min(tr[3], min(wk.h[m, 0], wk.h[m, 1]))
+            passed = 0.0
+            for k in range(p.driver.size):
+                if p.driver[k] == i:
+                    passed += p.r_bp[k] * p.cos_bb[k] * abs(
+                        wk.w_roll[k, 0] + wk.w_sq[k, 0] - wk.w_roll[k, 1] - wk.w_sq[k, 1])
+            tr[4] += abs(wk.t_petrov[i]) + abs(wk.t_fric[m]) + abs(wk.t_extra[i]) + passed
+            length = _interp_row(p.table, m, 0.0, p.base_pitch[m], 0)
+            wmax = max(wk.w_roll[m, 0] + wk.w_sq[m, 0], wk.w_roll[m, 1] + wk.w_sq[m, 1])
+            hmin = min(wk.h[m, 0], wk.h[m, 1])
+            pressure = 0.46 * wmax / length / math.sqrt(p.r_eq_pitch[m] * hmin)
+            tr[5] = max(tr[5], pressure * p.pv_coeff)
+            tr[6] += abs(wk.t_petrov[i])
+            tr[7] += abs(wk.t_fric[m])
+            tr[8] += abs(wk.t_extra[i])
+            tr[9] += passed
+    ns2 = acc_s.shape[0]
+    for j in range(ns2):
+        dof = nw + j
+        acc_s[j, 0] += x[dof]
+        acc_s[j, 1] += a[dof]
+        acc_s[j, 2] += wk.bearing[dof]
+    if (n + 1) % block == 0:
+        k = (n + 1) // block - 1
+        if k < wheel_out.shape[0]:
+            inv = 1.0 / block
+            for i in range(nw):
+                for c in range(acc_w.shape[1]):
+                    wheel_out[k, i, c] = acc_w[i, c] * inv
+                    acc_w[i, c] = 0.0
+            for j in range(ns2):
+                for c in range(acc_s.shape[1]):
+                    shaft_out[k, j, c] = acc_s[j, c] * inv
+                    acc_s[j, c] = 0.0
+
+
+@kernel
+def evaluate(t, x, v, p, acc, h):
+    """One force evaluation from Python (static state, linearisation, tests)."""
+    wk = make_work(p)
+    forces(t, x, v, p, wk)
+    acc[:] = wk.acc
+    h[:, :] = wk.h

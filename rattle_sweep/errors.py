@@ -1,0 +1,24 @@
+"""The one exception type for bad input: it names the field and what is accepted."""
+
+
+class InputError(ValueError):
+    """Bad user input. ``str(err)`` is one line per problem, each naming its field.
+
+    Parameters
+    ----------
+    problems : list of (field, message)
+        ``field`` is a dotted path such as ``meshes.3rd.backlash_um``.
+    """
+
+    def __init__(self, problems):
+        if isinstance(problems, tuple) and len(problems) == 2 and isinstance(problems[0], str):
+            problems = [problems]
+        self.problems = list(problems)
+        super().__init__("\n".join(f"{field}: {msg}" for field, msg in self.problems))
+
+
+def require(problems, ok, field, msg):
+    """Append ``(field, msg)`` to ``problems`` unless ``ok``; return ``ok``."""
+    if not ok:
+        problems.append((field, msg))
+    return ok

@@ -1,0 +1,192 @@
+"""The prescribed input-shaft motion (MODEL.md §2).
+
+Both forms end as one harmonic series of angular acceleration,
+``φ̈_in = Σ a_k sin(ω_k t + θ_k)`` about a mean speed ``Ω``, whose exact
+integrals give ``φ̇_in = Ω − Σ (a_k/ω_k) cos(ω_k t + θ_k)`` (zero-mean
+fluctuation) and ``φ_in`` with ``φ_in(0) = 0``. So the three are always exactly
+consistent, whether the series came from engine orders or a measured record.
+"""
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InputError
+from .schema import Field, check_table, positive
+
+ENGINE_CYCLE_REVS = 2.0  # a four-stroke engine cycle is two crank revolutions
+RECORD_COLUMNS = ("accel_rad_s2", "speed_rpm", "speed_rad_s")
+
+ORDER_FIELDS = {
+    "kind": Field(str, "orders", choices=("orders", "measured")),
+    "idle_rpm": positive("rpm"),
+    "orders": Field(list, low=0.0, open_low=True),
+    "accel_rad_s2": Field(list, None, low=0.0),
+    "speed_fluctuation_rpm": Field(list, None, low=0.0),
+    "phases_deg": Field(list, None),
+}
+MEASURED_FIELDS = {
+    "kind": Field(str, choices=("orders", "measured")),
+    "file": Field(str),
+    "idle_rpm": positive("rpm", default=None),
+    "max_frequency_hz": positive("Hz", default=1000.0),
+}
+
+
+@dataclass(frozen=True)
+class HarmonicSeries:
+    """Input-shaft motion as a harmonic series of angular acceleration.
+
+    Attributes
+    ----------
+    mean_speed : float [rad/s]
+    omega : ndarray (n,) [rad/s]  angular frequency of each harmonic
+    accel : ndarray (n,) [rad/s^2] amplitude of each harmonic
+    phase : ndarray (n,) [rad]
+    """
+
+    mean_speed: float
+    omega: np.ndarray
+    accel: np.ndarray
+    phase: np.ndarray
+
+    @property
+    def phi_offset(self):
+        """Constant making ``φ_in(0) = 0`` [rad]."""
+        return float(np.sum(self.accel / self.omega**2 * np.sin(self.phase)))
+
+    def evaluate(self, t):
+        """``(φ, φ̇, φ̈)`` of the input at times ``t`` [s] (numpy reference)."""
+        t = np.asarray(t, dtype=float)[..., None]
+        arg = self.omega * t + self.phase
+        acc = (self.accel * np.sin(arg)).sum(-1)
+        vel = self.mean_speed - (self.accel / self.omega * np.cos(arg)).sum(-1)
+        ang = (self.mean_speed * t[..., 0] - (self.accel / self.omega**2 * np.sin(arg)).sum(-1)
+               + self.phi_offset)
+        return ang, vel, acc
+
+
+def check_excitation_table(table, path, problems, base_dir=None):
+    """Validate an ``[excitation]`` table; return the checked dict (problems appended)."""
+    if not isinstance(table, dict):
+        problems.append((path, "missing or not a table; expected kind = 'orders' (idle_rpm, "
+                         "orders, accel_rad_s2 or speed_fluctuation_rpm) or kind = 'measured'"))
+        return None
+    kind = table.get("kind", "orders")
+    if kind == "measured":
+        out = check_table(table, MEASURED_FIELDS, path, problems)
+        if out["file"] is not None:
+            file = Path(out["file"])
+            if not file.is_absolute() and base_dir is not None:
+                file = Path(base_dir) / file
+            out["file"] = str(file)
+        return out
+    out = check_table(table, ORDER_FIELDS, path, problems)
+    orders = out["orders"]
+    if orders is None:
+        return out
+    if not orders:
+        problems.append((f"{path}.orders", "expected at least one engine order"))
+    given = [k for k in ("accel_rad_s2", "speed_fluctuation_rpm") if out[k] is not None]
+    if len(given) != 1:
+        problems.append((path, "give exactly one of accel_rad_s2, speed_fluctuation_rpm"))
+    for key in given + (["phases_deg"] if out["phases_deg"] is not None else []):
+        if len(out[key]) != len(orders):
+            problems.append((f"{path}.{key}", f"expected {len(orders)} values, one per order"))
+    return out
+
+
+def series_from_orders(table, idle_rpm=None):
+    """Build the series from a checked ``kind = 'orders'`` table."""
+    rpm = table["idle_rpm"] if idle_rpm is None else idle_rpm
+    mean = 2.0 * math.pi * rpm / 60.0
+    orders = np.asarray(table["orders"], dtype=float)
+    omega = orders * mean
+    if table.get("accel_rad_s2") is not None:
+        accel = np.asarray(table["accel_rad_s2"], dtype=float)
+    else:  # ±Δω per order: A_k = k Ω Δω_k
+        accel = omega * np.asarray(table["speed_fluctuation_rpm"]) * (2.0 * math.pi / 60.0)
+    phases = table.get("phases_deg")
+    phase = np.radians(phases) if phases is not None else np.zeros_like(omega)
+    return HarmonicSeries(mean, omega, accel, np.asarray(phase, dtype=float))
+
+
+def read_record(file, field="excitation.file"):
+    """Read a measured record into ``(time_s, column, values)``; InputError if unusable."""
+    import pandas as pd
+
+    path = Path(file)
+    if not path.is_file():
+        raise InputError((field, f"{file}: no such file; expected a CSV or Parquet file with "
+                          "time_s and one of " + ", ".join(RECORD_COLUMNS)))
+    try:
+        frame = pd.read_parquet(path) if path.suffix == ".parquet" else pd.read_csv(path)
+    except Exception as err:  # any parser error is the user's file, said in one line
+        raise InputError((field, f"{file}: unreadable ({type(err).__name__}: "
+                          f"{str(err).splitlines()[0] if str(err) else ''})")) from None
+    found = [c for c in RECORD_COLUMNS if c in frame.columns]
+    if "time_s" not in frame.columns or len(found) != 1:
+        raise InputError((field, f"{file}: columns {list(frame.columns)}; expected time_s and "
+                          "exactly one of " + ", ".join(RECORD_COLUMNS)))
+    try:
+        t = frame["time_s"].to_numpy(dtype=float)
+        v = frame[found[0]].to_numpy(dtype=float)
+    except (TypeError, ValueError):
+        raise InputError((field, f"{file}: non-numeric samples")) from None
+    if t.size < 16:
+        raise InputError((field, f"{file}: {t.size} samples; expected at least 16"))
+    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(v))):
+        raise InputError((field, f"{file}: NaN or infinite samples"))
+    if not np.all(np.diff(t) > 0):
+        raise InputError((field, f"{file}: time_s must increase strictly"))
+    return t, found[0], v
+
+
+def series_from_record(table, idle_rpm=None, field="excitation.file"):
+    """Fourier series (to ``max_frequency_hz``) of a measured record, cut to whole cycles."""
+    t, column, v = read_record(table["file"], field)
+    if column == "accel_rad_s2":
+        rpm = idle_rpm if idle_rpm is not None else table.get("idle_rpm")
+        if rpm is None:
+            raise InputError(("excitation.idle_rpm", "required with an acceleration record; "
+                              "expected the mean speed in rpm"))
+        mean = 2.0 * math.pi * rpm / 60.0
+    else:
+        if idle_rpm is not None:
+            raise InputError(("idle_rpm", "a measured speed record sets its own mean speed; "
+                              "it cannot be overridden or swept"))
+        speed = v * (2.0 * math.pi / 60.0) if column == "speed_rpm" else v
+        mean = float(np.trapezoid(speed, t) / (t[-1] - t[0]))
+    if not mean > 0:
+        raise InputError((field, "mean speed must be positive"))
+    cycle = ENGINE_CYCLE_REVS * 2.0 * math.pi / mean
+    n_cycles = int((t[-1] - t[0]) // cycle)
+    if n_cycles < 1:
+        raise InputError((field, f"record of {t[-1] - t[0]:.4g} s is shorter than one engine "
+                          f"cycle ({cycle:.4g} s)"))
+    length = n_cycles * cycle
+    n = max(1024, int(2 ** math.ceil(math.log2(len(t)))))
+    grid = t[0] + np.arange(n) * (length / n)
+    samples = np.interp(grid, t, v)
+    coeffs = np.fft.rfft(samples) / n
+    freq = np.arange(coeffs.size) / length
+    keep = (freq > 0) & (freq <= table.get("max_frequency_hz", 1000.0)) & (
+        np.arange(coeffs.size) < n // 2)
+    omega = 2.0 * math.pi * freq[keep]
+    amp = 2.0 * np.abs(coeffs[keep])
+    psi = np.angle(coeffs[keep])  # sample = Σ amp cos(ω t' + psi), t' from the cut start
+    if column == "accel_rad_s2":
+        accel, phase = amp, psi + math.pi / 2.0  # cos(x) = sin(x + π/2)
+    else:
+        scale = 2.0 * math.pi / 60.0 if column == "speed_rpm" else 1.0
+        accel, phase = amp * scale * omega, psi + math.pi  # d/dt of a cosine speed term
+    return HarmonicSeries(mean, omega, accel, phase)
+
+
+def build_series(table, idle_rpm=None):
+    """The input motion of a checked excitation table, optionally at another idle speed."""
+    if table["kind"] == "measured":
+        return series_from_record(table, idle_rpm)
+    return series_from_orders(table, idle_rpm)

@@ -1,0 +1,507 @@
+"""The gearbox file format (TOML): parse, validate, derive (MODEL.md §1, §3, §10).
+
+A gearbox is a graph: **bodies** (the prescribed ``input`` and loose wheels),
+**shafts** (fixed, or lateral with two DOF), **meshes** (driver -> driven),
+**journals** (a wheel on its shaft) and **bearings** (shaft supports), plus the
+lubricant, the excitation and model options. Units are in the key names; every
+problem in a file is reported at once with its dotted path. The format is
+documented in ``docs/gearbox-format.md``; the built-ins live in
+``rattle_sweep/gearboxes/*.toml``.
+"""
+
+import copy
+import math
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import tomllib
+
+from .errors import InputError
+from .geometry import MeshGeometry
+from .lubricant import Lubricant, lubricant_from_table
+from .schema import Field, check_table, positive
+
+# Harris' roller-bearing constant [N/mm^1.11 per mm^(8/9)]: 0.2453 * 7.86e4 / 2^1.11.
+HARRIS_CONSTANT = 0.2453 * 7.86e4 / 2.0**1.11
+BEARING_EXPONENT = 1.11
+MM_TO_SI = 1000.0**BEARING_EXPONENT  # N/mm^1.11 -> N/m^1.11
+
+BODY_FIELDS = {
+    "kind": Field(str, choices=("input", "wheel")),
+    "shaft": Field(str, None),
+    "inertia_kg_m2": positive("kg m^2", default=None),
+}
+SHAFT_FIELDS = {
+    "kind": Field(str, "fixed", choices=("fixed", "lateral")),
+    "angle_deg": Field(float, low=-360.0, high=360.0, unit="deg"),
+    "centre_distance_mm": positive("mm"),
+    "mass_kg": positive("kg", default=None),
+}
+MESH_FIELDS = {
+    "driver": Field(str),
+    "driven": Field(str),
+    "teeth_driver": Field(int, low=5, high=500),
+    "teeth_driven": Field(int, low=5, high=500),
+    "normal_module_mm": positive("mm", default=None),
+    "centre_distance_mm": positive("mm", default=None),
+    "normal_pressure_angle_deg": Field(float, 20.0, low=10.0, high=35.0, unit="deg"),
+    "helix_angle_deg": Field(float, 0.0, low=0.0, high=45.0, unit="deg"),
+    "face_width_mm": positive("mm"),
+    "addendum_coefficient": Field(float, 1.0, low=0.5, high=1.5),
+    "profile_shift_driver": Field(float, 0.0, low=-1.0, high=1.0),
+    "profile_shift_driven": Field(float, 0.0, low=-1.0, high=1.0),
+    "backlash_um": positive("um"),
+    "phase_um": Field(float, 0.0, unit="um"),
+}
+JOURNAL_FIELDS = {
+    "radius_mm": positive("mm"),
+    "length_mm": positive("mm"),
+    "clearance_um": positive("um"),
+    "extra_drag_torque_n_m": Field(float, 0.0, low=0.0, unit="N m"),
+    "extra_drag_n_m_s": Field(float, 0.0, low=0.0, unit="N m s"),
+}
+BEARING_FIELDS = {
+    "shaft": Field(str),
+    "roller_length_mm": positive("mm"),
+    "rollers": Field(int, low=1, high=200),
+    "contact_angle_deg": Field(float, 0.0, low=0.0, high=90.0, open_high=True, unit="deg"),
+    "radial_clearance_um": Field(float, 0.0, low=0.0, unit="um"),
+    "damping_n_s_m": Field(float, 0.0, low=0.0, unit="N s/m"),
+}
+MODEL_FIELDS = {
+    "far_flank": Field(str, "nearest", choices=("nearest", "both")),
+    "friction": Field(str, "paper", choices=("paper", "signed")),
+    "driver_friction_reaction": Field(bool, False),
+    "roughness_um": Field(float, 0.5, low=0.0, unit="um"),
+    "pressure_viscosity_per_pa": Field(float, 2e-8, low=0.0, unit="1/Pa"),
+    "impact_threshold_um": positive("um", default=5.0),
+}
+TOP_FIELDS = ("name", "description", "bodies", "shafts", "meshes", "journals", "bearings",
+              "lubricant", "excitation", "model")
+SECTIONS = {"bodies": BODY_FIELDS, "shafts": SHAFT_FIELDS, "meshes": MESH_FIELDS,
+            "journals": JOURNAL_FIELDS, "bearings": BEARING_FIELDS}
+INPUT = "input"
+
+
+@dataclass(frozen=True)
+class Shaft:
+    """An output shaft: its axis position and, if lateral, its mass."""
+
+    name: str
+    lateral: bool
+    angle: float  # [rad] position angle of the axis about the input axis
+    centre_distance: float  # [m] from the input axis
+    mass: float  # [kg], 0 for a fixed shaft
+
+    @property
+    def centre(self):
+        """Axis position in the global frame [m], shape (2,)."""
+        return self.centre_distance * np.array([math.cos(self.angle), math.sin(self.angle)])
+
+    @property
+    def frame(self):
+        """Rows ``x, y`` of the shaft frame: ``x`` from the input axis to this axis."""
+        c, s = math.cos(self.angle), math.sin(self.angle)
+        return np.array([[c, s], [-s, c]])
+
+
+@dataclass(frozen=True)
+class Wheel:
+    """A loose wheel: one torsional DOF on a journal of its shaft."""
+
+    name: str
+    shaft: str
+    inertia: float  # [kg m^2]
+
+
+@dataclass(frozen=True)
+class Mesh:
+    """A mesh from ``driver`` (``input`` or a wheel) to the loose wheel ``driven``."""
+
+    name: str
+    driver: str
+    driven: str
+    geometry: MeshGeometry
+
+
+@dataclass(frozen=True)
+class Journal:
+    """A wheel's journal: Petrov drag (eq. 5) and optional extra drag."""
+
+    wheel: str
+    radius: float  # [m]
+    length: float  # [m]
+    clearance: float  # [m] radial
+    extra_torque: float  # [N m]  T_0
+    extra_viscous: float  # [N m s] c_1
+
+
+@dataclass(frozen=True)
+class Bearing:
+    """A rolling bearing of a lateral shaft (eqs. 10-15)."""
+
+    name: str
+    shaft: str
+    roller_length_mm: float
+    rollers: int
+    contact_angle: float  # [rad]
+    clearance: float  # [m]
+    damping: float  # [N s/m]
+
+    @property
+    def stiffness_mm(self):
+        """``K = 8932.6 l^{8/9} m cos γ`` [N/mm^1.11], ``l`` in mm (Harris)."""
+        return (HARRIS_CONSTANT * self.roller_length_mm ** (8.0 / 9.0) * self.rollers
+                * math.cos(self.contact_angle))
+
+    @property
+    def stiffness(self):
+        """``K`` in SI [N/m^1.11]."""
+        return self.stiffness_mm * MM_TO_SI
+
+
+@dataclass(frozen=True)
+class Gearbox:
+    """A validated gearbox. ``wheels`` and ``meshes`` are in driver-first order."""
+
+    name: str
+    description: str
+    wheels: tuple
+    shafts: tuple
+    meshes: tuple
+    journals: dict
+    bearings: tuple
+    lubricant: Lubricant
+    excitation: dict
+    model: dict
+    source: dict = field(repr=False, compare=False)  # the raw table, for overrides/hashing
+    base_dir: Path | None = field(default=None, compare=False)
+
+    def shaft(self, name):
+        """The shaft called ``name``."""
+        return next(s for s in self.shafts if s.name == name)
+
+    def wheel(self, name):
+        """The wheel called ``name``."""
+        return next(w for w in self.wheels if w.name == name)
+
+    def mesh_driving(self, wheel):
+        """The one mesh that drives ``wheel``."""
+        return next(m for m in self.meshes if m.driven == wheel)
+
+    def wheel_shaft_centre(self, body):
+        """Axis position of a body [m]: the origin for the input."""
+        return np.zeros(2) if body == INPUT else self.shaft(self.wheel(body).shaft).centre
+
+
+# ---------------------------------------------------------------------------- loading
+def builtin_names():
+    """Names of the built-in gearboxes."""
+    files = resources.files("rattle_sweep.gearboxes").iterdir()
+    return sorted(p.name[:-5] for p in files if p.name.endswith(".toml"))
+
+
+def builtin_text(name):
+    """The TOML text of a built-in gearbox."""
+    return resources.files("rattle_sweep.gearboxes").joinpath(f"{name}.toml").read_text()
+
+
+def read_gearbox_table(name_or_path):
+    """Read a built-in name or a TOML path into ``(table, base_dir)``."""
+    if name_or_path in builtin_names():
+        return tomllib.loads(builtin_text(name_or_path)), None
+    path = Path(name_or_path)
+    if not path.is_file():
+        raise InputError(("gearbox", f"{name_or_path!r} is neither a built-in ("
+                          + ", ".join(builtin_names()) + ") nor a readable TOML file"))
+    try:
+        table = tomllib.loads(path.read_text())
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
+        raise InputError(("gearbox", f"{path}: not valid TOML ({err})")) from None
+    return table, path.resolve().parent
+
+
+def load_gearbox(name_or_path, overrides=None):
+    """Load, deep-merge ``overrides`` into, and validate a gearbox."""
+    table, base_dir = read_gearbox_table(name_or_path)
+    if overrides:
+        table = deep_merge(table, overrides)
+    return parse_gearbox(table, base_dir)
+
+
+def deep_merge(base, extra):
+    """Return ``base`` with ``extra`` merged into it, tables recursively."""
+    out = copy.deepcopy(base)
+    for key, value in extra.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = deep_merge(out[key], value)
+        else:
+            out[key] = copy.deepcopy(value)
+    return out
+
+
+# ------------------------------------------------------------------------- validation
+def parse_gearbox(table, base_dir=None):
+    """Validate a gearbox table and build the :class:`Gearbox` (raises InputError)."""
+    from .excitation import check_excitation_table
+
+    problems = []
+    for key in table:
+        if key not in TOP_FIELDS:
+            problems.append((key, "unknown key; accepted: " + ", ".join(TOP_FIELDS)))
+    name = table.get("name", "gearbox")
+    if not isinstance(name, str) or not name:
+        problems.append(("name", "expected a non-empty string"))
+        name = "gearbox"
+    sections = {}
+    for section, fields in SECTIONS.items():
+        raw = table.get(section, {})
+        if not isinstance(raw, dict):
+            problems.append((section, "expected a table of named entries"))
+            raw = {}
+        sections[section] = {key: check_table(value, fields, f"{section}.{key}", problems)
+                             for key, value in raw.items()}
+    model = check_table(table.get("model", {}), MODEL_FIELDS, "model", problems)
+    try:
+        lubricant = lubricant_from_table(table.get("lubricant", {}), "lubricant")
+    except InputError as err:
+        problems.extend(err.problems)
+        lubricant = None
+    excitation = check_excitation_table(table.get("excitation"), "excitation", problems,
+                                        base_dir)
+
+    shafts = _build_shafts(sections["shafts"], problems)
+    wheels = _build_wheels(sections["bodies"], shafts, problems)
+    meshes = _build_meshes(sections["meshes"], wheels, shafts, problems)
+    journals = _build_journals(sections["journals"], wheels, problems)
+    bearings = _build_bearings(sections["bearings"], shafts, problems)
+    order = _driver_order(meshes, wheels, problems)
+    if problems:
+        raise InputError(problems)
+    return Gearbox(
+        name=name,
+        description=str(table.get("description", "")),
+        wheels=tuple(wheels[w] for w in order),
+        shafts=tuple(shafts.values()),
+        meshes=tuple(next(m for m in meshes.values() if m.driven == w) for w in order),
+        journals=journals,
+        bearings=tuple(bearings.values()),
+        lubricant=lubricant,
+        excitation=excitation,
+        model=model,
+        source=copy.deepcopy(table),
+        base_dir=base_dir,
+    )
+
+
+def _complete(entry):
+    return all(v is not None for k, v in entry.items() if k not in ("shaft", "inertia_kg_m2",
+                                                                    "mass_kg", "normal_module_mm",
+                                                                    "centre_distance_mm"))
+
+
+def _build_shafts(entries, problems):
+    shafts = {}
+    for name, e in entries.items():
+        path = f"shafts.{name}"
+        if not _complete(e):
+            continue
+        lateral = e["kind"] == "lateral"
+        if lateral and e["mass_kg"] is None:
+            problems.append((f"{path}.mass_kg", "required for a lateral shaft; expected a "
+                             "positive mass in kg"))
+            continue
+        shafts[name] = Shaft(name, lateral, math.radians(e["angle_deg"]),
+                             e["centre_distance_mm"] * 1e-3, (e["mass_kg"] or 0.0))
+    return shafts
+
+
+def _build_wheels(entries, shafts, problems):
+    wheels = {}
+    inputs = [n for n, e in entries.items() if e["kind"] == "input"]
+    if inputs != [INPUT]:
+        problems.append(("bodies", f"exactly one body must be the input, named {INPUT!r} "
+                         f"(kind = 'input'); found {inputs}"))
+    for name, e in entries.items():
+        path = f"bodies.{name}"
+        if e["kind"] != "wheel":
+            for key in ("shaft", "inertia_kg_m2"):
+                if e[key] is not None:
+                    problems.append((f"{path}.{key}", "not used for the input body"))
+            continue
+        if e["inertia_kg_m2"] is None:
+            problems.append((f"{path}.inertia_kg_m2", "required for a wheel; expected a "
+                             "positive number in kg m^2"))
+        if e["shaft"] not in shafts:
+            problems.append((f"{path}.shaft", f"{e['shaft']!r} is not a defined shaft; "
+                             f"defined: {sorted(shafts)}"))
+        elif e["inertia_kg_m2"] is not None:
+            wheels[name] = Wheel(name, e["shaft"], e["inertia_kg_m2"])
+    if not wheels and not problems:
+        problems.append(("bodies", "no loose wheel defined"))
+    return wheels
+
+
+def _body_centre(body, wheels, shafts):
+    return np.zeros(2) if body == INPUT else shafts[wheels[body].shaft].centre
+
+
+def _build_meshes(entries, wheels, shafts, problems):
+    meshes = {}
+    for name, e in entries.items():
+        path = f"meshes.{name}"
+        if not _complete(e):
+            continue
+        ok = True
+        if e["driver"] != INPUT and e["driver"] not in wheels:
+            problems.append((f"{path}.driver", f"{e['driver']!r} is not the input or a "
+                             f"defined wheel; wheels: {sorted(wheels)}"))
+            ok = False
+        if e["driven"] not in wheels:
+            problems.append((f"{path}.driven", f"{e['driven']!r} is not a defined wheel; "
+                             f"wheels: {sorted(wheels)}"))
+            ok = False
+        if not ok:
+            continue
+        if e["driver"] == e["driven"]:
+            problems.append((f"{path}.driven", "a wheel cannot drive itself"))
+            continue
+        if abs(e["profile_shift_driver"] + e["profile_shift_driven"]) > 1e-12:
+            problems.append((f"{path}.profile_shift_driven", "only profile shifts with "
+                             "profile_shift_driver + profile_shift_driven = 0 are supported"))
+            continue
+        axes = np.linalg.norm(_body_centre(e["driven"], wheels, shafts)
+                              - _body_centre(e["driver"], wheels, shafts))
+        if axes < 1e-6:
+            problems.append((f"{path}.driven", "driver and driven sit on the same axis"))
+            continue
+        beta = math.radians(e["helix_angle_deg"])
+        z_sum = e["teeth_driver"] + e["teeth_driven"]
+        module = 2.0 * axes * math.cos(beta) / z_sum
+        for key, given in (("centre_distance_mm", e["centre_distance_mm"]),
+                           ("normal_module_mm",
+                            None if e["normal_module_mm"] is None
+                            else e["normal_module_mm"] * z_sum / (2 * math.cos(beta)))):
+            if given is not None and abs(given * 1e-3 - axes) > 1e-6:
+                problems.append((f"{path}.{key}", f"gives a centre distance of {given:.4f} mm "
+                                 f"but the shafts are {axes * 1e3:.4f} mm apart"))
+                ok = False
+        if not ok:
+            continue
+        geom = MeshGeometry(
+            teeth_driver=e["teeth_driver"], teeth_driven=e["teeth_driven"],
+            normal_module=module,
+            normal_pressure_angle=math.radians(e["normal_pressure_angle_deg"]),
+            helix_angle=beta, face_width=e["face_width_mm"] * 1e-3,
+            backlash=e["backlash_um"] * 1e-6, addendum_coefficient=e["addendum_coefficient"],
+            shift_driver=e["profile_shift_driver"], shift_driven=e["profile_shift_driven"],
+            phase=e["phase_um"] * 1e-6,
+        )
+        if _check_geometry(geom, path, e, problems):
+            meshes[name] = Mesh(name, e["driver"], e["driven"], geom)
+    return meshes
+
+
+def practical_min_shift(teeth, geom):
+    """Smallest profile shift without harmful undercut (practical limit, 5/6 of z_min)."""
+    z_min = 2.0 * geom.addendum_coefficient * math.cos(geom.helix_angle) / math.sin(
+        geom.transverse_pressure_angle) ** 2
+    return geom.addendum_coefficient * (1.0 - teeth / (5.0 / 6.0 * z_min))
+
+
+def _check_geometry(geom, path, e, problems):
+    ok = True
+    for who, teeth, shift in (("driver", geom.teeth_driver, geom.shift_driver),
+                              ("driven", geom.teeth_driven, geom.shift_driven)):
+        x_min = practical_min_shift(teeth, geom)
+        if shift < x_min - 1e-12:
+            problems.append((f"{path}.profile_shift_{who}", f"{teeth} teeth undercut beyond the "
+                             f"practical limit; expected a profile shift >= {x_min:.3f}"))
+            ok = False
+    if not ok:
+        return False
+    if geom.xi_start <= 0.0 or geom.xi_end >= geom.loa_length:
+        problems.append((f"{path}.addendum_coefficient", "tip radii interfere with the mating "
+                         "root (active zone leaves the line of action between the base "
+                         "tangent points); reduce the addendum or the profile shift"))
+        return False
+    total = geom.transverse_contact_ratio + geom.overlap_ratio
+    if not total >= 1.0:
+        problems.append((f"{path}.face_width_mm", f"total contact ratio eps_alpha + eps_beta "
+                         f"= {total:.3f}; expected >= 1"))
+        return False
+    if e["backlash_um"] * 1e-6 >= geom.base_pitch * 0.5:
+        problems.append((f"{path}.backlash_um", f"expected below half the base pitch "
+                         f"({geom.base_pitch * 5e5:.0f} um)"))
+        return False
+    return True
+
+
+def _build_journals(entries, wheels, problems):
+    journals = {}
+    for name, e in entries.items():
+        if name not in wheels:
+            problems.append((f"journals.{name}", f"{name!r} is not a defined wheel; wheels: "
+                             f"{sorted(wheels)}"))
+            continue
+        if _complete(e):
+            journals[name] = Journal(name, e["radius_mm"] * 1e-3, e["length_mm"] * 1e-3,
+                                     e["clearance_um"] * 1e-6, e["extra_drag_torque_n_m"],
+                                     e["extra_drag_n_m_s"])
+    for name in wheels:
+        if name not in entries:
+            problems.append((f"journals.{name}", "missing; every wheel needs a journal "
+                             "(radius_mm, length_mm, clearance_um)"))
+    return journals
+
+
+def _build_bearings(entries, shafts, problems):
+    bearings = {}
+    for name, e in entries.items():
+        path = f"bearings.{name}"
+        if not _complete(e):
+            continue
+        shaft = shafts.get(e["shaft"])
+        if shaft is None:
+            problems.append((f"{path}.shaft", f"{e['shaft']!r} is not a defined shaft"))
+            continue
+        if not shaft.lateral:
+            problems.append((f"{path}.shaft", f"{e['shaft']!r} is fixed; bearings belong to "
+                             "lateral shafts"))
+            continue
+        bearings[name] = Bearing(name, e["shaft"], e["roller_length_mm"], e["rollers"],
+                                 math.radians(e["contact_angle_deg"]),
+                                 e["radial_clearance_um"] * 1e-6, e["damping_n_s_m"])
+    for shaft in shafts.values():
+        if shaft.lateral and not any(b.shaft == shaft.name for b in bearings.values()):
+            problems.append((f"shafts.{shaft.name}", "a lateral shaft needs at least one "
+                             "bearing"))
+    return bearings
+
+
+def _driver_order(meshes, wheels, problems):
+    """Wheels ordered so that every driver comes before what it drives."""
+    driven_by = {}
+    for mesh in meshes.values():
+        driven_by.setdefault(mesh.driven, []).append(mesh.name)
+    for wheel in wheels:
+        names = driven_by.get(wheel, [])
+        if len(names) != 1:
+            problems.append((f"bodies.{wheel}", f"a loose wheel must be driven by exactly one "
+                             f"mesh; driven by {len(names)} ({', '.join(names) or 'none'})"))
+    if problems:
+        return []
+    driver_of = {m.driven: m.driver for m in meshes.values()}
+    order = []
+    for wheel in wheels:
+        chain, body = [], wheel
+        while body != INPUT and body not in order:
+            if body in chain:
+                problems.append(("meshes", f"driver cycle: {' -> '.join(chain + [body])}"))
+                return []
+            chain.append(body)
+            body = driver_of[body]
+        order.extend(reversed(chain))
+    return order

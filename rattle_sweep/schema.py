@@ -1,0 +1,117 @@
+"""A small declarative checker for TOML tables: types, ranges, choices, unknown keys.
+
+Every problem is collected (never the first only) as ``(dotted.path, message)``
+so that a gearbox or study file gets one complete report.
+"""
+
+import math
+from dataclasses import dataclass
+
+REQUIRED = object()
+
+
+@dataclass(frozen=True)
+class Field:
+    """One key of a table.
+
+    ``kind`` is ``float``, ``int``, ``str``, ``bool`` or ``list`` (of floats);
+    ``low``/``high`` bound numbers (``open_low`` makes the lower bound strict);
+    ``choices`` restricts strings; ``unit`` is shown in messages.
+    """
+
+    kind: type
+    default: object = REQUIRED
+    low: float | None = None
+    high: float | None = None
+    open_low: bool = False
+    open_high: bool = False
+    choices: tuple | None = None
+    unit: str = ""
+
+    def accepted(self):
+        """Describe what is accepted, for error messages."""
+        if self.choices:
+            return "one of " + ", ".join(repr(c) for c in self.choices)
+        name = {float: "a finite number", int: "an integer", str: "a string",
+                bool: "true or false", list: "a list of finite numbers"}[self.kind]
+        if self.low is None and self.high is None:
+            return name
+        lo = "-inf" if self.low is None else f"{self.low:g}"
+        hi = "inf" if self.high is None else f"{self.high:g}"
+        lb = "(" if self.open_low or self.low is None else "["
+        rb = ")" if self.open_high or self.high is None else "]"
+        unit = f" {self.unit}" if self.unit else ""
+        return f"{name} in {lb}{lo}, {hi}{rb}{unit}"
+
+
+def positive(unit="", kind=float, default=REQUIRED):
+    """A strictly positive number."""
+    return Field(kind, default, low=0.0, open_low=True, unit=unit)
+
+
+def _is_number(value):
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _in_range(field, x):
+    if field.low is not None and (x < field.low or (field.open_low and x == field.low)):
+        return False
+    if field.high is not None and (x > field.high or (field.open_high and x == field.high)):
+        return False
+    return True
+
+
+def check_value(field, value, path, problems):
+    """Return the converted value, or ``None`` after appending a problem."""
+    bad = (path, f"got {value!r}; expected {field.accepted()}")
+    if field.kind is bool:
+        if not isinstance(value, bool):
+            problems.append(bad)
+            return None
+        return value
+    if field.kind is str:
+        if not isinstance(value, str) or (field.choices and value not in field.choices):
+            problems.append(bad)
+            return None
+        return value
+    if field.kind is list:
+        if not isinstance(value, list) or not all(_is_number(v) for v in value):
+            problems.append(bad)
+            return None
+        values = [float(v) for v in value]
+        if not all(math.isfinite(v) and _in_range(field, v) for v in values):
+            problems.append(bad)
+            return None
+        return values
+    if not _is_number(value) or (field.kind is int and not isinstance(value, int)):
+        problems.append(bad)
+        return None
+    if not math.isfinite(value) or not _in_range(field, value):
+        problems.append(bad)
+        return None
+    return field.kind(value)
+
+
+def check_table(table, fields, path, problems):
+    """Check ``table`` against ``fields``; return a dict with defaults filled in.
+
+    Missing required keys, unknown keys and bad values are appended to
+    ``problems``; a bad value is returned as ``None``.
+    """
+    if not isinstance(table, dict):
+        problems.append((path, f"expected a table, got {type(table).__name__}"))
+        return {name: None for name in fields}
+    for key in table:
+        if key not in fields:
+            problems.append((f"{path}.{key}", "unknown key; accepted keys: "
+                             + ", ".join(sorted(fields))))
+    out = {}
+    for name, field in fields.items():
+        if name in table:
+            out[name] = check_value(field, table[name], f"{path}.{name}", problems)
+        elif field.default is REQUIRED:
+            problems.append((f"{path}.{name}", f"missing; expected {field.accepted()}"))
+            out[name] = None
+        else:
+            out[name] = field.default
+    return out
