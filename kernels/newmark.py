@@ -36,7 +36,7 @@ class Params(NamedTuple):
     # wheels (nw)
     inertia: np.ndarray
     kin_ratio: np.ndarray  # κ_i: φ_i,kin = κ_i φ_in
-    petrov: np.ndarray  # π r_s^3 l / C [m^3]: T = -η petrov ω
+    petrov: np.ndarray  # r_s^3 l / C [m^3]: T = -π η petrov ω (eq. 5)
     extra_t0: np.ndarray
     extra_c1: np.ndarray
     # meshes (nm), mesh m drives wheel driven[m]
@@ -92,6 +92,7 @@ class Work(NamedTuple):
     bearing: np.ndarray  # (ndof,) bearing force per lateral DOF [N]
 
 
+@kernel
 def make_work(p):
     """Allocate the scratch arrays for ``p``."""
     nw = p.inertia.size

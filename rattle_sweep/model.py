@@ -1,0 +1,254 @@
+"""One case: a gearbox with its overrides and solver settings, packed for the kernel.
+
+``resolve_case`` turns a gearbox (name, path or table) and keyword overrides
+into a :class:`Case` whose ``parameters`` dict is the case's full, canonical
+description (it is what the case id hashes and what the Parquet metadata
+holds). ``pack`` builds the kernel's :class:`~rattle_sweep.kernels.newmark.Params`.
+"""
+
+import hashlib
+import json
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import InputError
+from .excitation import build_series
+from .gearbox import INPUT, Gearbox, deep_merge, load_gearbox, parse_gearbox, read_gearbox_table
+from .kernels.newmark import Params
+
+MODEL_VERSION = 1  # bump when the physics changes: it is part of every case id
+MIN_STORE_RATE_HZ = 48_000.0
+MAX_DT_US = 20.0  # validity bound of the fixed step (docs/numerics.md)
+
+
+@dataclass(frozen=True)
+class Solver:
+    """Solver settings (MODEL.md §7). Times in s, the step in µs."""
+
+    dt_us: float = 1.0
+    beta: float = 1.0 / 6.0
+    gamma: float = 0.5
+    tolerance: float = 1e-6
+    max_iterations: int = 20
+    settle_s: float = 0.6
+    duration_s: float = 1.2
+
+    def check(self):
+        """Raise InputError naming every out-of-range setting."""
+        problems = []
+        checks = (
+            ("dt_us", 0.0 < self.dt_us <= MAX_DT_US, f"expected a step in (0, {MAX_DT_US:g}] µs "
+             "(the integrator's validity bound, docs/numerics.md)"),
+            ("beta", 0.0 < self.beta <= 0.5, "expected Newmark beta in (0, 0.5]"),
+            ("gamma", 0.5 <= self.gamma <= 1.0, "expected Newmark gamma in [0.5, 1]"),
+            ("tolerance", 0.0 < self.tolerance < 1e-2, "expected a relative tolerance in (0, "
+             "0.01)"),
+            ("max_iterations", 1 <= self.max_iterations <= 1000, "expected 1 to 1000"),
+            ("settle_s", 0.6 <= self.settle_s <= 60.0, "expected 0.6 to 60 s (at least 8 crank "
+             "revolutions at 800 rpm are discarded)"),
+            ("duration_s", 0.05 <= self.duration_s <= 600.0, "expected 0.05 to 600 s"),
+        )
+        for name, ok, msg in checks:
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and ok):
+                problems.append((name, f"got {value!r}; {msg}"))
+        if problems:
+            raise InputError(problems)
+        return self
+
+
+OVERRIDES = ("temperature_c", "viscosity_pa_s", "journal_clearance_um", "backlash_um",
+             "idle_rpm")
+
+
+@dataclass(frozen=True)
+class Case:
+    """A fully resolved case."""
+
+    gearbox: Gearbox
+    temperature_c: float
+    viscosity_pa_s: float
+    idle_rpm: float
+    solver: Solver
+    parameters: dict  # canonical description, hashed into case_id
+    swept: dict  # the overridden values, with units in the names
+
+    @property
+    def case_id(self):
+        """Content hash of the parameters and the model version (16 hex digits)."""
+        text = json.dumps({"model_version": MODEL_VERSION, **self.parameters}, sort_keys=True)
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def _check_number(name, value, low=0.0, open_low=True):
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise InputError((name, f"got {value!r}; expected a finite number"))
+    if value < low or (open_low and value == low):
+        raise InputError((name, f"got {value:g}; expected a number > {low:g}"))
+    return float(value)
+
+
+def resolve_case(gearbox="pair", *, temperature_c=None, viscosity_pa_s=None,
+                 journal_clearance_um=None, backlash_um=None, idle_rpm=None, journal=None,
+                 mesh=None, solver=None, gearbox_overrides=None, gearbox_name=None):
+    """Resolve a gearbox (name, path or table) and overrides into a :class:`Case`.
+
+    ``journal`` / ``mesh`` restrict the clearance / backlash override to one
+    journal or mesh (default: all). ``temperature_c`` defaults to 39.4 °C.
+    """
+    solver = (solver or Solver()).check()
+    if isinstance(gearbox, dict):
+        table, base_dir = gearbox, None
+    else:
+        table, base_dir = read_gearbox_table(str(gearbox))
+    table = deep_merge(table, gearbox_overrides or {})
+    swept = {}
+    jc = _check_number("journal_clearance_um", journal_clearance_um)
+    if jc is not None:
+        names = [journal] if journal else list(table.get("journals", {}))
+        for name in names:
+            if name not in table.get("journals", {}):
+                raise InputError(("journal", f"{name!r} is not a journal of this gearbox; "
+                                  f"journals: {sorted(table.get('journals', {}))}"))
+        table = deep_merge(table, {"journals": {n: {"clearance_um": jc} for n in names}})
+        swept["journal_clearance_um"] = jc
+    bl = _check_number("backlash_um", backlash_um)
+    if bl is not None:
+        names = [mesh] if mesh else list(table.get("meshes", {}))
+        for name in names:
+            if name not in table.get("meshes", {}):
+                raise InputError(("mesh", f"{name!r} is not a mesh of this gearbox; meshes: "
+                                  f"{sorted(table.get('meshes', {}))}"))
+        table = deep_merge(table, {"meshes": {n: {"backlash_um": bl} for n in names}})
+        swept["backlash_um"] = bl
+    rpm = _check_number("idle_rpm", idle_rpm)
+    if rpm is not None:
+        if table.get("excitation", {}).get("kind") == "measured" and "idle_rpm" not in table[
+                "excitation"]:
+            raise InputError(("idle_rpm", "a measured speed record sets its own mean speed; "
+                              "it cannot be overridden or swept"))
+        table = deep_merge(table, {"excitation": {"idle_rpm": rpm}})
+        swept["idle_rpm"] = rpm
+    gb = parse_gearbox(table, base_dir)
+    if gearbox_name:
+        gb = Gearbox(**{**gb.__dict__, "name": gearbox_name})
+    temp = 39.4 if temperature_c is None else _check_number("temperature_c", temperature_c,
+                                                           low=-273.15)
+    gb.lubricant.check_temperature(temp, "temperature_c")
+    if temperature_c is not None:
+        swept["temperature_c"] = temp
+    eta = _check_number("viscosity_pa_s", viscosity_pa_s)
+    if eta is None:
+        eta = gb.lubricant.viscosity_pa_s(temp)
+    else:
+        swept["viscosity_pa_s"] = eta
+    series = build_series(gb.excitation, None)
+    rpm_eff = series.mean_speed * 60.0 / (2.0 * math.pi)
+    parameters = {
+        "gearbox": gb.source,
+        "temperature_c": round(temp, 9),
+        "viscosity_pa_s": float(f"{eta:.12g}"),
+        "solver": dict(sorted(solver.__dict__.items())),
+    }
+    if gb.excitation["kind"] == "measured":
+        parameters["excitation_file_sha256"] = _file_hash(gb.excitation["file"])
+    return Case(gb, temp, eta, rpm_eff, solver, parameters, swept)
+
+
+def _file_hash(path):
+    with open(path, "rb") as fh:
+        return hashlib.sha256(fh.read()).hexdigest()
+
+
+def kinematic_ratios(gb):
+    """``κ_i`` with ``φ_i,kin = κ_i φ_in``, and each body's rotation sense (+1 = CCW)."""
+    kappa = {INPUT: 1.0}
+    sense = {INPUT: 1.0}
+    for mesh in gb.meshes:  # driver-first order
+        g = mesh.geometry
+        kappa[mesh.driven] = kappa[mesh.driver] * g.base_radius_driver / g.base_radius_driven
+        sense[mesh.driven] = -sense[mesh.driver]
+    return kappa, sense
+
+
+def loa_vectors(gb, mesh, sense):
+    """Drive and coast LOA unit vectors (force on the driven wheel), MODEL.md §6."""
+    g = mesh.geometry
+    e_c = gb.wheel_shaft_centre(mesh.driven) - gb.wheel_shaft_centre(mesh.driver)
+    e_c = e_c / np.linalg.norm(e_c)
+    e_perp = np.array([-e_c[1], e_c[0]])
+    s = sense[mesh.driver]
+    sa, ca = math.sin(g.transverse_pressure_angle), math.cos(g.transverse_pressure_angle)
+    return sa * e_c + s * ca * e_perp, sa * e_c - s * ca * e_perp
+
+
+def lateral_dofs(gb):
+    """Map lateral shaft name -> first DOF index (after the wheel DOFs)."""
+    nw = len(gb.wheels)
+    lateral = [s for s in gb.shafts if s.lateral]
+    return {s.name: nw + 2 * k for k, s in enumerate(lateral)}, lateral
+
+
+def pack(case, series=None):
+    """Build the kernel :class:`Params` of a case (all SI float64)."""
+    gb = case.gearbox
+    series = series or build_series(gb.excitation, None)
+    wheel_index = {w.name: i for i, w in enumerate(gb.wheels)}
+    kappa, sense = kinematic_ratios(gb)
+    dofs, lateral = lateral_dofs(gb)
+
+    def dof_of(body):
+        if body == INPUT:
+            return -1
+        return dofs.get(gb.wheel(body).shaft, -1)
+
+    meshes = gb.meshes
+    geoms = [m.geometry for m in meshes]
+    vectors = [loa_vectors(gb, m, sense) for m in meshes]
+    journals = [gb.journals[w.name] for w in gb.wheels]
+    f = np.array
+    return Params(
+        inertia=f([w.inertia for w in gb.wheels], float),
+        kin_ratio=f([kappa[w.name] for w in gb.wheels], float),
+        petrov=f([j.radius**3 * j.length / j.clearance for j in journals], float),
+        extra_t0=f([j.extra_torque for j in journals], float),
+        extra_c1=f([j.extra_viscous for j in journals], float),
+        driver=f([wheel_index.get(m.driver, -1) for m in meshes], np.int64),
+        driven=f([wheel_index[m.driven] for m in meshes], np.int64),
+        r_bp=f([g.base_radius_driver for g in geoms], float),
+        r_bw=f([g.base_radius_driven for g in geoms], float),
+        cos_bb=f([math.cos(g.base_helix_angle) for g in geoms], float),
+        half_backlash=f([g.backlash / 2.0 for g in geoms], float),
+        base_pitch=f([g.base_pitch for g in geoms], float),
+        phase=f([g.phase for g in geoms], float),
+        coast_shift=f([g.coast_phase - g.lead for g in geoms], float),
+        table=np.ascontiguousarray(np.stack([g.table() for g in geoms])),
+        n_drive=f([v[0] for v in vectors], float).reshape(len(meshes), 2),
+        n_coast=f([v[1] for v in vectors], float).reshape(len(meshes), 2),
+        driver_dof=f([dof_of(m.driver) for m in meshes], np.int64),
+        driven_dof=f([dof_of(m.driven) for m in meshes], np.int64),
+        r_eq_pitch=f([g.r_eq_pitch for g in geoms], float),
+        mass=f([s.mass for s in lateral], float),
+        frame=f([s.frame for s in lateral], float).reshape(len(lateral), 2, 2),
+        bearing_dof=f([dofs[b.shaft] for b in gb.bearings], np.int64),
+        bearing_k=f([b.stiffness for b in gb.bearings], float),
+        bearing_gap=f([b.clearance for b in gb.bearings], float),
+        bearing_c=f([b.damping for b in gb.bearings], float),
+        mean_speed=float(series.mean_speed),
+        exc_omega=np.asarray(series.omega, float),
+        exc_accel=np.asarray(series.accel, float),
+        exc_phase=np.asarray(series.phase, float),
+        exc_offset=series.phi_offset,
+        eta=float(case.viscosity_pa_s),
+        both_flanks=gb.model["far_flank"] == "both",
+        signed_friction=gb.model["friction"] == "signed",
+        driver_reaction=bool(gb.model["driver_friction_reaction"]),
+        pv_coeff=float(gb.model["pressure_viscosity_per_pa"]),
+    )
+
+
+__all__ = ["Case", "Solver", "resolve_case", "pack", "load_gearbox", "MODEL_VERSION"]

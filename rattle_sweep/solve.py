@@ -1,0 +1,195 @@
+"""Run one case's kernel: static initial state, time loop, raw arrays (MODEL.md §7).
+
+This is what a sweep worker executes, so it imports numpy and the kernels only
+(no pandas, no matplotlib): memory is per process.
+"""
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from .kernels import newmark
+from .model import MIN_STORE_RATE_HZ, Case, pack
+
+STATUS_NAMES = newmark.STATUS_NAMES + ("not_settled", "static_failed")
+
+
+@dataclass
+class Raw:
+    """Raw kernel output of one case (SI). Block means at ``store_dt_s``.
+
+    ``wheel`` (n, nw, len(WHEEL_CHANNELS)), ``shaft`` (n, 2 ns, len(SHAFT_CHANNELS)),
+    ``trackers`` (nw, len(TRACKERS)). ``window`` is the first stored sample of the
+    analysis window.
+    """
+
+    status: str
+    message: str
+    fail_time_s: float
+    fail_where: str
+    wheel: np.ndarray
+    shaft: np.ndarray
+    trackers: np.ndarray
+    x0: np.ndarray
+    store_dt_s: float
+    window: int
+    n_window_steps: int
+    evaluations_per_step: float
+    wall_s: float
+
+
+def _evaluate(p, x, t=0.0, v=None):
+    acc = np.zeros(x.size)
+    h = np.zeros((p.driver.size, 2))
+    newmark.evaluate(t, x, np.zeros(x.size) if v is None else v, p, acc, h)
+    return acc, h
+
+
+def _residual(p, x):
+    """Generalised force residual of the static state [N m | N]."""
+    acc, h = _evaluate(p, x)
+    nw = p.inertia.size
+    mass = np.concatenate([p.inertia, np.repeat(p.mass, 2)])
+    return acc * mass, h, nw
+
+
+def static_state(p, max_iter=60):
+    """Newton solution of every wheel's torque and shaft's force balance at ``t = 0``.
+
+    The wheels move at their kinematic speeds with ``q̈ = 0`` (so ``ḣ = 0``), the
+    shafts are at rest with ``ü = 0``. Returns ``(x0, ok)``.
+    """
+    nw = p.inertia.size
+    ndof = nw + 2 * p.mass.size
+    x = np.zeros(ndof)
+    # Guess: every driving flank closed to half its gap, driver first.
+    for m in range(p.driver.size):
+        d, w = p.driver[m], p.driven[m]
+        qp = x[d] if d >= 0 else 0.0
+        x[w] = (p.r_bp[m] * qp - 0.5 * p.half_backlash[m] / p.cos_bb[m]) / p.r_bw[m]
+    # Shaft guess from the film forces against the bearings.
+    r, _, _ = _residual(p, x)
+    for s in range(p.mass.size):
+        k_total = sum(p.bearing_k[b] for b in range(p.bearing_dof.size)
+                      if p.bearing_dof[b] == nw + 2 * s)
+        for j in range(2):
+            f = r[nw + 2 * s + j]
+            x[nw + 2 * s + j] = math.copysign((abs(f) / k_total) ** (1 / 1.11), f)
+    scale = np.concatenate([
+        [p.half_backlash[list(p.driven).index(i)] / p.r_bw[list(p.driven).index(i)]
+         for i in range(nw)], np.full(2 * p.mass.size, 1e-9)])
+    r, h, _ = _residual(p, x)
+    for _ in range(max_iter):
+        jac = np.empty((ndof, ndof))
+        for k in range(ndof):
+            step = 1e-7 * scale[k] + (1e-6 * abs(x[k]) if k >= nw else 0.0)
+            xp, xm = x.copy(), x.copy()
+            xp[k] += step
+            xm[k] -= step
+            jac[:, k] = (_residual(p, xp)[0] - _residual(p, xm)[0]) / (2 * step)
+        dx = np.linalg.lstsq(jac, -r, rcond=None)[0]
+        lam = 1.0
+        for _ in range(30):  # damp the step until every film stays open and r falls
+            r_new, h_new, _ = _residual(p, x + lam * dx)
+            if np.all(h_new > 0) and np.linalg.norm(r_new) < np.linalg.norm(r) * (1 - 1e-4 * lam):
+                break
+            lam *= 0.5
+        else:
+            break
+        x = x + lam * dx
+        r, h = r_new, h_new
+        if np.all(np.abs(lam * dx) <= 1e-12 * scale):
+            break
+    torque_scale = np.max(np.abs(p.petrov)) * p.eta * p.mean_speed
+    ok = bool(np.all(np.abs(r[:nw]) <= 1e-9 * torque_scale)
+              and np.all(np.abs(r[nw:]) <= 1e-9 * max(1.0, torque_scale / np.min(p.r_bw))))
+    return x, ok
+
+
+def steps_of(case):
+    """``(dt, n_settle, n_window, block)`` in steps for a case (window = whole revs)."""
+    s = case.solver
+    dt = s.dt_us * 1e-6
+    block = max(1, int(math.floor(1.0 / (MIN_STORE_RATE_HZ * dt))))
+    rev = 60.0 / case.idle_rpm
+    revs = max(1, round(s.duration_s / rev))
+    n_settle = int(math.ceil(s.settle_s / dt / block)) * block
+    n_window = int(round(revs * rev / dt / block)) * block
+    return dt, n_settle, n_window, block
+
+
+def settled(case, wheel, n_settle_samples, store_dt):
+    """True when each wheel's cycle-mean ``h_drive`` changed < 1 % over the last cycle.
+
+    The change is taken relative to half the backlash (the film's scale), so
+    that a chaotic rattling film whose mean wanders by a few nanometres is not
+    called unsettled (MODEL.md §7; docs/numerics.md).
+    """
+    cycle = int(round(2.0 * 60.0 / case.idle_rpm / store_dt))  # engine cycle: two revs
+    if n_settle_samples < 2 * cycle:
+        return True, ""
+    last = wheel[n_settle_samples - cycle:n_settle_samples, :, 0].mean(axis=0)
+    prev = wheel[n_settle_samples - 2 * cycle:n_settle_samples - cycle, :, 0].mean(axis=0)
+    half_gap = np.array([m.geometry.backlash / 2 for m in case.gearbox.meshes])
+    change = np.abs(last - prev) / half_gap
+    worst = int(np.argmax(change))
+    if change[worst] < 0.01:
+        return True, ""
+    return False, case.gearbox.wheels[worst].name
+
+
+def run(case: Case):
+    """Integrate one case; never raises for a numerical failure (status in ``Raw``)."""
+    start = time.perf_counter()
+    p = pack(case)
+    dt, n_settle, n_window, block = steps_of(case)
+    n_steps = n_settle + n_window
+    nw, ns2 = p.inertia.size, 2 * p.mass.size
+    n_store = n_steps // block
+    wheel = np.zeros((n_store, nw, len(newmark.WHEEL_CHANNELS)))
+    shaft = np.zeros((n_store, ns2, len(newmark.SHAFT_CHANNELS)))
+    trackers = np.zeros((nw, len(newmark.TRACKERS)))
+    info = np.zeros(4)
+    x0, ok = static_state(p)
+    fail_time, where, message = math.nan, "", ""
+    wheels = [w.name for w in case.gearbox.wheels]
+    meshes = [m.name for m in case.gearbox.meshes]
+    if not ok:
+        status = "static_failed"
+        message = "no static equilibrium found at t = 0 (check drag and backlash data)"
+        evals = 0.0
+    else:
+        s = case.solver
+        code = newmark.integrate(p, x0, dt, n_steps, n_settle, block, s.beta, s.gamma,
+                                 s.tolerance, s.max_iterations, wheel, shaft, trackers, info)
+        status = newmark.STATUS_NAMES[code]
+        evals = info[2] / max(1.0, info[0] if code else n_steps)
+        if code != newmark.OK:
+            fail_time = float(info[0] * dt)
+            index = int(info[1])
+            if code == newmark.FILM_COLLAPSE:
+                where = f"mesh {meshes[index]}"
+                message = (f"film closed (h <= 0) in mesh {meshes[index]} at t = "
+                           f"{fail_time:.6f} s: the time step is too large; reduce dt_us "
+                           f"(now {s.dt_us:g})")
+            elif code == newmark.NO_CONVERGENCE:
+                where = "step"
+                message = (f"Newmark iteration did not converge in {s.max_iterations} "
+                           f"iterations at t = {fail_time:.6f} s; reduce dt_us")
+            else:
+                dofs = wheels + [f"{sh.name}.{ax}" for sh in case.gearbox.shafts if sh.lateral
+                                 for ax in "xy"]
+                where = (f"mesh {meshes[index]}" if index < len(meshes) and "film" in status
+                         else (dofs[index] if 0 <= index < len(dofs) else ""))
+                message = f"non-finite state at t = {fail_time:.6f} s ({where})"
+        else:
+            good, worst = settled(case, wheel, n_settle // block, dt * block)
+            if not good:
+                status = "not_settled"
+                where = f"wheel {worst}"
+                message = (f"cycle-mean h_drive of {worst} still changed by more than 1 % of "
+                           f"half the backlash over the last settling cycle; raise settle_s")
+    return Raw(status, message, fail_time, where, wheel, shaft, trackers, x0, dt * block,
+               n_settle // block, n_window, float(evals), time.perf_counter() - start)
