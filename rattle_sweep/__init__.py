@@ -10,7 +10,7 @@ geometry          involute helical mesh geometry and the tabulated line integral
 gearbox           the gearbox TOML format: parse, validate, built-ins
 excitation        prescribed input-shaft motion (engine orders, measured record)
 model             resolve a gearbox + overrides into one case; pack kernel arrays
-simulate          run one case end to end; ``simulate()``
+simulation        ``simulate()``: one case end to end, as DataFrames
 metrics           per-wheel and per-shaft metrics from the raw kernel output
 spectra           anti-alias decimation and amplitude spectra
 modes             linearised natural frequencies about the static state
@@ -36,7 +36,7 @@ __all__ = ["simulate", "load", "__version__"]
 def __getattr__(name):
     # Lazy: workers import the kernels without pulling in pandas.
     if name == "simulate":
-        from .simulate import simulate
+        from .simulation import simulate
 
         return simulate
     if name == "load":

@@ -1,0 +1,184 @@
+"""Per-wheel and per-shaft metrics from the raw kernel output (MODEL.md §8).
+
+Inputs are plain numpy (this runs in sweep workers); outputs are dicts of
+columns with units in their names.
+"""
+
+import numpy as np
+
+from .kernels.newmark import SHAFT_CHANNELS, TRACKERS, WHEEL_CHANNELS
+from .spectra import amplitude_spectrum, decimate
+
+W = {name: k for k, name in enumerate(WHEEL_CHANNELS)}
+T = {name: k for k, name in enumerate(TRACKERS)}
+S = {name: k for k, name in enumerate(SHAFT_CHANNELS)}
+APPROACH_SEARCH_S = 1e-3  # look this far back from a film minimum for the approach speed
+
+
+def _exceedance(series, threshold):
+    return float(np.mean(series > threshold)) if series.size else float("nan")
+
+
+def impacts(h, hdot, threshold, store_dt):
+    """Film minima below ``threshold`` [m] and their approach speeds [m/s].
+
+    A minimum is a stored sample lower than its neighbours; its approach speed is
+    the fastest closing ``|ḣ|`` in the preceding ``APPROACH_SEARCH_S``.
+    """
+    if h.size < 3:
+        return np.zeros(0), np.zeros(0)
+    mid = h[1:-1]
+    idx = np.nonzero((mid < h[:-2]) & (mid <= h[2:]) & (mid < threshold))[0] + 1
+    back = max(1, int(APPROACH_SEARCH_S / store_dt))
+    speeds = np.array([max(0.0, -hdot[max(0, i - back):i + 1].min()) for i in idx])
+    return idx, speeds
+
+
+def wheel_metrics(case, raw):
+    """One row per loose wheel: RR, squeeze-to-roll, films, impacts, validity."""
+    gb = case.gearbox
+    w0 = raw.window
+    n_win = raw.n_window_steps
+    duration = raw.wheel[w0:].shape[0] * raw.store_dt_s
+    sigma3 = 3.0 * gb.model["roughness_um"] * 1e-6
+    threshold = gb.model["impact_threshold_um"] * 1e-6
+    rows = {}
+    for i, wheel in enumerate(gb.wheels):
+        mesh = gb.mesh_driving(wheel.name)
+        g = mesh.geometry
+        ch = raw.wheel[w0:, i, :]
+        tr = raw.trackers[i]
+        drag = tr[T["drag_sum"]] / n_win
+        ratio = g.base_radius_driver / g.base_radius_driven
+        rr = wheel.inertia * ch[:, W["abs_accel"]] / drag
+        rr_kin = wheel.inertia * ch[:, W["abs_driver_accel"]] * ratio / drag
+        sr = ch[:, W["sr"]]
+        hd, hc = ch[:, W["h_drive"]], ch[:, W["h_coast"]]
+        i_d, v_d = impacts(hd, ch[:, W["hdot_drive"]], threshold, raw.store_dt_s)
+        i_c, v_c = impacts(hc, ch[:, W["hdot_coast"]], threshold, raw.store_dt_s)
+        v_all = np.concatenate([v_d, v_c])
+        accel = ch[:, W["accel"]]
+        row = {
+            "wheel": wheel.name,
+            "mesh": mesh.name,
+            "rr_max": wheel.inertia * tr[T["max_abs_accel"]] / drag,
+            "rr_p99": float(np.percentile(rr, 99)),
+            "rr_frac_above_1": _exceedance(rr, 1.0),
+            "rr_kin_max": wheel.inertia * tr[T["max_abs_driver_accel"]] * ratio / drag,
+            "rr_kin_p99": float(np.percentile(rr_kin, 99)),
+            "rr_kin_frac_above_1": _exceedance(rr_kin, 1.0),
+            "rattles": bool(wheel.inertia * tr[T["max_abs_accel"]] / drag > 1.0),
+            "sr_max": tr[T["max_sr"]],
+            "sr_p99": float(np.percentile(sr, 99)),
+            "sr_frac_above_1": _exceedance(sr, 1.0),
+            "h_drive_min_um": hd.min() * 1e6,
+            "h_drive_max_um": hd.max() * 1e6,
+            "h_drive_pp_um": (hd.max() - hd.min()) * 1e6,
+            "h_drive_mean_um": hd.mean() * 1e6,
+            "h_coast_min_um": hc.min() * 1e6,
+            "h_coast_max_um": hc.max() * 1e6,
+            "h_coast_pp_um": (hc.max() - hc.min()) * 1e6,
+            "h_min_um": tr[T["min_h"]] * 1e6,
+            "frac_h_below_3sigma": float(np.mean(np.minimum(hd, hc) < sigma3)),
+            "pressure_viscosity_max": tr[T["max_pressure"]],
+            "accel_rms_rad_s2": float(np.sqrt(np.mean(accel**2))),
+            "accel_tangential_rms_m_s2": float(np.sqrt(np.mean(accel**2))) * g.pitch_radius_driven,
+            "impacts_drive": int(i_d.size),
+            "impacts_coast": int(i_c.size),
+            "impact_rate_hz": (i_d.size + i_c.size) / duration,
+            "impact_sides": ("none" if i_d.size + i_c.size == 0
+                             else "two-sided" if i_d.size and i_c.size else "one-sided"),
+            "impact_velocity_mean_mm_s": float(v_all.mean() * 1e3) if v_all.size else 0.0,
+            "impact_velocity_max_mm_s": float(v_all.max() * 1e3) if v_all.size else 0.0,
+            "drag_torque_n_m": drag,
+            "petrov_torque_n_m": tr[T["petrov_sum"]] / n_win,
+            "friction_torque_n_m": tr[T["friction_sum"]] / n_win,
+            "extra_torque_n_m": tr[T["extra_sum"]] / n_win,
+            "passed_torque_n_m": tr[T["passed_sum"]] / n_win,
+            "mesh_frequency_hz": mesh_frequency_hz(case, mesh),
+        }
+        for key, value in row.items():
+            rows.setdefault(key, []).append(value)
+    return rows
+
+
+def mesh_frequency_hz(case, mesh):
+    """Meshing frequency [Hz]: driver teeth times driver mean speed."""
+    from .model import kinematic_ratios
+
+    kappa, _ = kinematic_ratios(case.gearbox)
+    return mesh.geometry.teeth_driver * kappa[mesh.driver] * case.idle_rpm / 60.0
+
+
+def shaft_rows(case):
+    """``(shaft, direction)`` of each lateral DOF, in kernel order."""
+    return [(s.name, axis) for s in case.gearbox.shafts if s.lateral for axis in "xy"]
+
+
+def shaft_metrics(case, raw):
+    """One row per lateral shaft direction: RMS acceleration, peak bearing force."""
+    rows = {"shaft": [], "direction": [], "accel_rms_m_s2": [], "disp_rms_nm": [],
+            "disp_max_nm": [], "bearing_force_max_n": [], "bearing_force_mean_n": []}
+    for j, (name, axis) in enumerate(shaft_rows(case)):
+        ch = raw.shaft[raw.window:, j, :]
+        acc = ch[:, S["accel"]]
+        rows["shaft"].append(name)
+        rows["direction"].append(axis)
+        rows["accel_rms_m_s2"].append(float(np.sqrt(np.mean((acc - acc.mean()) ** 2))))
+        rows["disp_rms_nm"].append(float(np.sqrt(np.mean(ch[:, S["disp"]] ** 2))) * 1e9)
+        rows["disp_max_nm"].append(float(np.abs(ch[:, S["disp"]]).max()) * 1e9)
+        rows["bearing_force_max_n"].append(float(np.abs(ch[:, S["bearing_force"]]).max()))
+        rows["bearing_force_mean_n"].append(float(ch[:, S["bearing_force"]].mean()))
+    return rows
+
+
+def spectra(case, raw):
+    """Amplitude spectra of every wheel and shaft channel (long format columns)."""
+    rate = 1.0 / raw.store_dt_s
+    channels, units, series = [], [], []
+    for i, wheel in enumerate(case.gearbox.wheels):
+        acc = raw.wheel[:, i, W["accel"]]
+        r_w = case.gearbox.mesh_driving(wheel.name).geometry.pitch_radius_driven
+        channels += [f"{wheel.name}.accel", f"{wheel.name}.accel_tangential"]
+        units += ["rad/s^2", "m/s^2"]
+        series += [acc, acc * r_w]
+    for j, (name, axis) in enumerate(shaft_rows(case)):
+        channels.append(f"{name}.{axis}.accel")
+        units.append("m/s^2")
+        series.append(raw.shaft[:, j, S["accel"]])
+    if not series:
+        return {"channel": [], "freq_hz": [], "amplitude": [], "unit": []}
+    # Decimate the whole record (settling included) so the filter's edge effects
+    # fall outside the analysis window, then cut the window.
+    low, new_rate = decimate(np.stack(series, axis=1), rate)
+    factor = rate / new_rate
+    start = int(np.ceil(raw.window / factor))
+    count = int(round((raw.wheel.shape[0] - raw.window) / factor))
+    freq, amp = amplitude_spectrum(low[start:start + count], new_rate)
+    n = freq.size
+    return {
+        "channel": np.repeat(np.array(channels, dtype=object), n),
+        "freq_hz": np.tile(freq, len(channels)),
+        "amplitude": amp.T.reshape(-1),
+        "unit": np.repeat(np.array(units, dtype=object), n),
+    }
+
+
+def timeseries(case, raw):
+    """Stored block means over the analysis window, one row per sample and wheel."""
+    w0 = raw.window
+    n = raw.wheel.shape[0] - w0
+    t = (np.arange(n) + w0 + 0.5) * raw.store_dt_s
+    cols = {"time_s": [], "wheel": [], "h_drive_um": [], "h_coast_um": [], "accel_rad_s2": [],
+            "rr": [], "sr": []}
+    for i, wheel in enumerate(case.gearbox.wheels):
+        ch = raw.wheel[w0:, i, :]
+        drag = raw.trackers[i, T["drag_sum"]] / raw.n_window_steps
+        cols["time_s"].append(t)
+        cols["wheel"].append(np.full(n, wheel.name, dtype=object))
+        cols["h_drive_um"].append(ch[:, W["h_drive"]] * 1e6)
+        cols["h_coast_um"].append(ch[:, W["h_coast"]] * 1e6)
+        cols["accel_rad_s2"].append(ch[:, W["accel"]])
+        cols["rr"].append(wheel.inertia * ch[:, W["abs_accel"]] / drag)
+        cols["sr"].append(ch[:, W["sr"]])
+    return {k: np.concatenate(v) for k, v in cols.items()}

@@ -1,0 +1,91 @@
+"""``simulate()``: one case in one call, results as pandas DataFrames."""
+
+from dataclasses import dataclass
+
+import pandas as pd
+
+from .compute import compute
+from .model import Case, Solver, resolve_case
+from .storage import prepare_dir, write_case
+
+
+@dataclass
+class Result:
+    """One simulated case.
+
+    Attributes
+    ----------
+    case : Case
+    cases : DataFrame  one row: status, message, parameters with units
+    metrics : DataFrame  one row per loose wheel (``rr_max``, ``h_drive_pp_um``, ...)
+    shafts : DataFrame  one row per lateral shaft direction
+    spectra : DataFrame  ``channel, freq_hz, amplitude, unit``
+    timeseries : DataFrame or None  block means over the analysis window
+    raw : solve.Raw  the kernel's arrays (SI)
+    """
+
+    case: Case
+    cases: pd.DataFrame
+    metrics: pd.DataFrame
+    shafts: pd.DataFrame
+    spectra: pd.DataFrame
+    timeseries: pd.DataFrame | None
+    raw: object
+    _output: dict
+
+    @property
+    def ok(self):
+        """True when the case finished with status ``ok``."""
+        return self.cases["status"].iloc[0] == "ok"
+
+    @property
+    def status(self):
+        """The case's status string."""
+        return self.cases["status"].iloc[0]
+
+    def write(self, out_dir):
+        """Write the case's datasets into ``out_dir``."""
+        out = prepare_dir(out_dir)
+        write_case(out, self._output, self.case.parameters)
+        return out
+
+
+def _frame(cols, case_id):
+    if cols is None:
+        return pd.DataFrame()
+    frame = pd.DataFrame(cols)
+    frame.insert(0, "case_id", case_id)
+    return frame
+
+
+def simulate(gearbox="pair", *, timeseries=True, duration_s=None, settle_s=None, dt_us=None,
+             solver=None, **overrides):
+    """Simulate one case.
+
+    Parameters
+    ----------
+    gearbox : str or dict
+        Built-in name (``"pair"``, ``"transaxle"``), TOML path, or a table.
+    timeseries : bool
+        Keep the stored time series (block means over the window).
+    duration_s, settle_s, dt_us : float, optional
+        Solver settings (analysis window, settling time, step).
+    **overrides
+        ``temperature_c``, ``viscosity_pa_s``, ``journal_clearance_um``,
+        ``backlash_um``, ``idle_rpm``, ``journal``, ``mesh``, ``gearbox_overrides``.
+
+    Returns
+    -------
+    Result
+    """
+    base = solver or Solver()
+    settings = {k: v for k, v in (("duration_s", duration_s), ("settle_s", settle_s),
+                                  ("dt_us", dt_us)) if v is not None}
+    solver = Solver(**{**base.__dict__, **settings})
+    case = resolve_case(gearbox, solver=solver, **overrides)
+    out = compute(case, with_timeseries=timeseries)
+    cid = case.case_id
+    return Result(case, pd.DataFrame([out["case"]]), _frame(out["metrics"], cid),
+                  _frame(out["shafts"], cid), _frame(out["spectra"], cid),
+                  _frame(out["timeseries"], cid) if timeseries else None, out["raw"],
+                  {k: v for k, v in out.items() if k != "raw"})

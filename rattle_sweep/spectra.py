@@ -1,0 +1,78 @@
+"""Anti-alias decimation and amplitude spectra (MODEL.md §8).
+
+The kernel stores block means at >= 48 kHz; spectra are computed after a
+linear-phase FIR low-pass and decimation to the analysis band (0-6 kHz, like
+the paper's 12 kHz acquisition). Picking every n-th sample would fold mesh
+harmonics and impacts from far above into the band.
+"""
+
+import math
+
+import numpy as np
+from scipy import signal
+
+BAND_HZ = 6000.0
+MIN_DECIMATED_RATE_HZ = 12_000.0
+STOPBAND_DB = 90.0
+
+
+def decimation_factor(rate_hz):
+    """Largest integer factor keeping the decimated rate >= 12 kHz."""
+    return max(1, int(math.floor(rate_hz / MIN_DECIMATED_RATE_HZ)))
+
+
+def antialias_taps(rate_hz, factor):
+    """Kaiser FIR passing 0-6 kHz and stopping what would alias into it."""
+    new_rate = rate_hz / factor
+    stop = new_rate - BAND_HZ  # anything above folds below 6 kHz after decimation
+    width = (stop - BAND_HZ) / (0.5 * rate_hz)
+    numtaps, beta = signal.kaiserord(STOPBAND_DB, width)
+    numtaps |= 1  # odd: integer group delay, linear phase
+    cutoff = 0.5 * (BAND_HZ + stop)
+    return signal.firwin(numtaps, cutoff, window=("kaiser", beta), fs=rate_hz)
+
+
+def decimate(x, rate_hz):
+    """Low-pass and decimate ``x`` (samples along axis 0). Returns ``(y, new_rate_hz)``."""
+    factor = decimation_factor(rate_hz)
+    if factor == 1:
+        return np.asarray(x, float), rate_hz
+    taps = antialias_taps(rate_hz, factor)
+    y = signal.resample_poly(np.asarray(x, float), 1, factor, axis=0, window=taps,
+                             padtype="line")
+    return y, rate_hz / factor
+
+
+def amplitude_spectrum(x, rate_hz, band_hz=BAND_HZ):
+    """Hann-windowed amplitude spectrum: a pure tone of amplitude A reads A.
+
+    Parameters
+    ----------
+    x : ndarray (n,) or (n, k)
+    rate_hz : float
+
+    Returns
+    -------
+    freq_hz : ndarray (m,)  up to ``band_hz``
+    amplitude : ndarray (m,) or (m, k), in the unit of ``x``
+    """
+    x = np.asarray(x, float)
+    n = x.shape[0]
+    window = np.hanning(n + 2)[1:-1]  # no zero end points
+    shape = (n,) + (1,) * (x.ndim - 1)
+    xw = (x - x.mean(axis=0)) * window.reshape(shape)
+    spec = np.abs(np.fft.rfft(xw, axis=0)) * (2.0 / window.sum())
+    freq = np.fft.rfftfreq(n, 1.0 / rate_hz)
+    keep = freq <= band_hz
+    return freq[keep], spec[keep]
+
+
+def welch_psd(x, rate_hz, segment_s=0.25):
+    """Welch power spectral density [unit^2/Hz] with Hann segments."""
+    nper = min(len(x), int(segment_s * rate_hz))
+    return signal.welch(x, fs=rate_hz, window="hann", nperseg=nper, axis=0)
+
+
+def to_db(amplitude, reference=1e-6):
+    """Amplitude in dB re ``reference`` (1e-6 m/s^2 by default)."""
+    return 20.0 * np.log10(np.maximum(amplitude, 1e-300) / reference)

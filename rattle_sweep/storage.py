@@ -1,0 +1,158 @@
+"""Parquet storage: one file per case in each dataset, written atomically; ``load()``.
+
+Layout of a result directory::
+
+    cases/<case_id>.parquet      written last: a case is complete when it exists
+    metrics/<case_id>.parquet    one row per loose wheel
+    shafts/<case_id>.parquet     one row per lateral shaft direction
+    spectra/<case_id>.parquet    case_id, channel, freq_hz, amplitude, unit
+    timeseries/<case_id>.parquet on request
+    sweep.toml                   the resolved sweep definition
+
+Every file's schema metadata holds the case's full resolved parameters and the
+code version.
+"""
+
+import json
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from . import __version__
+from .errors import InputError
+from .model import MODEL_VERSION
+
+DATASETS = ("metrics", "shafts", "spectra", "timeseries")  # cases/ is written after these
+META_KEY = b"rattle_sweep"
+
+
+def _table(columns, case_id, parameters):
+    n = len(next(iter(columns.values()))) if columns else 0
+    data = {"case_id": pa.array([case_id] * n, pa.string())}
+    for key, values in columns.items():
+        if key == "case_id":
+            continue
+        arr = np.asarray(values)
+        data[key] = pa.array(arr.tolist() if arr.dtype == object else arr)
+    meta = {META_KEY: json.dumps({"version": __version__, "model_version": MODEL_VERSION,
+                                  "parameters": parameters}, sort_keys=True).encode()}
+    return pa.table(data).replace_schema_metadata(meta)
+
+
+def atomic_write(table, path):
+    """Write ``table`` to ``path`` through a temp file in the same directory."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        pq.write_table(table, tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def prepare_dir(out_dir):
+    """Create the dataset folders; a clear error if a path component is a file."""
+    out = Path(out_dir)
+    for parent in [out, *out.parents]:
+        if parent.exists() and not parent.is_dir():
+            raise InputError(("out", f"{parent} is a file; expected a directory for results"))
+    try:
+        for name in ("cases", *DATASETS):
+            (out / name).mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise InputError(("out", f"cannot create {out}: {err.strerror}")) from None
+    return out
+
+
+def write_case(out_dir, result, parameters):
+    """Write one computed case (output of :func:`rattle_sweep.compute.compute`)."""
+    out = Path(out_dir)
+    case_id = result["case_id"]
+    for name in DATASETS:
+        cols = result.get(name)
+        if cols is not None:
+            atomic_write(_table(cols, case_id, parameters), out / name / f"{case_id}.parquet")
+    row = {k: [v] for k, v in result["case"].items()}
+    atomic_write(_table(row, case_id, parameters), out / "cases" / f"{case_id}.parquet")
+
+
+def finished_cases(out_dir):
+    """``{case_id: status}`` of every complete case (its ``cases/`` file parses)."""
+    folder = Path(out_dir) / "cases"
+    done = {}
+    if not folder.is_dir():
+        return done
+    for path in folder.glob("*.parquet"):
+        try:
+            status = pq.read_table(path, columns=["status"]).column("status")[0].as_py()
+        except (OSError, pa.ArrowException, IndexError):
+            continue  # not a complete case: it is recomputed
+        done[path.stem] = status
+    return done
+
+
+def _dataset_frame(folder, columns=None, filters=None):
+    import pyarrow.dataset as ds
+
+    files = sorted(str(p) for p in Path(folder).glob("*.parquet"))
+    if not files:
+        return None
+    dataset = ds.dataset(files, format="parquet")
+    expr = pq.filters_to_expression(filters) if filters else None
+    names = None
+    if columns is not None:
+        names = [c for c in dict.fromkeys(["case_id", *columns]) if c in dataset.schema.names]
+    return dataset.to_table(columns=names, filter=expr).to_pandas()
+
+
+def load(out_dir, dataset="metrics", columns=None, filters=None):
+    """Read a result dataset as a DataFrame, joined to its ``cases`` rows.
+
+    Parameters
+    ----------
+    out_dir : path
+    dataset : {"metrics", "shafts", "spectra", "timeseries", "cases"}
+    columns : list of str, optional
+        Columns to read (of the dataset or of ``cases``); ``case_id`` always.
+    filters : list of tuples, optional
+        pyarrow filters (``[("temperature_c", ">=", 40)]``) on the dataset's or on
+        the cases' columns; only matching rows are read.
+    """
+    import pandas as pd
+
+    out = Path(out_dir)
+    cases = _dataset_frame(out / "cases")
+    if cases is None:
+        raise InputError(("dir", f"{out} holds no finished case (no cases/*.parquet)"))
+    if filters:
+        case_cols = set(cases.columns)
+        case_filters = [f for f in filters if f[0] in case_cols and f[0] != "case_id"]
+        other = [f for f in filters if f not in case_filters]
+    else:
+        case_filters, other = [], []
+    if case_filters:
+        cases = _dataset_frame(out / "cases", filters=case_filters)
+    if dataset == "cases":
+        return cases if columns is None else cases[[c for c in ["case_id", *columns]
+                                                    if c in cases.columns]]
+    ids = cases["case_id"].tolist()
+    data_filters = other + ([("case_id", "in", ids)] if case_filters else [])
+    data = _dataset_frame(out / dataset, columns=columns, filters=data_filters or None)
+    if data is None:
+        return pd.DataFrame()
+    keep = cases
+    if columns is not None:
+        keep = cases[[c for c in dict.fromkeys(["case_id", *columns]) if c in cases.columns]]
+    return keep.merge(data, on="case_id", how="inner", suffixes=("", "_data"))
+
+
+def read_metadata(path):
+    """The parameters and versions stored in a result file's schema metadata."""
+    meta = pq.read_schema(path).metadata or {}
+    return json.loads(meta[META_KEY])
