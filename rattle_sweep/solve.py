@@ -99,7 +99,7 @@ def static_state(p, max_iter=60):
         else:
             break
         x = x + lam * dx
-        r, h = r_new, h_new
+        r = r_new
         if np.all(np.abs(lam * dx) <= 1e-12 * scale):
             break
     torque_scale = np.max(np.abs(p.petrov)) * p.eta * p.mean_speed
