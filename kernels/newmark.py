@@ -244,6 +244,20 @@ def forces(t, x, v, p, wk):
 
 
 @kernel
+def place(x, v, a, a_new, dt, beta, gamma, x_out, v_out):
+    """Newmark update (MODEL.md §7) for a trial end-of-step acceleration ``a_new``.
+
+    ``x_{n+1} = x + dt v + dt² [(½ − β) a + β a_new]``,
+    ``v_{n+1} = v + dt [(1 − γ) a + γ a_new]``.
+    """
+    c1 = dt * dt * (0.5 - beta)
+    c2 = dt * dt * beta
+    for i in range(x.size):
+        x_out[i] = x[i] + dt * v[i] + c1 * a[i] + c2 * a_new[i]
+        v_out[i] = v[i] + dt * ((1.0 - gamma) * a[i] + gamma * a_new[i])
+
+
+@kernel
 def _film_change(h_new, h_old, tol):
     """True when ``max |Δh| ≤ tol · min h`` over the thinner film of each mesh."""
     dmax = 0.0
@@ -301,8 +315,7 @@ def integrate(p, x0, dt, n_steps, n_settle, block, beta, gamma, tol, max_iter,
     for m in range(nm):
         mesh_of[p.driven[m]] = m
     evaluations = 0
-    c1 = dt * dt * (0.5 - beta)
-    c2 = dt * dt * beta
+    u_old = np.empty(ndof - nw)
     for n in range(n_steps):
         t1 = (n + 1) * dt
         # Predictor: linear extrapolation of the acceleration.
@@ -311,9 +324,7 @@ def integrate(p, x0, dt, n_steps, n_settle, block, beta, gamma, tol, max_iter,
         converged = False
         it = 0
         for it in range(max_iter):
-            for i in range(ndof):
-                x_new[i] = x[i] + dt * v[i] + c1 * a[i] + c2 * a_new[i]
-                v_new[i] = v[i] + dt * ((1.0 - gamma) * a[i] + gamma * a_new[i])
+            place(x, v, a, a_new, dt, beta, gamma, x_new, v_new)
             if it > 0:
                 h_old[:, :] = wk.h
             _a_in = forces(t1, x_new, v_new, p, wk)
@@ -323,13 +334,12 @@ def integrate(p, x0, dt, n_steps, n_settle, block, beta, gamma, tol, max_iter,
             if it == 0:
                 films(t1, x_new, v_new, p, h_old, hd_tmp)
             # Re-place with the new accelerations and compare films and shafts.
+            u_old[:] = x_new[nw:]
+            place(x, v, a, a_new, dt, beta, gamma, x_new, v_new)
             ok_u = True
-            for i in range(ndof):
-                xn = x[i] + dt * v[i] + c1 * a[i] + c2 * a_new[i]
-                if i >= nw and abs(xn - x_new[i]) > tol * max(abs(xn), 1e-9):
+            for j in range(ndof - nw):
+                if abs(x_new[nw + j] - u_old[j]) > tol * max(abs(x_new[nw + j]), 1e-9):
                     ok_u = False
-                x_new[i] = xn
-                v_new[i] = v[i] + dt * ((1.0 - gamma) * a[i] + gamma * a_new[i])
             films(t1, x_new, v_new, p, wk.h, wk.hdot)
             if ok_u and _film_change(wk.h, h_old, tol):
                 converged = True

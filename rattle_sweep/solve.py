@@ -13,6 +13,7 @@ import numpy as np
 from .kernels import newmark
 from .model import MIN_STORE_RATE_HZ, Case, pack
 
+STORE_INTERVAL_S = 20e-6
 STATUS_NAMES = newmark.STATUS_NAMES + ("not_settled", "static_failed")
 
 
@@ -112,7 +113,11 @@ def steps_of(case):
     """``(dt, n_settle, n_window, block)`` in steps for a case (window = whole revs)."""
     s = case.solver
     dt = s.dt_us * 1e-6
-    block = max(1, int(math.floor(1.0 / (MIN_STORE_RATE_HZ * dt))))
+    # 20 µs samples (50 kHz) whatever the step, so runs at different dt line up;
+    # never slower than MIN_STORE_RATE_HZ.
+    block = max(1, round(STORE_INTERVAL_S / dt))
+    if block * dt > 1.0 / MIN_STORE_RATE_HZ:
+        block = max(1, int(math.floor(1.0 / (MIN_STORE_RATE_HZ * dt))))
     rev = 60.0 / case.idle_rpm
     revs = max(1, round(s.duration_s / rev))
     n_settle = int(math.ceil(s.settle_s / dt / block)) * block

@@ -1,0 +1,81 @@
+"""The pair model end to end: static state, start-up, MODEL.md §11 claims 1 and 2."""
+
+import numpy as np
+from scipy.stats import spearmanr
+
+from rattle_sweep.kernels import newmark
+from rattle_sweep.model import Solver, pack, resolve_case
+from rattle_sweep.solve import static_state
+
+
+def test_static_state_has_zero_residual_torque():
+    case = resolve_case("pair", temperature_c=20.0)
+    p = pack(case)
+    x0, ok = static_state(p)
+    assert ok
+    acc = np.zeros(1)
+    h = np.zeros((1, 2))
+    newmark.evaluate(0.0, x0, np.zeros(1), p, acc, h)
+    drag = np.pi * p.eta * p.petrov[0] * p.kin_ratio[0] * p.mean_speed
+    assert abs(acc[0] * p.inertia[0]) < 1e-9 * drag  # torque residual vs the drag torque
+    assert 0 < h[0, 0] < h[0, 1]  # the drive flank carries the drag
+
+
+def _run_steps(case, n_steps, block=20):
+    p = pack(case)
+    x0, ok = static_state(p)
+    assert ok
+    wheel = np.zeros((n_steps // block, 1, len(newmark.WHEEL_CHANNELS)))
+    shaft = np.zeros((n_steps // block, 0, len(newmark.SHAFT_CHANNELS)))
+    trackers = np.zeros((1, len(newmark.TRACKERS)))
+    info = np.zeros(4)
+    code = newmark.integrate(p, x0, 1e-6, n_steps, 0, block, 1 / 6, 0.5, 1e-6, 20, wheel,
+                             shaft, trackers, info)
+    assert code == newmark.OK
+    return wheel[:, 0, 0], x0, p
+
+
+def test_static_start_has_no_transient_without_excitation():
+    """Started at the t = 0 equilibrium, the film only follows the mesh-phase variation.
+
+    The static state balances the film integrals at the mesh phase of t = 0
+    (MODEL.md §7), while the running mean over a mesh period sees their cycle
+    average: a start-up offset of a few % of the static film, which the
+    rolling-film damping removes within milliseconds.
+    """
+    quiet = {"excitation": {"accel_rad_s2": [0.0] * 5}}
+    case = resolve_case("pair", temperature_c=20.0, gearbox_overrides=quiet)
+    h, _, p = _run_steps(case, 100_000)
+    per_mesh = 107  # samples of 20 µs in one 466.7 Hz mesh period
+    mean = np.convolve(h, np.ones(per_mesh) / per_mesh, mode="valid")
+    settled = mean[-1000:].mean()
+    assert np.max(np.abs(mean - settled)) < 0.03 * h[0]  # < 1 % of the backlash
+    after_10ms = mean[500:]
+    assert np.max(np.abs(after_10ms - settled)) < 1e-3 * h[0]
+
+
+def test_static_start_transient_with_excitation_is_small():
+    case = resolve_case("pair", temperature_c=20.0, solver=Solver())
+    h, _, p = _run_steps(case, 600_000)  # four engine cycles of 0.15 s
+    cycle = 7500  # samples of 20 µs per engine cycle at 800 rpm
+    first = h[:cycle]
+    last = h[3 * cycle:4 * cycle]
+    # The first cycle already follows the steady response within 2 % of the backlash.
+    assert np.max(np.abs(first - last)) < 0.02 * 2 * p.half_backlash[0]
+
+
+def test_claim1_rr_below_1_cold_above_1_hot_and_rising(pair_by_temperature):
+    temps = sorted(pair_by_temperature)
+    rr = [pair_by_temperature[t].metrics["rr_max"].iloc[0] for t in temps]
+    assert all(pair_by_temperature[t].ok for t in temps)
+    assert rr[0] < 1.0 < rr[-1]
+    assert spearmanr(temps, rr).statistic >= 0.9
+    # Calibration margins (MODEL.md §11) so a kernel change cannot flip a verdict.
+    assert rr[0] <= 0.8 and rr[-1] >= 1.2
+
+
+def test_claim2_film_peak_to_peak(pair_by_temperature):
+    pp20 = pair_by_temperature[20.0].metrics["h_drive_pp_um"].iloc[0]
+    pp80 = pair_by_temperature[80.0].metrics["h_drive_pp_um"].iloc[0]
+    assert 2.0 <= pp20 <= 5.0
+    assert pp80 > 10.0
