@@ -161,15 +161,25 @@ def series_from_record(table, idle_rpm=None, field="excitation.file"):
         mean = float(np.trapezoid(speed, t) / (t[-1] - t[0]))
     if not mean > 0:
         raise InputError((field, "mean speed must be positive"))
-    cycle = ENGINE_CYCLE_REVS * 2.0 * math.pi / mean
-    n_cycles = int((t[-1] - t[0]) // cycle)
-    if n_cycles < 1:
-        raise InputError((field, f"record of {t[-1] - t[0]:.4g} s is shorter than one engine "
-                          f"cycle ({cycle:.4g} s)"))
-    length = n_cycles * cycle
     n = max(1024, int(2 ** math.ceil(math.log2(len(t)))))
-    grid = t[0] + np.arange(n) * (length / n)
-    samples = np.interp(grid, t, v)
+    # The cut depends on the mean speed and, for a speed record, the mean on the
+    # cut: iterate to the fixed point (each pass shrinks the error ~100 times).
+    for _ in range(20):
+        cycle = ENGINE_CYCLE_REVS * 2.0 * math.pi / mean
+        n_cycles = int((t[-1] - t[0]) // cycle)
+        if n_cycles < 1:
+            raise InputError((field, f"record of {t[-1] - t[0]:.4g} s is shorter than one "
+                              f"engine cycle ({cycle:.4g} s)"))
+        length = n_cycles * cycle
+        grid = t[0] + np.arange(n) * (length / n)
+        samples = np.interp(grid, t, v)
+        if column == "accel_rad_s2":
+            break
+        new_mean = samples.mean() * (2.0 * math.pi / 60.0 if column == "speed_rpm" else 1.0)
+        converged = abs(new_mean - mean) <= 1e-13 * mean
+        mean = new_mean
+        if converged:
+            break
     coeffs = np.fft.rfft(samples) / n
     freq = np.arange(coeffs.size) / length
     keep = (freq > 0) & (freq <= table.get("max_frequency_hz", 1000.0)) & (
