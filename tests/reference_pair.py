@@ -16,9 +16,9 @@ Differences from the kernel, on purpose:
   ``ξ* = ω_w g / (ω_p + ω_w)``, not at the fixed pitch point ``ξ_P``;
 * the point formulas of §5 (``w``, ``f``) are integrated, not the tabulated
   moments; ``u`` and ``u_s`` are formed per point;
-* time integration is SciPy's adaptive Radau with a terminal event at every flank
-  switch (``h_drive = h_coast``), so the load discontinuity of ``nearest`` is hit
-  exactly instead of being stepped over.
+* time integration is SciPy's adaptive LSODA (Radau agrees to 0.2 pm at the same
+  tolerances) with a terminal event at every flank switch (``h_drive = h_coast``),
+  so the load jump of ``nearest`` is hit exactly instead of being stepped over.
 
 State: ``e = r_bw cos β_b q`` [m] with ``q = φ_w − κ φ_in`` the wheel's deviation from
 its kinematic angle (``κ = r_bp / r_bw``), so ``h_drive = C_b/2 + e`` and
@@ -200,7 +200,7 @@ class PairReference:
 
         return brentq(residual, -half * (1 - 1e-9), -1e-3 * half, xtol=1e-18, rtol=1e-14)
 
-    def simulate(self, e0, t_end, rtol=1e-10, atol_um=1e-8, method="Radau"):
+    def simulate(self, e0, t_end, rtol=1e-12, atol_um=1e-10, method="LSODA"):
         """Integrate from ``e(0) = e0``, ``ė(0) = 0`` to ``t_end``.
 
         Returns a list of ``(t0, t1, dense)`` segments; ``dense(t)`` gives
