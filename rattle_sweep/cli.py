@@ -40,7 +40,8 @@ def guarded(func):
 
 
 DebugOpt = typer.Option(False, "--debug", help="Show tracebacks.")
-GearboxOpt = typer.Option("pair", "--gearbox", help="Built-in name or TOML path.")
+DEFAULT_GEARBOX = "transaxle"
+GearboxOpt = typer.Option(DEFAULT_GEARBOX, "--gearbox", help="Built-in name or TOML path.")
 
 
 def solver_from(duration_s, settle_s, dt_us):
@@ -130,6 +131,147 @@ def gearbox_check(
 
         case = resolve_case(file, idle_rpm=idle_rpm)
         print_geometry(case)
+
+    guarded(body)
+
+
+def _sweep(spec, out, jobs, fresh, retry_failed, scheduler, dask_local, yes):
+    """Run a sweep with a progress bar, then print the summary; exit code by outcome."""
+    from .report import print_sweep, sweep_progress
+    from .sweep import execute
+
+    with sweep_progress(spec.count()) as advance:
+        outcome = execute(spec, out, jobs=jobs, fresh=fresh, retry_failed=retry_failed,
+                          scheduler=scheduler, dask_local=dask_local, yes=yes, progress=advance)
+    print_sweep(spec, outcome)
+    if outcome.interrupted:
+        typer.echo(f"interrupted: {outcome.computed} cases finished and kept in "
+                   f"{outcome.out_dir}; rerun the same command to resume", err=True)
+        raise typer.Exit(130)
+    if outcome.failed:
+        raise typer.Exit(EXIT_FAILED)
+
+
+def _solver_spec(duration_s, settle_s, dt_us):
+    return solver_from(duration_s, settle_s, dt_us)
+
+
+def _axis_command(axis, unit, what):
+    """Register ``rattle-sweep <axis> RANGE``: one parametric sweep."""
+
+    def command(
+        values: str = typer.Argument(..., metavar="RANGE",
+                                     help=f"{what} [{unit}]: start:stop:step or a,b,c."),
+        gearbox: str = GearboxOpt,
+        journal: str = typer.Option(None, help="Clearance sweeps: this journal only."),
+        mesh: str = typer.Option(None, help="Backlash sweeps: this mesh only."),
+        temperature_c: float = typer.Option(None, help="Fixed oil temperature [°C] (39.4)."),
+        out: Path = typer.Option(None, help="Output directory (results/<gearbox>-<axis>)."),
+        jobs: int = typer.Option(None, help="Worker processes (default: all cores)."),
+        duration_s: float = typer.Option(None, help="Analysis window [s] (1.2)."),
+        settle_s: float = typer.Option(None, help="Settling time [s] (0.6)."),
+        dt_us: float = typer.Option(None, help="Time step [µs] (1)."),
+        timeseries: bool = typer.Option(False, help="Also write time series."),
+        fresh: bool = typer.Option(False, help="Recompute finished cases."),
+        retry_failed: bool = typer.Option(False, help="Rerun failed cases."),
+        scheduler: str = typer.Option(None, help="Dask scheduler address tcp://HOST:PORT."),
+        dask_local: int = typer.Option(None, help="Start a local Dask cluster of N workers."),
+        yes: bool = typer.Option(False, help="Allow more than 1000 cases."),
+        debug: bool = DebugOpt,
+    ):
+        DEBUG["on"] = debug
+
+        def body():
+            from .ranges import parse_range
+            from .sweep import AXES, SweepSpec
+
+            keyword = AXES[axis][0]
+            axes = {keyword: parse_range(values, axis)}
+            if temperature_c is not None and keyword != "temperature_c":
+                axes = {"temperature_c": [temperature_c], **axes}
+            spec = SweepSpec(name=f"{Path(gearbox).stem}-{axis}", gearbox=gearbox, axes=axes,
+                             solver=_solver_spec(duration_s, settle_s, dt_us),
+                             timeseries=timeseries, journal=journal, mesh=mesh)
+            _sweep(spec, out or Path("results") / spec.name, jobs, fresh, retry_failed,
+                   scheduler, dask_local, yes)
+
+        guarded(body)
+
+    command.__doc__ = f"Sweep the {what} over RANGE [{unit}]."
+    app.command(axis)(command)
+
+
+for _axis, _unit, _what in (("temperature", "°C", "bulk oil temperature"),
+                            ("clearance", "µm", "journal radial clearance"),
+                            ("backlash", "µm", "normal backlash"),
+                            ("speed", "rpm", "idle speed")):
+    _axis_command(_axis, _unit, _what)
+
+
+@app.command()
+def grid(
+    axes: list[str] = typer.Argument(..., metavar="AXIS=RANGE...",
+                                     help="e.g. temperature=20:80:10 clearance=10:60:10"),
+    gearbox: str = GearboxOpt,
+    out: Path = typer.Option(None, help="Output directory (results/<gearbox>-grid)."),
+    jobs: int = typer.Option(None, help="Worker processes (default: all cores)."),
+    duration_s: float = typer.Option(None, help="Analysis window [s] (1.2)."),
+    settle_s: float = typer.Option(None, help="Settling time [s] (0.6)."),
+    dt_us: float = typer.Option(None, help="Time step [µs] (1)."),
+    timeseries: bool = typer.Option(False, help="Also write time series."),
+    fresh: bool = typer.Option(False, help="Recompute finished cases."),
+    retry_failed: bool = typer.Option(False, help="Rerun failed cases."),
+    scheduler: str = typer.Option(None, help="Dask scheduler address tcp://HOST:PORT."),
+    dask_local: int = typer.Option(None, help="Start a local Dask cluster of N workers."),
+    yes: bool = typer.Option(False, help="Allow more than 1000 cases."),
+    debug: bool = DebugOpt,
+):
+    """Sweep the cartesian product of several axes."""
+    DEBUG["on"] = debug
+
+    def body():
+        from .ranges import parse_range
+        from .sweep import AXES, SweepSpec
+
+        parsed = {}
+        for item in axes:
+            name, sep, text = item.partition("=")
+            if not sep or name not in AXES:
+                raise InputError(("grid", f"{item!r}: expected AXIS=RANGE with AXIS one of "
+                                  + ", ".join(AXES)))
+            if AXES[name][0] in parsed:
+                raise InputError(("grid", f"axis {name!r} given twice"))
+            parsed[AXES[name][0]] = parse_range(text, name)
+        spec = SweepSpec(name=f"{Path(gearbox).stem}-grid-" + "-".join(
+            a.partition("=")[0] for a in axes), gearbox=gearbox, axes=parsed,
+            solver=_solver_spec(duration_s, settle_s, dt_us), timeseries=timeseries)
+        _sweep(spec, out or Path("results") / spec.name, jobs, fresh, retry_failed, scheduler,
+               dask_local, yes)
+
+    guarded(body)
+
+
+@app.command()
+def study(
+    file: Path = typer.Argument(..., help="Study TOML file (see studies/)."),
+    out: Path = typer.Option(None, help="Output directory (results/<study name>)."),
+    jobs: int = typer.Option(None, help="Worker processes (default: all cores)."),
+    fresh: bool = typer.Option(False, help="Recompute finished cases."),
+    retry_failed: bool = typer.Option(False, help="Rerun failed cases."),
+    scheduler: str = typer.Option(None, help="Dask scheduler address tcp://HOST:PORT."),
+    dask_local: int = typer.Option(None, help="Start a local Dask cluster of N workers."),
+    yes: bool = typer.Option(False, help="Allow more than 1000 cases."),
+    debug: bool = DebugOpt,
+):
+    """Run a study file: gearbox, axes, solver settings, outputs and gearbox overrides."""
+    DEBUG["on"] = debug
+
+    def body():
+        from .study import read_study
+
+        spec = read_study(file)
+        _sweep(spec, out or Path("results") / spec.name, jobs, fresh, retry_failed, scheduler,
+               dask_local, yes)
 
     guarded(body)
 

@@ -61,3 +61,78 @@ def print_case(case, result, out_dir):
                           f"{metrics['drag_torque_n_m'][k]:.4f}")
         console.print(table)
     console.print(f"datasets written to {out_dir}/")
+
+
+class sweep_progress:  # noqa: N801 - used as a context manager like rich's own
+    """A rich progress bar with ETA; the context value is the per-case callback."""
+
+    def __init__(self, total):
+        from rich.progress import (
+            BarColumn,
+            MofNCompleteColumn,
+            Progress,
+            TextColumn,
+            TimeElapsedColumn,
+            TimeRemainingColumn,
+        )
+
+        self.progress = Progress(TextColumn("[bold]cases"), BarColumn(), MofNCompleteColumn(),
+                                 TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(),
+                                 console=console, transient=False)
+        self.total = total
+        self.task = None
+
+    def __enter__(self):
+        self.progress.start()
+        self.task = self.progress.add_task("sweep", total=None)
+
+        def advance(done, todo, result):
+            self.progress.update(self.task, completed=done, total=todo)
+
+        return advance
+
+    def __exit__(self, *exc):
+        self.progress.stop()
+        return False
+
+
+def print_sweep(spec, outcome):
+    """The summary table: one row per case, swept values, RR max per wheel."""
+    from .storage import load
+
+    out = outcome.out_dir
+    try:
+        cases = load(out, "cases")
+    except Exception:  # nothing finished yet
+        console.print(f"no finished case in {out}")
+        return
+    cases = cases[cases.case_id.isin(outcome.case_ids)]
+    swept = list(spec.axes)
+    try:
+        metrics = load(out, "metrics", columns=["wheel", "rr_max"],
+                       filters=[("case_id", "in", list(cases.case_id))])
+    except Exception:
+        metrics = None
+    wheels = [] if metrics is None or metrics.empty else list(dict.fromkeys(metrics.wheel))
+    table = Table(title=f"{spec.name}: RR max per wheel (red: rattles, RR > 1)")
+    for col in swept:
+        table.add_column(col, justify="right")
+    for wheel in wheels:
+        table.add_column(wheel, justify="right")
+    table.add_column("status")
+    rr = {} if metrics is None else {(r.case_id, r.wheel): r.rr_max
+                                     for r in metrics.itertuples()}
+    for row in cases.sort_values(swept).itertuples():
+        cells = [f"{getattr(row, c):g}" for c in swept]
+        for wheel in wheels:
+            value = rr.get((row.case_id, wheel))
+            cells.append("-" if value is None else (f"[bold red]{value:.2f}[/bold red]"
+                                                    if value > 1 else f"{value:.2f}"))
+        status = row.status if row.status == "ok" else f"[red]{row.status}[/red]"
+        table.add_row(*cells, status)
+    console.print(table)
+    failed = len(outcome.failed)
+    console.print(f"{len(set(outcome.case_ids))} cases ({outcome.computed} computed, "
+                  f"{outcome.skipped} already done, {failed} not ok) in {out}/")
+    for row in cases[cases.status != "ok"].itertuples():
+        console.print(f"  [red]{row.status}[/red] {row.case_id}: {row.message}")

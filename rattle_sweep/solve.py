@@ -125,22 +125,38 @@ def steps_of(case):
     return dt, n_settle, n_window, block
 
 
-def settled(case, wheel, n_settle_samples, store_dt):
-    """True when each wheel's cycle-mean ``h_drive`` changed < 1 % over the last cycle.
+def _cycle_changes(h_drive, start, stop, cycle):
+    """``|Δ cycle-mean h_drive|`` between consecutive engine cycles in [start, stop)."""
+    n = (stop - start) // cycle
+    if n < 2:
+        return np.zeros((0, h_drive.shape[1]))
+    means = h_drive[start:start + n * cycle].reshape(n, cycle, -1).mean(axis=1)
+    return np.abs(np.diff(means, axis=0))
 
-    The change is taken relative to half the backlash (the film's scale), so
-    that a chaotic rattling film whose mean wanders by a few nanometres is not
-    called unsettled (MODEL.md §7; docs/numerics.md).
+
+def settled(case, wheel, n_settle_samples, store_dt):
+    """Whether the settling transient is over; returns ``(ok, worst wheel name)``.
+
+    MODEL.md §7: the cycle-mean ``h_drive`` must change by less than 1 % between
+    the last two engine cycles of the settling time, taken here relative to half
+    the backlash (the film's scale). A chaotic rattling wheel never meets that:
+    its cycle mean keeps wandering by a few % in the stationary state. So the
+    bound for each wheel is the larger of 1 % and the largest cycle-to-cycle
+    change seen inside the analysis window: the transient is over once its drift
+    is no larger than the stationary fluctuation (docs/numerics.md).
     """
     cycle = int(round(2.0 * 60.0 / case.idle_rpm / store_dt))  # engine cycle: two revs
     if n_settle_samples < 2 * cycle:
         return True, ""
-    last = wheel[n_settle_samples - cycle:n_settle_samples, :, 0].mean(axis=0)
-    prev = wheel[n_settle_samples - 2 * cycle:n_settle_samples - cycle, :, 0].mean(axis=0)
-    half_gap = np.array([m.geometry.backlash / 2 for m in case.gearbox.meshes])
-    change = np.abs(last - prev) / half_gap
-    worst = int(np.argmax(change))
-    if change[worst] < 0.01:
+    h_drive = wheel[:, :, 0]
+    last = _cycle_changes(h_drive, n_settle_samples - 2 * cycle, n_settle_samples, cycle)[-1]
+    stationary = _cycle_changes(h_drive, n_settle_samples, h_drive.shape[0], cycle)
+    half_gap = np.array([case.gearbox.mesh_driving(w.name).geometry.backlash / 2
+                         for w in case.gearbox.wheels])
+    bound = np.maximum(0.01 * half_gap, stationary.max(axis=0) if stationary.size else 0.0)
+    excess = last / bound
+    worst = int(np.argmax(excess))
+    if excess[worst] < 1.0:
         return True, ""
     return False, case.gearbox.wheels[worst].name
 
@@ -194,7 +210,8 @@ def run(case: Case):
             if not good:
                 status = "not_settled"
                 where = f"wheel {worst}"
-                message = (f"cycle-mean h_drive of {worst} still changed by more than 1 % of "
-                           f"half the backlash over the last settling cycle; raise settle_s")
+                message = (f"cycle-mean h_drive of {worst} still drifted at the end of settling "
+                           f"(more than 1 % of half the backlash and more than its stationary "
+                           f"cycle-to-cycle change); raise settle_s")
     return Raw(status, message, fail_time, where, wheel, shaft, trackers, x0, dt * block,
                n_settle // block, n_window, float(evals), time.perf_counter() - start)

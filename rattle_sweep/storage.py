@@ -56,6 +56,19 @@ def atomic_write(table, path):
         raise
 
 
+def atomic_text(text, path):
+    """Write a text file through a temp file in the same directory."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
 def prepare_dir(out_dir):
     """Create the dataset folders; a clear error if a path component is a file."""
     out = Path(out_dir)

@@ -1,0 +1,57 @@
+"""The range grammar of sweep axes: ``start:stop:step`` or a comma list.
+
+``20:80:5`` is 20, 25, ..., 80 (the stop is included when it lies on the grid,
+to 1e-9 of the step); ``-20:40:10`` works; ``20,39.4,80`` lists values. Values
+are canonicalised (rounded to 12 significant digits) so that ``0.1 * 3`` and
+``0.3`` hash to the same case.
+"""
+
+import math
+
+from .errors import InputError
+
+GRID_TOLERANCE = 1e-9  # of the step
+MAX_VALUES = 100_000
+
+
+def canonical(value):
+    """Round to 12 significant digits (then -0.0 becomes 0.0)."""
+    return float(f"{value:.12g}") + 0.0
+
+
+def _number(text, field, what):
+    try:
+        value = float(text)
+    except ValueError:
+        raise InputError((field, f"{what} {text!r} is not a number; expected "
+                          "start:stop:step (e.g. 20:80:5) or a comma list (20,40,80)")) from None
+    if not math.isfinite(value):
+        raise InputError((field, f"{what} {text!r} is not finite; expected a finite number"))
+    return value
+
+
+def parse_range(text, field="range"):
+    """Parse a range into a list of canonical floats (raises InputError)."""
+    text = text.strip()
+    if not text:
+        raise InputError((field, "empty range; expected start:stop:step or a comma list"))
+    if ":" in text:
+        parts = text.split(":")
+        if len(parts) != 3:
+            raise InputError((field, f"{text!r}: expected start:stop:step with three numbers"))
+        start, stop, step = (_number(p.strip(), field, name)
+                             for p, name in zip(parts, ("start", "stop", "step")))
+        if step <= 0:
+            raise InputError((field, f"{text!r}: step must be positive"))
+        if stop < start:
+            raise InputError((field, f"{text!r}: stop {stop:g} is below start {start:g}; "
+                              "expected start <= stop"))
+        count = math.floor((stop - start) / step + GRID_TOLERANCE) + 1
+        if count > MAX_VALUES:
+            raise InputError((field, f"{text!r} gives {count} values; at most {MAX_VALUES}"))
+        return [canonical(start + k * step) for k in range(count)]
+    values = [_number(p.strip(), field, "value") for p in text.split(",") if p.strip()]
+    if not values:
+        raise InputError((field, "empty list; expected values separated by commas"))
+    unique = list(dict.fromkeys(canonical(v) for v in values))
+    return unique

@@ -1,0 +1,101 @@
+"""Study files (TOML): a named sweep with its gearbox, axes, solver and overrides.
+
+.. code-block:: toml
+
+    name = "fig09-backlash"          # output folder results/<name>
+    description = "..."
+    gearbox = "pair"                 # built-in or a path relative to this file
+    mesh = "5th"                     # optional: backlash axis on this mesh only
+    journal = "W5"                   # optional: clearance axis on this journal only
+    [axes]                           # cartesian product; a list or a range string
+    backlash_um = [79, 150]
+    temperature_c = "20:80:10"
+    [solver]                         # any Solver field
+    duration_s = 1.2
+    [outputs]
+    timeseries = true
+    [gearbox]                        # deep-merged over the gearbox file
+    excitation.accel_rad_s2 = [7.2, 48.0, 14.4, 6.0, 3.0]
+"""
+
+from pathlib import Path
+
+import tomllib
+
+from .errors import InputError
+from .model import Solver
+from .ranges import parse_range
+from .schema import Field, check_table
+from .sweep import KEYWORDS, SweepSpec
+
+TOP = {"name", "description", "gearbox", "mesh", "journal", "axes", "solver", "outputs"}
+SOLVER_FIELDS = {
+    "dt_us": Field(float, None), "beta": Field(float, None), "gamma": Field(float, None),
+    "tolerance": Field(float, None), "max_iterations": Field(int, None),
+    "settle_s": Field(float, None), "duration_s": Field(float, None),
+}
+OUTPUT_FIELDS = {"timeseries": Field(bool, False)}
+
+
+def read_study(path):
+    """Parse and check a study file into a :class:`SweepSpec` (InputError if bad)."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(("study", f"{path}: no such file"))
+    try:
+        table = tomllib.loads(path.read_text())
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
+        raise InputError(("study", f"{path}: not valid TOML ({err})")) from None
+    problems = []
+    overrides = table.pop("gearbox_overrides", None)
+    gearbox_section = table.get("gearbox")
+    if isinstance(gearbox_section, dict):  # [gearbox] table = overrides of the built-in
+        overrides = gearbox_section
+        gearbox = table.get("base_gearbox", "pair")
+        table.pop("base_gearbox", None)
+    else:
+        gearbox = gearbox_section
+    for key in table:
+        if key not in TOP | {"gearbox"}:
+            problems.append((key, "unknown key; accepted: " + ", ".join(sorted(TOP))))
+    name = table.get("name", path.stem)
+    if not isinstance(name, str) or not name:
+        problems.append(("name", "expected a non-empty string"))
+    if not isinstance(gearbox, str):
+        problems.append(("gearbox", "expected a built-in name or a path"))
+        gearbox = "pair"
+    elif not gearbox.endswith(".toml") or Path(gearbox).is_absolute():
+        pass
+    else:
+        gearbox = str((path.parent / gearbox).resolve())
+    axes = {}
+    raw_axes = table.get("axes", {})
+    if not isinstance(raw_axes, dict) or not raw_axes:
+        problems.append(("axes", "expected a table of at least one axis: "
+                         + ", ".join(KEYWORDS)))
+        raw_axes = {}
+    for key, value in raw_axes.items():
+        if key not in KEYWORDS:
+            problems.append((f"axes.{key}", "unknown axis; accepted: " + ", ".join(KEYWORDS)))
+            continue
+        try:
+            if isinstance(value, str):
+                axes[key] = parse_range(value, f"axes.{key}")
+            elif isinstance(value, list):
+                axes[key] = parse_range(",".join(str(v) for v in value), f"axes.{key}")
+            else:
+                axes[key] = parse_range(str(value), f"axes.{key}")
+        except InputError as err:
+            problems.extend(err.problems)
+    solver = check_table(table.get("solver", {}), SOLVER_FIELDS, "solver", problems)
+    outputs = check_table(table.get("outputs", {}), OUTPUT_FIELDS, "outputs", problems)
+    if problems:
+        raise InputError(problems)
+    settings = {k: v for k, v in solver.items() if v is not None}
+    try:
+        solver_obj = Solver(**settings).check()
+    except InputError as err:
+        raise InputError([(f"solver.{f}", m) for f, m in err.problems]) from None
+    return SweepSpec(name=name, gearbox=gearbox, axes=axes, solver=solver_obj,
+                     timeseries=outputs["timeseries"], journal=table.get("journal"),
+                     mesh=table.get("mesh"), gearbox_overrides=overrides or {})
