@@ -4,7 +4,9 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: run test lint bench studies clean
+FIGURES := fig06-07 fig08 fig09 fig10 fig11 fig12 fig14-15 fig16 fig18-19
+
+.PHONY: run test lint bench studies clean $(FIGURES)
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -22,6 +24,12 @@ test: $(STAMP) lint
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/run.py
+
+# One target per paper figure, each running its study file from studies/.
+$(FIGURES): $(STAMP)
+	$(BIN)/rattle-sweep study studies/$@.toml
+
+studies: $(FIGURES)
 
 clean:
 	rm -rf $(VENV) build *.egg-info
