@@ -89,9 +89,10 @@ def check_excitation_table(table, path, problems, base_dir=None):
         return out
     if not orders:
         problems.append((f"{path}.orders", "expected at least one engine order"))
-    given = [k for k in ("accel_rad_s2", "speed_fluctuation_rpm") if out[k] is not None]
-    if len(given) != 1:
+    present = [k for k in ("accel_rad_s2", "speed_fluctuation_rpm") if k in table]
+    if len(present) != 1:
         problems.append((path, "give exactly one of accel_rad_s2, speed_fluctuation_rpm"))
+    given = [k for k in present if out[k] is not None]
     for key in given + (["phases_deg"] if out["phases_deg"] is not None else []):
         if len(out[key]) != len(orders):
             problems.append((f"{path}.{key}", f"expected {len(orders)} values, one per order"))

@@ -16,7 +16,11 @@ from importlib import resources
 from pathlib import Path
 
 import numpy as np
-import tomllib
+
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python 3.10
+    import tomli as tomllib
 
 from .errors import InputError
 from .geometry import MeshGeometry
@@ -272,12 +276,18 @@ def parse_gearbox(table, base_dir=None):
     excitation = check_excitation_table(table.get("excitation"), "excitation", problems,
                                         base_dir)
 
-    shafts = _build_shafts(sections["shafts"], problems)
-    wheels = _build_wheels(sections["bodies"], shafts, problems)
-    meshes = _build_meshes(sections["meshes"], wheels, shafts, problems)
-    journals = _build_journals(sections["journals"], wheels, problems)
-    bearings = _build_bearings(sections["bearings"], shafts, problems)
-    order = _driver_order(meshes, wheels, problems)
+    # Names declared in the file, valid or not: a reference to a declared but
+    # rejected entry is not reported again (one bad value, one message).
+    raw = {k: (table.get(k) if isinstance(table.get(k), dict) else {}) for k in SECTIONS}
+    declared_wheels = {n for n, e in raw["bodies"].items()
+                       if not (isinstance(e, dict) and e.get("kind") == "input")}
+    shafts = _build_shafts(sections["shafts"], raw["shafts"], problems)
+    wheels = _build_wheels(sections["bodies"], raw["bodies"], shafts, set(raw["shafts"]),
+                           problems)
+    meshes = _build_meshes(sections["meshes"], wheels, declared_wheels, shafts, problems)
+    journals = _build_journals(sections["journals"], wheels, declared_wheels, problems)
+    bearings = _build_bearings(sections["bearings"], shafts, set(raw["shafts"]), problems)
+    order = _driver_order(meshes, raw["meshes"], wheels, problems)
     if problems:
         raise InputError(problems)
     return Gearbox(
@@ -302,7 +312,7 @@ def _complete(entry):
                                                                     "centre_distance_mm"))
 
 
-def _build_shafts(entries, problems):
+def _build_shafts(entries, raw, problems):
     shafts = {}
     for name, e in entries.items():
         path = f"shafts.{name}"
@@ -310,6 +320,8 @@ def _build_shafts(entries, problems):
             continue
         lateral = e["kind"] == "lateral"
         if lateral and e["mass_kg"] is None:
+            if "mass_kg" in raw[name]:  # present but bad: already reported
+                continue
             problems.append((f"{path}.mass_kg", "required for a lateral shaft; expected a "
                              "positive mass in kg"))
             continue
@@ -318,7 +330,7 @@ def _build_shafts(entries, problems):
     return shafts
 
 
-def _build_wheels(entries, shafts, problems):
+def _build_wheels(entries, raw, shafts, declared_shafts, problems):
     wheels = {}
     inputs = [n for n, e in entries.items() if e["kind"] == "input"]
     if inputs != [INPUT]:
@@ -331,12 +343,15 @@ def _build_wheels(entries, shafts, problems):
                 if e[key] is not None:
                     problems.append((f"{path}.{key}", "not used for the input body"))
             continue
-        if e["inertia_kg_m2"] is None:
+        if e["inertia_kg_m2"] is None and "inertia_kg_m2" not in raw[name]:
             problems.append((f"{path}.inertia_kg_m2", "required for a wheel; expected a "
                              "positive number in kg m^2"))
-        if e["shaft"] not in shafts:
-            problems.append((f"{path}.shaft", f"{e['shaft']!r} is not a defined shaft; "
-                             f"defined: {sorted(shafts)}"))
+        if e["shaft"] is None and "shaft" not in raw[name]:
+            problems.append((f"{path}.shaft", "required for a wheel; expected a shaft name"))
+        elif e["shaft"] not in shafts:
+            if e["shaft"] not in declared_shafts:
+                problems.append((f"{path}.shaft", f"{e['shaft']!r} is not a defined shaft; "
+                                 f"defined: {sorted(declared_shafts)}"))
         elif e["inertia_kg_m2"] is not None:
             wheels[name] = Wheel(name, e["shaft"], e["inertia_kg_m2"])
     if not wheels and not problems:
@@ -348,7 +363,7 @@ def _body_centre(body, wheels, shafts):
     return np.zeros(2) if body == INPUT else shafts[wheels[body].shaft].centre
 
 
-def _build_meshes(entries, wheels, shafts, problems):
+def _build_meshes(entries, wheels, declared_wheels, shafts, problems):
     meshes = {}
     for name, e in entries.items():
         path = f"meshes.{name}"
@@ -356,12 +371,14 @@ def _build_meshes(entries, wheels, shafts, problems):
             continue
         ok = True
         if e["driver"] != INPUT and e["driver"] not in wheels:
-            problems.append((f"{path}.driver", f"{e['driver']!r} is not the input or a "
-                             f"defined wheel; wheels: {sorted(wheels)}"))
+            if e["driver"] not in declared_wheels:
+                problems.append((f"{path}.driver", f"{e['driver']!r} is not the input or a "
+                                 f"defined wheel; wheels: {sorted(declared_wheels)}"))
             ok = False
         if e["driven"] not in wheels:
-            problems.append((f"{path}.driven", f"{e['driven']!r} is not a defined wheel; "
-                             f"wheels: {sorted(wheels)}"))
+            if e["driven"] not in declared_wheels:
+                problems.append((f"{path}.driven", f"{e['driven']!r} is not a defined wheel; "
+                                 f"wheels: {sorted(declared_wheels)}"))
             ok = False
         if not ok:
             continue
@@ -439,12 +456,13 @@ def _check_geometry(geom, path, e, problems):
     return True
 
 
-def _build_journals(entries, wheels, problems):
+def _build_journals(entries, wheels, declared_wheels, problems):
     journals = {}
     for name, e in entries.items():
         if name not in wheels:
-            problems.append((f"journals.{name}", f"{name!r} is not a defined wheel; wheels: "
-                             f"{sorted(wheels)}"))
+            if name not in declared_wheels:
+                problems.append((f"journals.{name}", f"{name!r} is not a defined wheel; "
+                                 f"wheels: {sorted(declared_wheels)}"))
             continue
         if _complete(e):
             journals[name] = Journal(name, e["radius_mm"] * 1e-3, e["length_mm"] * 1e-3,
@@ -457,7 +475,7 @@ def _build_journals(entries, wheels, problems):
     return journals
 
 
-def _build_bearings(entries, shafts, problems):
+def _build_bearings(entries, shafts, declared_shafts, problems):
     bearings = {}
     for name, e in entries.items():
         path = f"bearings.{name}"
@@ -465,7 +483,8 @@ def _build_bearings(entries, shafts, problems):
             continue
         shaft = shafts.get(e["shaft"])
         if shaft is None:
-            problems.append((f"{path}.shaft", f"{e['shaft']!r} is not a defined shaft"))
+            if e["shaft"] not in declared_shafts:
+                problems.append((f"{path}.shaft", f"{e['shaft']!r} is not a defined shaft"))
             continue
         if not shaft.lateral:
             problems.append((f"{path}.shaft", f"{e['shaft']!r} is fixed; bearings belong to "
@@ -475,17 +494,22 @@ def _build_bearings(entries, shafts, problems):
                                  math.radians(e["contact_angle_deg"]),
                                  e["radial_clearance_um"] * 1e-6, e["damping_n_s_m"])
     for shaft in shafts.values():
-        if shaft.lateral and not any(b.shaft == shaft.name for b in bearings.values()):
+        if shaft.lateral and not any(e["shaft"] == shaft.name for e in entries.values()):
             problems.append((f"shafts.{shaft.name}", "a lateral shaft needs at least one "
                              "bearing"))
     return bearings
 
 
-def _driver_order(meshes, wheels, problems):
-    """Wheels ordered so that every driver comes before what it drives."""
+def _driver_order(meshes, raw_meshes, wheels, problems):
+    """Wheels ordered so that every driver comes before what it drives.
+
+    The count of driving meshes uses every declared mesh, valid or not, so a
+    rejected mesh does not also make its wheel 'driven by none'.
+    """
     driven_by = {}
-    for mesh in meshes.values():
-        driven_by.setdefault(mesh.driven, []).append(mesh.name)
+    for name, entry in raw_meshes.items():
+        if isinstance(entry, dict) and isinstance(entry.get("driven"), str):
+            driven_by.setdefault(entry["driven"], []).append(name)
     for wheel in wheels:
         names = driven_by.get(wheel, [])
         if len(names) != 1:

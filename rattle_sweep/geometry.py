@@ -14,7 +14,10 @@ from functools import cached_property
 import numpy as np
 
 GAUSS_POINTS = 8
-TABLE_SIZE = 2048  # nodes per base pitch; linear interpolation error ~1e-6 relative
+# Nodes per base pitch. Linear interpolation errs by ~1e-8 of a column's range on
+# smooth parts and up to ~5e-5 in the few cells holding a kink (a line end
+# crossing a corner of the active zone or the pitch point), where it is first order.
+TABLE_SIZE = 8192
 
 # Column layout of a mesh table, shared with kernels/newmark.py.
 COLUMNS = ("length", "s_rp", "s_rw", "s_r32", "a_lo", "b_lo", "c_lo", "a_hi", "b_hi", "c_hi")

@@ -107,22 +107,19 @@ def resolve_case(gearbox="pair", *, temperature_c=None, viscosity_pa_s=None,
         table, base_dir = read_gearbox_table(str(gearbox))
     table = deep_merge(table, gearbox_overrides or {})
     swept = {}
+    for option, name, section in (("journal", journal, "journals"), ("mesh", mesh, "meshes")):
+        known = sorted(table.get(section, {}))
+        if name is not None and name not in known:
+            raise InputError((option, f"{name!r} is not in this gearbox's {section}; "
+                              f"accepted: {', '.join(repr(n) for n in known)}"))
     jc = _check_number("journal_clearance_um", journal_clearance_um)
     if jc is not None:
         names = [journal] if journal else list(table.get("journals", {}))
-        for name in names:
-            if name not in table.get("journals", {}):
-                raise InputError(("journal", f"{name!r} is not a journal of this gearbox; "
-                                  f"journals: {sorted(table.get('journals', {}))}"))
         table = deep_merge(table, {"journals": {n: {"clearance_um": jc} for n in names}})
         swept["journal_clearance_um"] = jc
     bl = _check_number("backlash_um", backlash_um)
     if bl is not None:
         names = [mesh] if mesh else list(table.get("meshes", {}))
-        for name in names:
-            if name not in table.get("meshes", {}):
-                raise InputError(("mesh", f"{name!r} is not a mesh of this gearbox; meshes: "
-                                  f"{sorted(table.get('meshes', {}))}"))
         table = deep_merge(table, {"meshes": {n: {"backlash_um": bl} for n in names}})
         swept["backlash_um"] = bl
     rpm = _check_number("idle_rpm", idle_rpm)
@@ -136,9 +133,9 @@ def resolve_case(gearbox="pair", *, temperature_c=None, viscosity_pa_s=None,
     gb = parse_gearbox(table, base_dir)
     if gearbox_name:
         gb = Gearbox(**{**gb.__dict__, "name": gearbox_name})
-    temp = 39.4 if temperature_c is None else _check_number("temperature_c", temperature_c,
-                                                           low=-273.15)
-    gb.lubricant.check_temperature(temp, "temperature_c")
+    temp = 39.4 if temperature_c is None else temperature_c
+    gb.lubricant.check_temperature(temp, "temperature_c")  # also rejects NaN, inf, non-numbers
+    temp = float(temp)
     if temperature_c is not None:
         swept["temperature_c"] = temp
     eta = _check_number("viscosity_pa_s", viscosity_pa_s)

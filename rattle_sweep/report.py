@@ -6,8 +6,9 @@ import shutil
 from rich.console import Console
 from rich.table import Table
 
-# Pipes and CI get 140 columns rather than rich's 80, so tables are not cut.
-console = Console(width=max(100, shutil.get_terminal_size((140, 24)).columns))
+# At least 140 columns (the geometry table's width): a narrow terminal wraps
+# lines rather than losing digits to rich's truncation.
+console = Console(width=max(140, shutil.get_terminal_size((140, 24)).columns))
 
 
 def print_geometry(case):

@@ -22,11 +22,11 @@ separately from ``MeshGeometry.line_integrals``:
 import dataclasses
 import functools
 import math
-import tomllib
 from importlib import resources
 
 import numpy as np
 import pytest
+import tomllib
 
 from rattle_sweep.gearbox import load_gearbox
 from rattle_sweep.geometry import COLUMNS, TABLE_SIZE
@@ -238,8 +238,11 @@ def test_table_matches_direct_integration(gearbox, mesh):
     assert max(worst.values()) < 1e-9, worst
 
 
-@pytest.mark.parametrize(("gearbox", "mesh"), BUILTIN_MESHES[:1] + BUILTIN_MESHES[4:5],
-                         ids=[MESH_IDS[0], MESH_IDS[4]])
+SPUR_CASES = [(gb, m) for gb, m in BUILTIN_MESHES if (gb, m.name) in (("transaxle", "1st"),
+                                                                        ("pair", "5th"))]
+
+
+@pytest.mark.parametrize(("gearbox", "mesh"), SPUR_CASES, ids=["1st", "pair-5th"])
 def test_spur_table_matches_direct_integration(gearbox, mesh):
     """The spur branch of the table (whole line at one ξ) against the same loop."""
     g = dataclasses.replace(mesh.geometry, helix_angle=0.0)
@@ -281,22 +284,16 @@ def test_interpolation_error_quantified(gearbox, mesh):
 
     The columns are smooth in the offset except at kinks, where a line's end
     crosses a corner of the active rectangle or the pitch point. Away from kinks
-    linear interpolation errs by O(h²) (~1e-9); at a kink of slope change Δs
-    the error reaches Δs h / 4, O(h) — with N = 2048 that is 1e-4 to 2.3e-4 of
-    the column's scale on the built-ins (measured), far from the ~1e-6 that the
-    comment on ``TABLE_SIZE`` claims. This test records what the code does now
-    (below 5e-4, so a regression shows); the 1e-4 target is the strict xfail
-    below.
+    linear interpolation errs by O(h²) (~1e-8); at a kink of slope change Δs
+    the error reaches Δs h / 4, O(h) — with N = 2048 that was 1e-4 to 2.3e-4 of
+    the column's scale on the built-ins (measured), so the tables have 8192 nodes.
     """
-    assert TABLE_SIZE == 2048
+    assert TABLE_SIZE >= 8192
     worst, worst_fric = interpolation_error(mesh.geometry)
-    assert worst.max() < 5e-4, dict(zip(COLUMNS, worst, strict=True))
-    assert worst_fric < 5e-4
+    assert worst.max() < 1e-4, dict(zip(COLUMNS, worst, strict=True))
+    assert worst_fric < 1e-4
 
 
-@pytest.mark.xfail(strict=True, reason="linear interpolation of the 2048-node tables errs by "
-                   "up to 2.3e-4 of a column's scale at the kinks (first order in h); "
-                   "geometry.TABLE_SIZE's comment claims ~1e-6")
 def test_interpolation_error_below_1e4_for_helical_builtins():
     worst = {f"{gb}-{m.name}": interpolation_error(m.geometry)[0].max()
              for gb, m in BUILTIN_MESHES}
