@@ -27,7 +27,7 @@ MAX_DT_US = 20.0  # validity bound of the fixed step (docs/numerics.md)
 class Solver:
     """Solver settings (MODEL.md §7). Times in s, the step in µs."""
 
-    dt_us: float = 1.0
+    dt_us: float = 2.0  # convergence study: docs/numerics.md
     beta: float = 1.0 / 6.0
     gamma: float = 0.5
     tolerance: float = 1e-6
