@@ -438,9 +438,16 @@ def _record(n, n_settle, block, p, wk, a, mesh_of, acc_w, acc_s, wheel_out, shaf
 
 
 @kernel
-def evaluate(t, x, v, p, acc, h):
-    """One force evaluation from Python (static state, linearisation, tests)."""
+def evaluate(t, x, v, p, acc, h, loads):
+    """One force evaluation from Python (static state, linearisation, tests).
+
+    Writes the DOF accelerations, the films ``h`` (nm, 2) [m] and the flank
+    loads ``loads`` (nm, 2) = rolling + squeeze [N].
+    """
     wk = make_work(p)
     forces(t, x, v, p, wk)
     acc[:] = wk.acc
     h[:, :] = wk.h
+    for m in range(h.shape[0]):
+        for f in range(2):
+            loads[m, f] = wk.w_roll[m, f] + wk.w_sq[m, f]

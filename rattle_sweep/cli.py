@@ -96,6 +96,32 @@ def run(
     guarded(body)
 
 
+@app.command()
+def modes(
+    gearbox: str = GearboxOpt,
+    temperature_c: float = typer.Option(None, help="Bulk oil temperature [°C] (default 39.4)."),
+    viscosity_pa_s: float = typer.Option(None, help="Dynamic viscosity [Pa s]."),
+    journal_clearance_um: float = typer.Option(None, help="Journal radial clearance [µm]."),
+    backlash_um: float = typer.Option(None, help="Normal backlash [µm]."),
+    idle_rpm: float = typer.Option(None, help="Idle speed [rpm]."),
+    debug: bool = DebugOpt,
+):
+    """Linearised natural frequencies about the static state (undamped and damped)."""
+    DEBUG["on"] = debug
+
+    def body():
+        from .model import resolve_case
+        from .modes import natural_modes
+        from .report import print_modes
+
+        case = resolve_case(gearbox, temperature_c=temperature_c, viscosity_pa_s=viscosity_pa_s,
+                            journal_clearance_um=journal_clearance_um, backlash_um=backlash_um,
+                            idle_rpm=idle_rpm)
+        print_modes(case, natural_modes(case))
+
+    guarded(body)
+
+
 @gearbox_app.command("list")
 def gearbox_list():
     """List the built-in gearboxes."""

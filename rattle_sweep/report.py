@@ -137,3 +137,17 @@ def print_sweep(spec, outcome):
                   f"{outcome.skipped} already done, {failed} not ok) in {out}/")
     for row in cases[cases.status != "ok"].itertuples():
         console.print(f"  [red]{row.status}[/red] {row.case_id}: {row.message}")
+
+
+def print_modes(case, modes):
+    """One row per linearised mode: frequencies, damping ratio, dominant body."""
+    table = Table(title=f"{case.gearbox.name}: linearised modes at {case.temperature_c:g} °C "
+                  f"(η = {case.viscosity_pa_s:.4g} Pa s, {case.idle_rpm:g} rpm)")
+    for col in ("mode", "undamped Hz", "damped Hz", "damping ratio", "dominant body"):
+        table.add_column(col, justify="right")
+    for k, mode in enumerate(modes, 1):
+        damped = "overdamped" if math.isnan(mode.damped_frequency_hz) else (
+            f"{mode.damped_frequency_hz:.1f}")
+        zeta = "-" if math.isinf(mode.damping_ratio) else f"{mode.damping_ratio:.3f}"
+        table.add_row(str(k), f"{mode.frequency_hz:.1f}", damped, zeta, mode.dominant)
+    console.print(table)

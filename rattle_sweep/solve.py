@@ -41,10 +41,17 @@ class Raw:
     wall_s: float
 
 
-def _evaluate(p, x, t=0.0, v=None):
+def evaluate(p, x, t=0.0, v=None):
+    """Kernel force evaluation: ``(acc (ndof,), h (nm, 2) [m], loads (nm, 2) [N])``."""
     acc = np.zeros(x.size)
     h = np.zeros((p.driver.size, 2))
-    newmark.evaluate(t, x, np.zeros(x.size) if v is None else v, p, acc, h)
+    loads = np.zeros((p.driver.size, 2))
+    newmark.evaluate(t, x, np.zeros(x.size) if v is None else v, p, acc, h, loads)
+    return acc, h, loads
+
+
+def _evaluate(p, x, t=0.0, v=None):
+    acc, h, _ = evaluate(p, x, t, v)
     return acc, h
 
 

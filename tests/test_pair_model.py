@@ -15,7 +15,7 @@ def test_static_state_has_zero_residual_torque():
     assert ok
     acc = np.zeros(1)
     h = np.zeros((1, 2))
-    newmark.evaluate(0.0, x0, np.zeros(1), p, acc, h)
+    newmark.evaluate(0.0, x0, np.zeros(1), p, acc, h, np.zeros((1, 2)))
     drag = np.pi * p.eta * p.petrov[0] * p.kin_ratio[0] * p.mean_speed
     assert abs(acc[0] * p.inertia[0]) < 1e-9 * drag  # torque residual vs the drag torque
     assert 0 < h[0, 0] < h[0, 1]  # the drive flank carries the drag
