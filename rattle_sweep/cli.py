@@ -122,6 +122,35 @@ def modes(
     guarded(body)
 
 
+@app.command()
+def validate(
+    out: Path = typer.Option(Path("results") / "validate", help="Where the cases are kept."),
+    duration_s: float = typer.Option(None, help="Analysis window [s] (1.2)."),
+    jobs: int = typer.Option(None, help="Worker processes (default: all cores)."),
+    markdown: Path = typer.Option(None, help="Also write the table as markdown."),
+    debug: bool = DebugOpt,
+):
+    """Run the studies behind MODEL.md §11 and print each claim's verdict."""
+    DEBUG["on"] = debug
+
+    def body():
+        from .report import print_verdicts, sweep_progress
+        from .validation import evaluate_claims, run_cases
+        from .validation import markdown as to_markdown
+
+        solver = solver_from(duration_s, None, None)
+        note = (f"Analysis window {solver.duration_s:g} s after {solver.settle_s:g} s of "
+                f"settling, dt = {solver.dt_us:g} µs; cases in {out}/.")
+        with sweep_progress(0) as advance:
+            dirs = run_cases(out, solver, jobs, progress=advance)
+        verdicts = evaluate_claims(dirs)
+        print_verdicts(verdicts, note)
+        if markdown:
+            markdown.write_text(to_markdown(verdicts, note))
+
+    guarded(body)
+
+
 @gearbox_app.command("list")
 def gearbox_list():
     """List the built-in gearboxes."""

@@ -11,6 +11,7 @@ import numpy as np
 from . import __version__
 from .metrics import shaft_metrics, spectra, timeseries, wheel_metrics
 from .model import Case
+from .ranges import canonical
 from .solve import run
 
 
@@ -29,10 +30,11 @@ def case_row(case: Case, raw):
         "gearbox": gb.name,
         "temperature_c": case.temperature_c,
         "viscosity_pa_s": case.viscosity_pa_s,
-        "idle_rpm": case.idle_rpm,
-        "journal_clearance_um": (clearances.pop() * 1e6 if len(clearances) == 1
+        "idle_rpm": canonical(case.idle_rpm),
+        # Back to the user's units, rounded so that filters match what was asked.
+        "journal_clearance_um": (canonical(clearances.pop() * 1e6) if len(clearances) == 1
                                  else case.swept.get("journal_clearance_um", math.nan)),
-        "backlash_um": (backlashes.pop() * 1e6 if len(backlashes) == 1
+        "backlash_um": (canonical(backlashes.pop() * 1e6) if len(backlashes) == 1
                         else case.swept.get("backlash_um", math.nan)),
         "dt_us": case.solver.dt_us,
         "settle_s": case.solver.settle_s,

@@ -151,3 +151,18 @@ def print_modes(case, modes):
         zeta = "-" if math.isinf(mode.damping_ratio) else f"{mode.damping_ratio:.3f}"
         table.add_row(str(k), f"{mode.frequency_hz:.1f}", damped, zeta, mode.dominant)
     console.print(table)
+
+
+def print_verdicts(verdicts, note):
+    """The paper-validation table."""
+    table = Table(title="MODEL.md §11: the paper's results against ours", show_lines=True)
+    for col, width in (("claim", 18), ("paper", 30), ("ours", 44), ("criterion", 30),
+                       ("verdict", 10)):
+        table.add_column(col, max_width=width)
+    for v in verdicts:
+        colour = "green" if v.holds else "red"
+        table.add_row(v.claim, v.paper, v.ours, v.criterion, f"[{colour}]{v.verdict}[/{colour}]")
+    console.print(table)
+    console.print(note)
+    held = sum(v.holds for v in verdicts)
+    console.print(f"{held} of {len(verdicts)} claims hold.")

@@ -155,6 +155,8 @@ def load(out_dir, dataset="metrics", columns=None, filters=None):
         return cases if columns is None else cases[[c for c in ["case_id", *columns]
                                                     if c in cases.columns]]
     ids = cases["case_id"].tolist()
+    if not ids:
+        return pd.DataFrame(columns=list(cases.columns))
     data_filters = other + ([("case_id", "in", ids)] if case_filters else [])
     data = _dataset_frame(out / dataset, columns=columns, filters=data_filters or None)
     if data is None:

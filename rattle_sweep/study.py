@@ -4,7 +4,7 @@
 
     name = "fig09-backlash"          # output folder results/<name>
     description = "..."
-    gearbox = "pair"                 # built-in or a path relative to this file
+    gearbox = "pair"                 # built-in or a path relative to this file, or:
     mesh = "5th"                     # optional: backlash axis on this mesh only
     journal = "W5"                   # optional: clearance axis on this journal only
     [axes]                           # cartesian product; a list or a range string
@@ -14,7 +14,8 @@
     duration_s = 1.2
     [outputs]
     timeseries = true
-    [gearbox]                        # deep-merged over the gearbox file
+    [gearbox]                        # base gearbox, and fields deep-merged over it
+    base = "pair"
     excitation.accel_rad_s2 = [7.2, 48.0, 14.4, 6.0, 3.0]
 """
 
@@ -50,12 +51,11 @@ def read_study(path):
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
         raise InputError(("study", f"{path}: not valid TOML ({err})")) from None
     problems = []
-    overrides = table.pop("gearbox_overrides", None)
-    gearbox_section = table.get("gearbox")
-    if isinstance(gearbox_section, dict):  # [gearbox] table = overrides of the built-in
-        overrides = gearbox_section
-        gearbox = table.get("base_gearbox", "pair")
-        table.pop("base_gearbox", None)
+    overrides = None
+    gearbox_section = table.get("gearbox", "transaxle")
+    if isinstance(gearbox_section, dict):  # [gearbox]: base = NAME|PATH, the rest overrides
+        overrides = dict(gearbox_section)
+        gearbox = overrides.pop("base", "transaxle")
     else:
         gearbox = gearbox_section
     for key in table:
