@@ -193,11 +193,13 @@ def gearbox_check(
 def _sweep(spec, out, jobs, fresh, retry_failed, scheduler, dask_local, yes):
     """Run a sweep with a progress bar, then print the summary; exit code by outcome."""
     from .report import print_sweep, sweep_progress
-    from .sweep import execute
+    from .sweep import execute, prepare
 
+    cases = prepare(spec, jobs, yes)  # every input error before the progress bar or a file
     with sweep_progress(spec.count()) as advance:
         outcome = execute(spec, out, jobs=jobs, fresh=fresh, retry_failed=retry_failed,
-                          scheduler=scheduler, dask_local=dask_local, yes=yes, progress=advance)
+                          scheduler=scheduler, dask_local=dask_local, progress=advance,
+                          cases=cases)
     print_sweep(spec, outcome)
     if outcome.interrupted:
         typer.echo(f"interrupted: {outcome.computed} cases finished and kept in "

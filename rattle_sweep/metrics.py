@@ -129,6 +129,8 @@ def shaft_metrics(case, raw):
         rows["disp_max_nm"].append(float(np.abs(ch[:, S["disp"]]).max()) * 1e9)
         rows["bearing_force_max_n"].append(float(np.abs(ch[:, S["bearing_force"]]).max()))
         rows["bearing_force_mean_n"].append(float(ch[:, S["bearing_force"]].mean()))
+    rows["shaft"] = np.array(rows["shaft"], dtype=object)  # strings, even with no row
+    rows["direction"] = np.array(rows["direction"], dtype=object)
     return rows
 
 

@@ -49,11 +49,9 @@ def parse_range(text, field="range"):
         count = math.floor((stop - start) / step + GRID_TOLERANCE) + 1
         if count > MAX_VALUES:
             raise InputError((field, f"{text!r} gives {count} values; at most {MAX_VALUES}"))
-        # Round to 12 significant digits of the range's scale, so that a grid point
-        # meant to be 0 (-0.3:0.3:0.1) is 0 and not 5.55e-17.
-        scale = max(abs(start), abs(stop), step)
-        decimals = 11 - math.floor(math.log10(scale))
-        return [canonical(round(start + k * step, decimals)) for k in range(count)]
+        values = (start + k * step for k in range(count))
+        # A grid point meant to be 0 (-0.3:0.3:0.1) is 0, not 5.55e-17.
+        return [0.0 if abs(v) <= GRID_TOLERANCE * step else canonical(v) for v in values]
     values = [_number(p.strip(), field, "value") for p in text.split(",") if p.strip()]
     if not values:
         raise InputError((field, "empty list; expected values separated by commas"))

@@ -186,7 +186,10 @@ def run(case: Case):
     meshes = [m.name for m in case.gearbox.meshes]
     if not ok:
         status = "static_failed"
-        message = "no static equilibrium found at t = 0 (check drag and backlash data)"
+        fail_time = 0.0
+        message = ("no static equilibrium at t = 0: with far_flank = 'nearest' each backlash "
+                   "must exceed twice the film that carries the drag; raise backlash_um or "
+                   "use far_flank = 'both'")
         evals = 0.0
     else:
         s = case.solver

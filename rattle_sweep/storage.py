@@ -37,10 +37,20 @@ def _table(columns, case_id, parameters):
         if key == "case_id":
             continue
         arr = np.asarray(values)
-        data[key] = pa.array(arr.tolist() if arr.dtype == object else arr)
+        if arr.dtype == object or arr.dtype.kind in "US":
+            data[key] = pa.array(arr.tolist(), pa.string() if not arr.size else None)
+        else:
+            data[key] = pa.array(arr)
     meta = {META_KEY: json.dumps({"version": __version__, "model_version": MODEL_VERSION,
                                   "parameters": parameters}, sort_keys=True).encode()}
     return pa.table(data).replace_schema_metadata(meta)
+
+
+def _public(path):
+    """Give a temp file the mode a plain ``open()`` would (mkstemp makes it 0600)."""
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(path, 0o666 & ~umask)
 
 
 def atomic_write(table, path):
@@ -50,6 +60,7 @@ def atomic_write(table, path):
     os.close(fd)
     try:
         pq.write_table(table, tmp)
+        _public(tmp)
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
@@ -63,6 +74,7 @@ def atomic_text(text, path):
     try:
         with os.fdopen(fd, "w") as fh:
             fh.write(text)
+        _public(tmp)
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
@@ -110,7 +122,8 @@ def finished_cases(out_dir):
     return done
 
 
-def _dataset_frame(folder, columns=None, filters=None):
+def _dataset_frame(folder, columns=None, filters=None, case_ids=None):
+    import pyarrow.compute as pc
     import pyarrow.dataset as ds
 
     files = sorted(str(p) for p in Path(folder).glob("*.parquet"))
@@ -118,6 +131,9 @@ def _dataset_frame(folder, columns=None, filters=None):
         return None
     dataset = ds.dataset(files, format="parquet")
     expr = pq.filters_to_expression(filters) if filters else None
+    if case_ids is not None:  # a typed array: an empty list must still be strings
+        match = pc.field("case_id").isin(pa.array(case_ids, pa.string()))
+        expr = match if expr is None else expr & match
     names = None
     if columns is not None:
         names = [c for c in dict.fromkeys(["case_id", *columns]) if c in dataset.schema.names]
@@ -155,10 +171,8 @@ def load(out_dir, dataset="metrics", columns=None, filters=None):
         return cases if columns is None else cases[[c for c in ["case_id", *columns]
                                                     if c in cases.columns]]
     ids = cases["case_id"].tolist()
-    if not ids:
-        return pd.DataFrame(columns=list(cases.columns))
-    data_filters = other + ([("case_id", "in", ids)] if case_filters else [])
-    data = _dataset_frame(out / dataset, columns=columns, filters=data_filters or None)
+    data = _dataset_frame(out / dataset, columns=columns, filters=other or None,
+                          case_ids=ids if case_filters else None)
     if data is None:
         return pd.DataFrame()
     keep = cases

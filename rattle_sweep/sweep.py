@@ -136,12 +136,12 @@ def _dask_client(scheduler, dask_local):
                           "'rattle-sweep[dask]'")) from None
     if dask_local:
         cluster = LocalCluster(n_workers=dask_local, threads_per_worker=1, processes=True,
-                               dashboard_address=None)
+                               dashboard_address="127.0.0.1:0")  # never a fixed port
         client = Client(cluster)
     else:
         try:
             client = Client(scheduler, timeout="10s")
-        except (OSError, TimeoutError) as err:
+        except (OSError, TimeoutError, ValueError) as err:
             raise InputError(("scheduler", f"cannot reach {scheduler}: {err}")) from None
     from . import __version__
 
@@ -160,20 +160,39 @@ def _worker_version():
     return rattle_sweep.__version__
 
 
-def execute(spec, out_dir, jobs=None, fresh=False, retry_failed=False, scheduler=None,
-            dask_local=None, yes=False, progress=None):
-    """Run a sweep into ``out_dir``; every finished case is written as it arrives.
-
-    ``progress(done, total, result)`` is called after each case. Returns an
-    :class:`Outcome`. A Ctrl-C keeps every finished case and sets ``interrupted``.
-    """
+def prepare(spec, jobs=None, yes=False):
+    """Check the sweep's settings and resolve every case; InputError before any file."""
     if jobs is not None and jobs < 1:
         raise InputError(("jobs", f"got {jobs}; expected a number of workers >= 1"))
     n_cases = spec.count()
     if n_cases > CONFIRM_ABOVE and not yes:
         raise InputError(("cases", f"the sweep has {n_cases} cases; pass --yes to run more "
                           f"than {CONFIRM_ABOVE}"))
-    cases = plan(spec)
+    return plan(spec)
+
+
+def execute(spec, out_dir, jobs=None, fresh=False, retry_failed=False, scheduler=None,
+            dask_local=None, yes=False, progress=None, cases=None):
+    """Run a sweep into ``out_dir``; every finished case is written as it arrives.
+
+    ``cases`` are the output of :func:`prepare` (computed here if not given).
+    ``progress(done, total, result)`` is called after each case. Returns an
+    :class:`Outcome`. A Ctrl-C keeps every finished case and sets ``interrupted``.
+    """
+    if cases is None:
+        cases = prepare(spec, jobs, yes)
+    client = _dask_client(scheduler, dask_local) if scheduler or dask_local else None
+    try:
+        return _execute(spec, cases, out_dir, jobs, fresh, retry_failed, client, progress)
+    finally:
+        if client is not None:
+            cluster = client.cluster if dask_local else None
+            client.close()
+            if cluster is not None:
+                cluster.close()
+
+
+def _execute(spec, cases, out_dir, jobs, fresh, retry_failed, client, progress):
     out = prepare_dir(out_dir)
     import tomli_w
 
@@ -190,7 +209,7 @@ def execute(spec, out_dir, jobs=None, fresh=False, retry_failed=False, scheduler
     warm_up(todo[0])
     params = {c.case_id: c.parameters for c in todo}
     try:
-        for result in _results(todo, spec.timeseries, jobs, scheduler, dask_local):
+        for result in _results(todo, spec.timeseries, jobs, client):
             write_case(out, result, params[result["case_id"]])
             statuses[result["case_id"]] = result["case"]["status"]
             outcome.computed += 1
@@ -201,21 +220,14 @@ def execute(spec, out_dir, jobs=None, fresh=False, retry_failed=False, scheduler
     return outcome
 
 
-def _results(cases, with_ts, jobs, scheduler, dask_local):
-    """Yield results as cases finish: serial, joblib processes, or Dask."""
+def _results(cases, with_ts, jobs, client):
+    """Yield results as cases finish: serial, joblib processes, or Dask (``client``)."""
     from joblib import Parallel, delayed, parallel_config
 
     tasks = (delayed(run_one)(c, with_ts) for c in cases)
-    if scheduler or dask_local:
-        client = _dask_client(scheduler, dask_local)
-        try:
-            with parallel_config(backend="dask"):
-                yield from Parallel(n_jobs=-1, return_as="generator_unordered")(tasks)
-        finally:
-            cluster = client.cluster if dask_local else None
-            client.close()
-            if cluster is not None:
-                cluster.close()
+    if client is not None:
+        with parallel_config(backend="dask", client=client):
+            yield from Parallel(n_jobs=-1, return_as="generator_unordered")(tasks)
         return
     n_jobs = jobs or os.cpu_count() or 1
     if n_jobs == 1 or len(cases) == 1:

@@ -87,14 +87,18 @@ def test_grid_values_are_canonical():
     assert set(parse_range("0.1:0.7:0.3")) == set(parse_range("0.1,0.4,0.7"))
 
 
-@pytest.mark.xfail(strict=True, reason="ranges.py:53 canonical() rounds to 12 significant "
-                   "digits, which never snaps a grid point that should be 0 to 0: -0.3:0.3:0.1 "
-                   "gives 5.55e-17, not 0.0")
 def test_grid_point_at_zero_is_zero():
     values = parse_range("-0.3:0.3:0.1")
     assert len(values) == 7
     assert 0.0 in values
     assert values == parse_range("-0.3,-0.2,-0.1,0,0.1,0.2,0.3")
+    assert parse_range("-1:1:0.1")[10] == 0.0
+    assert parse_range("-20:40:0.1")[200] == 0.0
+
+
+def test_grid_start_is_the_typed_start():
+    assert parse_range("1.978515625:1000:27")[0] == 1.978515625
+    assert parse_range("20.123456789:100000:10")[0] == parse_range("20.123456789")[0]
 
 
 def test_too_many_values_is_rejected():
@@ -170,13 +174,19 @@ steps = st.floats(0.01, 100, allow_nan=False, allow_infinity=False)
 @example(start=0.0, step=0.1, count=3)
 @example(start=-20.0, step=10.0, count=6)
 @example(start=0.1, step=0.1, count=199)
+@example(start=-0.3, step=0.1, count=6)
+@example(start=1.978515625, step=27.0, count=37)
 def test_grid_properties(start, step, count):
     stop = start + count * step
     values = parse_range(f"{start!r}:{stop!r}:{step!r}", "axis")
     assert len(values) == count + 1
-    assert values[0] == canonical(start)
+    scale = max(abs(start), abs(stop), step)
+    # exactly canonical(start) where the start has no more digits than the range's
+    # scale keeps (test_grid_start_is_the_typed_start covers the others)
+    assert values[0] == pytest.approx(canonical(start), rel=1e-11, abs=1e-11 * scale)
+    if start == round(start, 2):
+        assert values[0] == canonical(start)
     assert all(b > a for a, b in zip(values, values[1:]))
-    scale = max(abs(start), abs(stop))
     for a, b in zip(values, values[1:]):
         assert b - a == pytest.approx(step, rel=1e-9, abs=1e-10 * scale)
     assert values[-1] == pytest.approx(stop, rel=1e-9, abs=1e-10 * scale)

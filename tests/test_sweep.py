@@ -22,8 +22,12 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
-import tomllib
 from typer.testing import CliRunner
+
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python 3.10
+    import tomli as tomllib
 
 import rattle_sweep
 from rattle_sweep import load
@@ -327,10 +331,6 @@ def test_dask_local_cluster_gives_the_same_results(serial, tmp_path):
     assert_same_results(serial[0], out)
 
 
-@pytest.mark.xfail(strict=True, reason="sweep.py:143-144 _dask_client catches only OSError "
-                   "and TimeoutError from Client(scheduler); a malformed address raises "
-                   "ValueError, shown as a traceback with exit code 1 (the code for a failed "
-                   "case) instead of an 'error: scheduler:' line with exit code 2")
 def test_malformed_scheduler_address_is_an_input_error(work):
     result = invoke("temperature", "20,40", "--gearbox", "pair", "--out", work / "out",
                     "--scheduler", "bogus", *FAST)
@@ -338,10 +338,6 @@ def test_malformed_scheduler_address_is_an_input_error(work):
     assert "error: scheduler: " in result.stderr
 
 
-@pytest.mark.xfail(strict=True, reason="sweep.py:177-190 execute() creates the out dir, "
-                   "writes sweep.toml and compiles the kernels before _results() (line 210) "
-                   "connects to the scheduler, so an unreachable scheduler exits 2 but leaves "
-                   "files behind")
 def test_unreachable_scheduler_writes_no_files(work, monkeypatch):
     import dask.distributed
 
@@ -355,6 +351,30 @@ def test_unreachable_scheduler_writes_no_files(work, monkeypatch):
     assert result.exit_code == 2, repr(result.exception)
     assert "error: scheduler: cannot reach tcp://127.0.0.1:1" in result.stderr
     assert list(work.iterdir()) == [], "files were written"
+
+
+DASK_WITH_PORT_8787_TAKEN = """
+import socket, sys, warnings
+warnings.simplefilter("error", UserWarning)  # as under pytest's filterwarnings = error
+taken = socket.socket()
+try:
+    taken.bind(("127.0.0.1", 8787))
+    taken.listen()
+except OSError:
+    pass  # already in use: the same situation
+from rattle_sweep.model import Solver
+from rattle_sweep.sweep import SweepSpec, execute
+spec = SweepSpec(name="d", gearbox="pair", axes={"temperature_c": [40.0]},
+                 solver=Solver(duration_s=0.1, settle_s=0.6, dt_us=1.0))
+outcome = execute(spec, sys.argv[1], dask_local=1)
+assert outcome.computed == 1 and outcome.failed == [], outcome
+"""
+
+
+def test_dask_local_does_not_need_port_8787(tmp_path):
+    proc = subprocess.run([sys.executable, "-c", DASK_WITH_PORT_8787_TAKEN, str(tmp_path / "o")],
+                          capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr[-2000:]
 
 
 # -------------------------------------------------- 5. a numerical failure
@@ -489,9 +509,6 @@ def test_sweep_toml_is_the_resolved_definition(serial):
     assert not list((serial[0] / "timeseries").glob("*.parquet"))
 
 
-@pytest.mark.xfail(strict=True, reason="storage.py:49/58 atomic_write/atomic_text create the "
-                   "file with tempfile.mkstemp (mode 0600) and os.replace keeps that mode, so "
-                   "every result file is private to its owner regardless of the umask")
 def test_result_files_have_the_usual_permissions(serial):
     umask = os.umask(0)
     os.umask(umask)
@@ -518,13 +535,20 @@ def test_load_reads_only_the_rows_and_columns_asked(serial):
     assert sorted(frame.temperature_c) == [40.0, 60.0]
 
 
-@pytest.mark.xfail(strict=True, reason="storage.py:158 filters the dataset with "
-                   "('case_id', 'in', ids); when no case matches, ids == [] and pyarrow "
-                   "raises ArrowTypeError 'string vs null' instead of load() returning no rows")
 def test_load_with_a_filter_matching_no_case_returns_no_rows(serial):
     frame = load(serial[0], "metrics", columns=["rr_max"],
                  filters=[("temperature_c", ">", 1000)])
     assert len(frame) == 0
+    frame = load(serial[0], "spectra", filters=[("channel", "==", "W5.nothing")])
+    assert len(frame) == 0
+
+
+def test_load_with_no_match_has_the_columns_of_a_match(serial):
+    asked = dict(dataset="metrics", columns=["rr_max", "temperature_c"])
+    some = load(serial[0], **asked, filters=[("temperature_c", ">=", 40)])
+    none = load(serial[0], **asked, filters=[("temperature_c", ">", 1000)])
+    assert len(some) == 3 and len(none) == 0
+    assert list(none.columns) == list(some.columns)
 
 
 def test_load_filters_on_a_dataset_column(serial):
@@ -631,7 +655,7 @@ def test_study_with_an_unknown_key_is_rejected_naming_it(work, body, field):
 def test_study_override_with_an_unknown_key_is_rejected_naming_it(work):
     study = work / "s.toml"
     study.write_text('name = "s"\n[axes]\ntemperature_c = [40]\n'
-                     "[gearbox.excitation]\naccel = [1.0]\n")
+                     '[gearbox]\nbase = "pair"\n[gearbox.excitation]\naccel = [1.0]\n')
     result = invoke("study", study, "--out", work / "out", "--jobs", "1")
     assert result.exit_code == 2, result.output
     assert "error: excitation.accel: unknown key" in result.stderr
@@ -647,9 +671,6 @@ def test_study_with_a_bad_solver_value_is_rejected(work):
     assert sorted(p.name for p in work.iterdir()) == ["s.toml"]
 
 
-@pytest.mark.xfail(strict=True, reason="cli.py _sweep() starts the progress bar before "
-                   "execute() validates --jobs, --yes and the cases, so a rejected sweep prints "
-                   "an empty 'cases 0/?' bar on stdout")
 def test_rejected_sweep_prints_nothing_on_stdout(work):
     result = invoke("temperature", "20,40", "--gearbox", "pair", "--out", work / "out",
                     "--jobs", "0", *FAST)
@@ -668,6 +689,8 @@ settle_s = 0.6
 dt_us = 1.0
 [outputs]
 timeseries = true
+[gearbox]
+base = "pair"
 [gearbox.excitation]
 accel_rad_s2 = [7.2, 96.0, 14.4, 6.0, 3.0]
 """
