@@ -60,7 +60,7 @@ def flank_loads(eta, h, hdot, omega_p, omega_w, s_rp, s_rw, s_r32):
     """
     w_roll = 2.0 * eta / h * (omega_p * s_rp + omega_w * s_rw)
     closing = -hdot if hdot < 0.0 else 0.0
-    w_sq = SQUEEZE_COEFF * eta * closing * s_r32 / h**1.5
+    w_sq = SQUEEZE_COEFF * eta * closing * s_r32 / (h * math.sqrt(h))
     return w_roll, w_sq
 
 

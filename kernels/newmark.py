@@ -90,6 +90,8 @@ class Work(NamedTuple):
     t_extra: np.ndarray  # (nw,)
     wheel_acc_abs: np.ndarray  # (nw,) absolute angular acceleration [rad/s^2]
     bearing: np.ndarray  # (ndof,) bearing force per lateral DOF [N]
+    t_passed: np.ndarray  # (nw,) Σ r_bp cos β_b |W_d − W_c| over the meshes a wheel drives
+    length: np.ndarray  # (nm,) contact-line length of the loaded flank [m]
 
 
 @kernel
@@ -100,18 +102,23 @@ def make_work(p):
     ndof = nw + 2 * p.mass.size
     return Work(np.zeros(ndof), np.zeros(ndof), np.zeros((nm, 2)), np.zeros((nm, 2)),
                 np.zeros((nm, 2)), np.zeros((nm, 2)), np.zeros(nm), np.zeros(nw),
-                np.zeros(nw), np.zeros(nw), np.zeros(ndof))
+                np.zeros(nw), np.zeros(nw), np.zeros(ndof), np.zeros(nw), np.zeros(nm))
 
 
 @kernel
-def _interp_row(table, m, offset, pitch, col):
+def _interp(table, m, offset, pitch):
+    """Periodic linear interpolation of mesh ``m``'s table at ``offset``: ``(i0, i1, frac)``."""
     n = table.shape[1]
     pos = offset / pitch * n
     i0 = int(math.floor(pos))
     frac = pos - i0
     i0 = i0 % n
-    i1 = (i0 + 1) % n
-    return table[m, i0, col] * (1.0 - frac) + table[m, i1, col] * frac
+    return i0, (i0 + 1) % n, frac
+
+
+@kernel
+def _col(table, m, i0, i1, frac, c):
+    return table[m, i0, c] * (1.0 - frac) + table[m, i1, c] * frac
 
 
 @kernel
@@ -162,6 +169,7 @@ def forces(t, x, v, p, wk):
                                       p.exc_phase, p.exc_offset)
     films(t, x, v, p, wk.h, wk.hdot)
     wk.force[:] = 0.0
+    wk.t_passed[:] = 0.0
     eta = p.eta
     for m in range(p.driver.size):
         d = p.driver[m]
@@ -181,27 +189,25 @@ def forces(t, x, v, p, wk):
         load_c = p.both_flanks or h_c < h_d
         t_w = 0.0
         t_p = 0.0
+        tab = p.table
         for f in range(2):
             wk.w_roll[m, f] = 0.0
             wk.w_sq[m, f] = 0.0
             if (f == 0 and not load_d) or (f == 1 and not load_c):
                 continue
-            off = off_d if f == 0 else off_c
             hf = wk.h[m, f]
-            srp = _interp_row(p.table, m, off, pitch, 1)
-            srw = _interp_row(p.table, m, off, pitch, 2)
-            sr32 = _interp_row(p.table, m, off, pitch, 3)
-            wr, ws = flank_loads(eta, hf, wk.hdot[m, f], om_p, om_w, srp, srw, sr32)
+            i0, i1, fr = _interp(tab, m, off_d if f == 0 else off_c, pitch)
+            wr, ws = flank_loads(eta, hf, wk.hdot[m, f], om_p, om_w, _col(tab, m, i0, i1, fr, 1),
+                                 _col(tab, m, i0, i1, fr, 2), _col(tab, m, i0, i1, fr, 3))
             wk.w_roll[m, f] = wr
             wk.w_sq[m, f] = ws
             tw, tp = flank_friction_torques(
-                eta, hf, om_p, om_w,
-                _interp_row(p.table, m, off, pitch, 4), _interp_row(p.table, m, off, pitch, 5),
-                _interp_row(p.table, m, off, pitch, 6), _interp_row(p.table, m, off, pitch, 7),
-                _interp_row(p.table, m, off, pitch, 8), _interp_row(p.table, m, off, pitch, 9),
-                p.signed_friction)
+                eta, hf, om_p, om_w, _col(tab, m, i0, i1, fr, 4), _col(tab, m, i0, i1, fr, 5),
+                _col(tab, m, i0, i1, fr, 6), _col(tab, m, i0, i1, fr, 7),
+                _col(tab, m, i0, i1, fr, 8), _col(tab, m, i0, i1, fr, 9), p.signed_friction)
             t_w += tw
             t_p += tp
+            wk.length[m] = _col(tab, m, i0, i1, fr, 0)
         wd = wk.w_roll[m, 0] + wk.w_sq[m, 0]
         wc = wk.w_roll[m, 1] + wk.w_sq[m, 1]
         cb = p.cos_bb[m]
@@ -209,6 +215,7 @@ def forces(t, x, v, p, wk):
         wk.force[w] += p.r_bw[m] * cb * (wd - wc) + t_w
         if d >= 0:
             wk.force[d] -= p.r_bp[m] * cb * (wd - wc)
+            wk.t_passed[d] += p.r_bp[m] * cb * abs(wd - wc)
             if p.driver_reaction:
                 wk.force[d] += t_p
         fx = cb * (wd * p.n_drive[m, 0] + wc * p.n_coast[m, 0])
@@ -306,7 +313,6 @@ def integrate(p, x0, dt, n_steps, n_settle, block, beta, gamma, tol, max_iter,
     v_new = np.empty(ndof)
     a_new = np.empty(ndof)
     h_old = np.empty((nm, 2))
-    hd_tmp = np.empty((nm, 2))
     acc_block_w = np.zeros((nw, wheel_out.shape[2]))
     acc_block_s = np.zeros((2 * p.mass.size, shaft_out.shape[2]))
     trackers[:, :] = 0.0
@@ -322,17 +328,13 @@ def integrate(p, x0, dt, n_steps, n_settle, block, beta, gamma, tol, max_iter,
         for i in range(ndof):
             a_new[i] = 2.0 * a[i] - a_prev[i]
         converged = False
-        it = 0
-        for it in range(max_iter):
+        for _ in range(max_iter):
             place(x, v, a, a_new, dt, beta, gamma, x_new, v_new)
-            if it > 0:
-                h_old[:, :] = wk.h
-            _a_in = forces(t1, x_new, v_new, p, wk)
+            forces(t1, x_new, v_new, p, wk)
             evaluations += 1
+            h_old[:, :] = wk.h  # films at the trial state, as the forces saw them
             for i in range(ndof):
                 a_new[i] = wk.acc[i]
-            if it == 0:
-                films(t1, x_new, v_new, p, h_old, hd_tmp)
             # Re-place with the new accelerations and compare films and shafts.
             u_old[:] = x_new[nw:]
             place(x, v, a, a_new, dt, beta, gamma, x_new, v_new)
@@ -362,7 +364,7 @@ def integrate(p, x0, dt, n_steps, n_settle, block, beta, gamma, tol, max_iter,
                 info[0], info[1], info[2] = n + 1, i, evaluations
                 return NON_FINITE
         if not converged:
-            info[0], info[1], info[2], info[3] = n + 1, -1, evaluations, it + 1
+            info[0], info[1], info[2], info[3] = n + 1, -1, evaluations, max_iter
             return NO_CONVERGENCE
         _record(n, n_settle, block, p, wk, a, mesh_of, acc_block_w, acc_block_s,
                 wheel_out, shaft_out, trackers, x)
@@ -402,16 +404,11 @@ def _record(n, n_settle, block, p, wk, a, mesh_of, acc_w, acc_s, wheel_out, shaf
             tr[1] = max(tr[1], drv_acc)
             tr[2] = max(tr[2], sr)
             tr[3] = min(tr[3], min(wk.h[m, 0], wk.h[m, 1]))
-            passed = 0.0
-            for k in range(p.driver.size):
-                if p.driver[k] == i:
-                    passed += p.r_bp[k] * p.cos_bb[k] * abs(
-                        wk.w_roll[k, 0] + wk.w_sq[k, 0] - wk.w_roll[k, 1] - wk.w_sq[k, 1])
+            passed = wk.t_passed[i]
             tr[4] += abs(wk.t_petrov[i]) + abs(wk.t_fric[m]) + abs(wk.t_extra[i]) + passed
-            length = _interp_row(p.table, m, 0.0, p.base_pitch[m], 0)
             wmax = max(wk.w_roll[m, 0] + wk.w_sq[m, 0], wk.w_roll[m, 1] + wk.w_sq[m, 1])
             hmin = min(wk.h[m, 0], wk.h[m, 1])
-            pressure = 0.46 * wmax / length / math.sqrt(p.r_eq_pitch[m] * hmin)
+            pressure = 0.46 * wmax / wk.length[m] / math.sqrt(p.r_eq_pitch[m] * hmin)
             tr[5] = max(tr[5], pressure * p.pv_coeff)
             tr[6] += abs(wk.t_petrov[i])
             tr[7] += abs(wk.t_fric[m])
