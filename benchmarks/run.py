@@ -23,6 +23,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
 from baseline import integrate_direct, lines_of  # noqa: E402
+from scipy_compare import compare  # noqa: E402
 
 from rattle_sweep.kernels import newmark  # noqa: E402
 from rattle_sweep.model import pack, resolve_case  # noqa: E402
@@ -149,6 +150,12 @@ def main():
     for gearbox in ("pair", "transaxle"):
         rows[gearbox] = kernel_speed(gearbox, steps if gearbox == "pair" else steps // 3)
         print(gearbox, rows[gearbox], flush=True)
+    scipy_rows = []
+    for temperature in (20.0, 80.0):
+        for target in (1e-2, 1e-3):
+            result = compare(temperature, target, log=lambda *a: None)
+            scipy_rows.append((temperature, target, result))
+            print("scipy", temperature, target, result, flush=True)
     exe = str(Path(sys.executable).parent / "rattle-sweep")
     work = Path(tempfile.mkdtemp(prefix="rattle-bench-"))
     try:
@@ -176,12 +183,12 @@ def main():
         print("scaling", scaling, flush=True)
     finally:
         shutil.rmtree(work, ignore_errors=True)
-    write_readme(rows, cold, warm, make_run, mem_duration, mem_cases, scaling, n_cases,
-                 duration, args.quick)
+    write_readme(rows, scipy_rows, cold, warm, make_run, mem_duration, mem_cases, scaling,
+                 n_cases, duration, args.quick)
 
 
-def write_readme(rows, cold, warm, make_run, mem_duration, mem_cases, scaling, n_cases,
-                 duration, quick):
+def write_readme(rows, scipy_rows, cold, warm, make_run, mem_duration, mem_cases, scaling,
+                 n_cases, duration, quick):
     cpu = platform.processor() or platform.machine()
     try:
         with open("/proc/cpuinfo") as fh:
@@ -212,6 +219,27 @@ def write_readme(rows, cold, warm, make_run, mem_duration, mem_cases, scaling, n
         "integrals over one base pitch. The evaluation time is measured through the "
         "Python-callable `evaluate()`, so it includes a call overhead the time loop does not "
         "pay: the step/evaluation ratio is a lower bound.", "",
+        "## Against SciPy's solve_ivp (pair, same Numba-compiled equations)", "",
+        "0.2 s simulated from the static state; film mean, peak-to-peak and minimum, the "
+        "largest wheel acceleration and the mesh-line and order-2 spectral amplitudes over "
+        "the last 0.15 s, each within the target of a Newmark reference at dt = 0.25 µs. "
+        "Each method at its cheapest setting meeting the target "
+        "(`benchmarks/scipy_compare.py`).", "",
+        "| case | target | Newmark | LSODA | Radau | LSODA / Newmark | Radau / Newmark |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for temperature, target, r in scipy_rows:
+        cells = {name: ("-" if r.get(name) is None else
+                        f"{r[name]['setting']}, {r[name]['wall_s'] * 1e3:.1f} ms")
+                 for name in ("Newmark", "LSODA", "Radau")}
+        ratios = {name: ("-" if r.get(name) is None or "Newmark" not in r else
+                         f"{r[name]['wall_s'] / r['Newmark']['wall_s']:.0f}×")
+                  for name in ("LSODA", "Radau")}
+        lines.append(f"| {temperature:g} °C | {target:.0e} | {cells['Newmark']} | "
+                     f"{cells['LSODA']} | {cells['Radau']} | {ratios['LSODA']} | "
+                     f"{ratios['Radau']} |")
+    lines += [
+        "",
         "## Sweeps and start-up", "",
         "| what | wall s | peak RSS of the process tree MiB |", "|---|---|---|",
         f"| `rattle-sweep run` (pair, 0.1 s), cold Numba cache | {cold[0]:.1f} | {cold[1]:.0f} |",
