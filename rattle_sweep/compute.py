@@ -9,8 +9,9 @@ import math
 import numpy as np
 
 from . import __version__
-from .metrics import shaft_metrics, spectra, timeseries, wheel_metrics
+from .metrics import peaks, shaft_metrics, spectra, timeseries, wheel_metrics
 from .model import Case
+from .modes import natural_modes
 from .ranges import canonical
 from .solve import run
 
@@ -59,9 +60,12 @@ def compute(case: Case, with_timeseries=False):
         out["metrics"] = wheel_metrics(case, raw)
         out["shafts"] = shaft_metrics(case, raw)
         out["spectra"] = spectra(case, raw)
+        natural = [m.frequency_hz for m in natural_modes(case, x0=raw.x0)]
+        out["peaks"], bands = peaks(case, out["spectra"], natural)
+        out["metrics"].update(bands)
         out["timeseries"] = timeseries(case, raw) if with_timeseries else None
     else:
-        out["metrics"] = out["shafts"] = out["spectra"] = None
+        out["metrics"] = out["shafts"] = out["spectra"] = out["peaks"] = None
         out["timeseries"] = None
     out["raw"] = raw
     return out

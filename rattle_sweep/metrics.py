@@ -184,3 +184,43 @@ def timeseries(case, raw):
         cols["rr"].append(wheel.inertia * ch[:, W["abs_accel"]] / drag)
         cols["sr"].append(ch[:, W["sr"]])
     return {k: np.concatenate(v) for k, v in cols.items()}
+
+
+PEAKS_PER_CHANNEL = 10
+
+
+def peaks(case, spectra_cols, natural_hz=()):
+    """The strongest peaks of every wheel's acceleration spectrum, labelled by source.
+
+    Returns the ``peaks`` columns (``channel, rank, freq_hz, amplitude, unit,
+    label``) and, per wheel, its impact band (strongest unexplained peak in
+    100-3000 Hz and the centroid of what remains there).
+    """
+    from .peaks import impact_band, labelled_peaks
+
+    gb = case.gearbox
+    crank = case.idle_rpm / 60.0
+    max_order = int(2 * max(gb.excitation.get("orders") or [8]))
+    channel = np.asarray(spectra_cols["channel"])
+    cols = {"channel": [], "rank": [], "freq_hz": [], "amplitude": [], "unit": [], "label": []}
+    bands = {"impact_band_hz": [], "impact_band_amplitude": [], "impact_band_centroid_hz": []}
+    for wheel in gb.wheels:
+        name = f"{wheel.name}.accel"
+        sel = channel == name
+        freq = np.asarray(spectra_cols["freq_hz"])[sel]
+        amp = np.asarray(spectra_cols["amplitude"])[sel]
+        # The wheel's own meshes: the one driving it and those it drives.
+        meshes = [mesh_frequency_hz(case, m) for m in gb.meshes
+                  if wheel.name in (m.driven, m.driver)]
+        for rank, (f, a, lab) in enumerate(labelled_peaks(freq, amp, meshes, crank, max_order,
+                                                          natural_hz, PEAKS_PER_CHANNEL), 1):
+            for key, value in zip(cols, (name, rank, f, a, "rad/s^2", lab)):
+                cols[key].append(value)
+        peak_hz, peak_amp, centroid = impact_band(freq, amp, meshes, crank, max_order)
+        bands["impact_band_hz"].append(peak_hz)
+        bands["impact_band_amplitude"].append(peak_amp)
+        bands["impact_band_centroid_hz"].append(centroid)
+    cols["channel"] = np.array(cols["channel"], dtype=object)
+    cols["unit"] = np.array(cols["unit"], dtype=object)
+    cols["label"] = np.array(cols["label"], dtype=object)
+    return cols, bands

@@ -20,6 +20,7 @@ class Result:
     metrics : DataFrame  one row per loose wheel (``rr_max``, ``h_drive_pp_um``, ...)
     shafts : DataFrame  one row per lateral shaft direction
     spectra : DataFrame  ``channel, freq_hz, amplitude, unit``
+    peaks : DataFrame  strongest peaks of each wheel spectrum, labelled by source
     timeseries : DataFrame or None  block means over the analysis window
     raw : solve.Raw  the kernel's arrays (SI)
     """
@@ -29,6 +30,7 @@ class Result:
     metrics: pd.DataFrame
     shafts: pd.DataFrame
     spectra: pd.DataFrame
+    peaks: pd.DataFrame
     timeseries: pd.DataFrame | None
     raw: object
     _output: dict
@@ -87,5 +89,6 @@ def simulate(gearbox="pair", *, timeseries=True, duration_s=None, settle_s=None,
     cid = case.case_id
     return Result(case, pd.DataFrame([out["case"]]), _frame(out["metrics"], cid),
                   _frame(out["shafts"], cid), _frame(out["spectra"], cid),
+                  _frame(out["peaks"], cid),
                   _frame(out["timeseries"], cid) if timeseries else None, out["raw"],
                   {k: v for k, v in out.items() if k != "raw"})
