@@ -1,0 +1,89 @@
+"""Spectra: amplitude scaling, anti-alias decimation, PSD, peak labels (MODEL.md §8)."""
+
+import numpy as np
+import pytest
+
+from rattle_sweep.peaks import impact_band, label, labelled_peaks
+from rattle_sweep.spectra import amplitude_spectrum, decimate, to_db, welch_psd
+
+RATE = 50_000.0  # the kernel's storage rate
+N = 60_000  # 1.2 s
+
+
+def tone(freq, amp=1.0, n=N, rate=RATE, phase=0.3):
+    t = np.arange(n) / rate
+    return amp * np.sin(2 * np.pi * freq * t + phase)
+
+
+def test_tone_on_a_bin_reads_its_amplitude():
+    f, a = amplitude_spectrum(tone(466.6666666666667, 2.5), RATE)
+    k = np.argmax(a)
+    assert f[k] == pytest.approx(466.6666666666667)
+    assert a[k] == pytest.approx(2.5, rel=1e-3)  # Hann: exact on a bin up to end effects
+
+
+@pytest.mark.parametrize("freq", [261.3, 1565.4, 26.9])
+def test_tone_between_bins_within_one_bin_and_scalloping(freq):
+    f, a = amplitude_spectrum(tone(freq, 1.7), RATE)
+    k = np.argmax(a)
+    assert abs(f[k] - freq) <= f[1] - f[0]
+    assert 1.7 * 10 ** (-1.43 / 20) <= a[k] <= 1.7 * 1.001  # Hann scalloping <= 1.42 dB
+
+
+def test_decimation_keeps_the_band_and_stops_aliases():
+    x = tone(5500.0, 1.0) + tone(9000.0, 1.0) + tone(7000.0, 1.0)
+    y, rate = decimate(x, RATE)
+    assert rate == 12_500.0
+    f, a = amplitude_spectrum(y[500:-500], rate)
+    in_band = a[np.argmin(np.abs(f - 5500.0))]
+    assert in_band == pytest.approx(1.0, rel=0.05)
+    # 9 kHz would fold to 3.5 kHz and 7 kHz to 5.5 kHz: both must be gone (> 80 dB).
+    alias = a[np.argmin(np.abs(f - 3500.0))]
+    assert alias < 1e-4
+    assert f.max() <= 6000.0
+
+
+def test_picking_every_nth_sample_would_alias():
+    x = tone(9000.0, 1.0)
+    f, a = amplitude_spectrum(x[::4], RATE / 4)
+    assert a[np.argmin(np.abs(f - 3500.0))] > 0.5  # what decimation prevents
+
+
+def test_welch_psd_integrates_to_the_variance():
+    rng = np.random.default_rng(1)
+    x = rng.normal(size=N) + tone(300.0, 2.0)
+    f, psd = welch_psd(x, RATE)
+    assert np.trapezoid(psd, f) == pytest.approx(np.var(x), rel=0.03)
+
+
+def test_db_reference():
+    assert to_db(np.array([1e-6, 1e-3]))[0] == pytest.approx(0.0)
+    assert to_db(np.array([1e-3]))[0] == pytest.approx(60.0)
+
+
+MESH, CRANK = 466.667, 13.3333
+
+
+@pytest.mark.parametrize(("freq", "expected"), [
+    (466.667, "mesh"), (933.33, "mesh"), (480.0, "sideband"), (440.0, "sideband"),
+    (26.667, "order"), (213.33, "order"), (261.0, "unexplained"), (1565.0, "unexplained"),
+    (266.67, "unexplained"),  # order 20 > twice the highest excitation order: no source
+])
+def test_labels_by_source(freq, expected):
+    assert label(freq, 0.833, [MESH], CRANK, 16) == expected
+
+
+def test_natural_label_when_no_other_source():
+    assert label(261.0, 0.833, [MESH], CRANK, 16, natural_hz=[262.0]) == "natural"
+    assert label(466.667, 0.833, [MESH], CRANK, 16, natural_hz=[466.0]) == "mesh"
+
+
+def test_labelled_peaks_and_impact_band_of_a_synthetic_spectrum():
+    x = tone(26.6667, 5.0) + tone(MESH, 2.0) + tone(MESH + CRANK, 0.5) + tone(261.3, 0.8)
+    y, rate = decimate(x, RATE)
+    f, a = amplitude_spectrum(y, rate)
+    peaks = labelled_peaks(f, a, [MESH], CRANK, 16, count=4)
+    assert [p[2] for p in peaks] == ["order", "mesh", "unexplained", "sideband"]
+    peak_hz, peak_amp, centroid = impact_band(f, a, [MESH], CRANK, 16)
+    assert abs(peak_hz - 261.3) <= f[1] - f[0]
+    assert 150 < centroid < 600
