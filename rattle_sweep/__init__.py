@@ -17,6 +17,8 @@ modes             linearised natural frequencies about the static state
 ranges            the ``start:stop:step`` range grammar
 sweep             sweep planning and parallel execution (joblib / Dask)
 storage           atomic Parquet writes, resume, ``load()``
+reporting         ``rattle-sweep report``: summary tables, impact bands, markdown
+plots             the report's figures (matplotlib, imported only when drawing)
 cli               the ``rattle-sweep`` command (typer), a thin shell
 ================= ===============================================================
 

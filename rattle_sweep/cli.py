@@ -151,6 +151,71 @@ def validate(
     guarded(body)
 
 
+@app.command()
+def report(
+    directory: Path = typer.Argument(..., metavar="DIR", help="A sweep's result directory."),
+    plots: bool = typer.Option(False, help="Write the figures into DIR/figures/."),
+    markdown: Path = typer.Option(None, help="Also write a markdown report (figures linked)."),
+    wheel: str = typer.Option(None, help="Wheel of the rattle map and time histories "
+                              "(default: the highest RR max)."),
+    cases: str = typer.Option(None, help="Case ids (comma list, unique prefixes) for time "
+                              "histories and the overlay (default: coldest and hottest)."),
+    measured: Path = typer.Option(None, help="Measured spectrum CSV (freq_hz, amplitude) to "
+                                  "overlay on --channel."),
+    channel: str = typer.Option(None, help="Simulated channel of the overlay (default "
+                                "<wheel>.accel_tangential)."),
+    fmax_hz: float = typer.Option(1500.0, help="Top of the waterfall and Campbell plots [Hz]."),
+    debug: bool = DebugOpt,
+):
+    """Summary table of a sweep (RR max and impact band per wheel); figures, markdown."""
+    DEBUG["on"] = debug
+
+    def body():
+        from .reporting import (
+            check_channel,
+            choose_cases,
+            choose_wheel,
+            collect,
+            print_report,
+        )
+        from .reporting import markdown as to_markdown
+        from .storage import atomic_text
+
+        if not fmax_hz > 0:
+            raise InputError(("fmax-hz", f"got {fmax_hz:g}; expected a frequency > 0 Hz"))
+        results = collect(directory)
+        # Every choice is checked before anything is printed or written.
+        chosen_wheel = choose_wheel(results, wheel)
+        case_ids = choose_cases(results, cases)
+        spectrum = overlay = None
+        if measured is not None:
+            from .plots import read_measured
+
+            overlay = check_channel(results, channel, chosen_wheel)
+            spectrum = read_measured(measured)
+        if markdown is not None and markdown.parent.exists() and not markdown.parent.is_dir():
+            raise InputError(("markdown", f"{markdown.parent} is not a directory"))
+        print_report(results)
+        figures, notes = [], []
+        if plots or spectrum is not None:
+            from .plots import write_figures
+
+            figures, notes = write_figures(
+                results, results.directory / "figures", wheel=chosen_wheel, case_ids=case_ids,
+                measured=spectrum, channel=overlay,
+                measured_name=measured.name if measured else "", plots=plots, fmax_hz=fmax_hz)
+            for _, path in figures:
+                typer.echo(f"wrote {path}")
+            for note in notes:
+                typer.echo(f"note: {note}")
+        if markdown is not None:
+            markdown.parent.mkdir(parents=True, exist_ok=True)
+            atomic_text(to_markdown(results, figures, markdown.parent, notes), markdown)
+            typer.echo(f"wrote {markdown}")
+
+    guarded(body)
+
+
 @gearbox_app.command("list")
 def gearbox_list():
     """List the built-in gearboxes."""

@@ -1,0 +1,500 @@
+"""Figures of a sweep (matplotlib, PNG): the pictures of ``rattle-sweep report --plots``.
+
+========================= ==============================================================
+file (in DIR/figures/)    what it shows
+========================= ==============================================================
+rr_max.png                each wheel's RR max against the swept parameter, RR = 1 line
+waterfall_<wheel>.png     swept parameter against frequency, amplitude (dB) as colour;
+                          mesh harmonics, engine orders and the impact band overlaid
+history_<case_id>.png     film thicknesses, RR and input acceleration (paper figs. 6-8)
+rattle_map_<wheel>.png    RR max over two swept axes with the RR = 1 contour
+campbell.png              linearised natural frequencies against oil temperature,
+                          with the mesh and engine-order lines
+measured_<channel>.png    a measured spectrum (CSV) over the simulated one
+========================= ==============================================================
+
+matplotlib is imported inside the functions only: importing the package (as
+every sweep worker does) never loads it. Figures are built as
+``matplotlib.figure.Figure`` objects on the Agg canvas, without pyplot's global
+state, and written atomically (temp file, then ``os.replace``).
+"""
+
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InputError
+from .reporting import (
+    AXIS_LABELS,
+    axis_label,
+    axis_value,
+    excitation_orders,
+    read_spectra,
+    spectral_lines,
+)
+
+FMAX_HZ = 1500.0  # default top of the waterfall and Campbell plots
+DYNAMIC_RANGE_DB = 80.0  # colour range of the waterfall below its maximum
+HISTORY_SPAN_S = 0.3  # time histories show the first 0.3 s of the window (4 crank revs)
+DPI = 120
+WATERFALL_ROWS = 400  # at most this many peak-hold bands (at least one crank order wide)
+CAMPBELL_TEMPERATURES_C = tuple(range(20, 81, 10))  # when the sweep does not vary temperature
+CAMPBELL_HARMONIC_MESHES = 2  # more meshes: only their fundamentals, or the lines hide the modes
+
+
+def _figure(width=8.0, height=5.0, rows=1, sharex=False):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(width, height), dpi=DPI, layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(rows, 1, sharex=sharex, squeeze=False)[:, 0]
+    return fig, axes if rows > 1 else axes[0]
+
+
+def _save(fig, path):
+    """Write a PNG through a temp file beside it: the figure exists whole or not at all."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        fig.savefig(tmp, format="png")
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    return path
+
+
+def case_text(results, case_id):
+    """``oil temperature 20 °C, journal clearance 10 µm`` for a case."""
+    row = results.cases.set_index("case_id").loc[case_id]
+    return ", ".join(axis_value(a, row[a]) for a in dict.fromkeys(
+        ["temperature_c", *results.axes]))
+
+
+def _safe(name):
+    return "".join(c if c.isalnum() or c in "-_." else "_" for c in str(name))
+
+
+# --------------------------------------------------------------------------- RR max
+def rr_figure(results, out_dir):
+    """Each wheel's RR max against the primary swept axis, with the RR = 1 line."""
+    x_axis = results.primary
+    rows = results.slice_cases({x_axis})
+    if rows.empty or not results.wheels:
+        return None, "RR figure skipped: no case with metrics"
+    fig, ax = _figure(8.0, 4.8)
+    x = rows[x_axis].to_numpy(float)
+    rr = results.rr.loc[rows.case_id]
+    markers = "osD^v<>ph*"
+    for k, wheel in enumerate(results.wheels):
+        ax.plot(x, rr[wheel].to_numpy(float), marker=markers[k % len(markers)], ms=5,
+                label=wheel)
+    ax.axhline(1.0, color="k", ls="--", lw=1.2, label="RR = 1 (rattle threshold)")
+    values = rr.to_numpy(float)
+    values = values[np.isfinite(values) & (values > 0)]
+    if values.size and values.max() / values.min() > 20:
+        ax.set_yscale("log")
+    ax.set_xlabel(axis_label(x_axis))
+    ax.set_ylabel("RR max = I |φ̈| / T_drag  [-]")
+    where = results.slice_note({x_axis})
+    ax.set_title(f"{results.name}: rattle ratio per wheel" + (f"\n({where})" if where else ""))
+    ax.grid(True, alpha=0.3, which="both")
+    ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), fontsize="small")
+    return _save(fig, Path(out_dir) / "rr_max.png"), None
+
+
+# ------------------------------------------------------------------------ waterfall
+def peak_hold(freq, amplitude, fmax_hz, rows=WATERFALL_ROWS):
+    """Maximum amplitude in each of ``rows`` equal bands of 0-``fmax_hz``.
+
+    A line spectrum drawn bin by bin at a few hundred pixels aliases into
+    stripes; the band maximum keeps every line's level.
+
+    Returns
+    -------
+    centres : ndarray (rows,) [Hz]
+    peaks : ndarray (rows,)  NaN for a band without a bin
+    """
+    edges = np.linspace(0.0, fmax_hz, rows + 1)
+    which = np.searchsorted(edges, freq, side="right") - 1
+    inside = (which >= 0) & (which < rows)
+    peaks = np.full(rows, -np.inf)
+    np.maximum.at(peaks, which[inside], amplitude[inside])
+    peaks[~np.isfinite(peaks)] = np.nan
+    return 0.5 * (edges[1:] + edges[:-1]), peaks
+
+
+def waterfall_figure(results, wheel, out_dir, fmax_hz=FMAX_HZ):
+    """Swept parameter against frequency for one wheel, amplitude in dB as colour."""
+    from matplotlib.lines import Line2D
+
+    from .spectra import to_db
+
+    x_axis = results.primary
+    rows = results.slice_cases({x_axis})
+    rows = rows[rows.case_id.isin(results.resolved)]
+    channel = f"{wheel}.accel_tangential"
+    spectra = read_spectra(results, [channel], rows.case_id, fmax_hz)
+    rows = rows[[(cid, channel) in spectra for cid in rows.case_id]]
+    if len(rows) < 2:
+        return None, f"waterfall of {wheel} skipped: fewer than two cases with spectra"
+    ids = list(rows.case_id)
+    x = rows[x_axis].to_numpy(float)
+    first = spectra[(ids[0], channel)][0]
+    # A periodic response has a line at every crank order: bands one order wide
+    # draw the envelope of those lines, which is where a band shows.
+    crank_hz = max(spectral_lines(results.resolved[cid], wheel)[1] for cid in ids)
+    n_rows = max(1, min(WATERFALL_ROWS, int(np.sum(first <= fmax_hz)) - 1,
+                        int(fmax_hz / crank_hz)))
+    bins_hz = fmax_hz / n_rows
+    freq = peak_hold(first, first, fmax_hz, n_rows)[0]
+    amp = np.stack([peak_hold(*spectra[(cid, channel)], fmax_hz, n_rows)[1] for cid in ids],
+                   axis=1)
+    db = np.ma.masked_invalid(to_db(amp))
+    top = np.nanmax(db)
+    fig, ax = _figure(8.5, 6.2)
+    mesh = ax.pcolormesh(x, freq, db, shading="nearest", cmap="magma",
+                         vmin=top - DYNAMIC_RANGE_DB, vmax=top, rasterized=True)
+    fig.colorbar(mesh, ax=ax, label="tangential acceleration [dB re 1 µm/s²]")
+    half = 0.5 * (np.diff(x).min() if x.size > 1 else 1.0)
+    xs = np.concatenate([[x[0] - half], x, [x[-1] + half]])  # lines across the cells
+
+    def per_case(values):
+        return np.concatenate([[values[0]], values, [values[-1]]])
+
+    lines = [spectral_lines(results.resolved[cid], wheel) for cid in ids]
+    n_mesh = len(lines[0][0])
+    for m in range(n_mesh):
+        fundamental = np.array([ln[0][m] for ln in lines])
+        for n in range(1, int(fmax_hz / fundamental.min()) + 1):
+            ax.plot(xs, per_case(n * fundamental), color="cyan", ls="--", lw=0.9, alpha=0.9)
+    orders = excitation_orders(results.resolved[ids[0]])
+    crank = np.array([ln[1] for ln in lines])
+    for k in orders:
+        ax.plot(xs, per_case(k * crank), color="white", ls=":", lw=0.9, alpha=0.9)
+    bands = results.bands.loc[[(cid, wheel) for cid in ids]]
+    band = bands.peak_hz.to_numpy(float)
+    shown = np.isfinite(band) & (band <= fmax_hz)
+    ax.plot(x[shown], band[shown], "o", mfc="none", mec="lime", mew=1.5, ms=7)
+    centroid = bands.centroid_hz.to_numpy(float)
+    shown = np.isfinite(centroid) & (centroid <= fmax_hz)
+    ax.plot(x[shown], centroid[shown], "x-", color="lime", mew=1.5, ms=7, lw=1.0)
+    ax.set_xlim(xs[0], xs[-1])
+    ax.set_ylim(0.0, fmax_hz)
+    ax.set_xlabel(axis_label(x_axis))
+    ax.set_ylabel("frequency [Hz]")
+    where = results.slice_note({x_axis})
+    ax.set_title(f"{results.name}: {wheel} tangential acceleration spectrum, peak hold over "
+                 f"{bins_hz:.3g} Hz bands" + (f"\n({where})" if where else ""),
+                 fontsize="medium")
+    handles = [Line2D([], [], color="cyan", ls="--", label="mesh harmonics n × f_mesh"),
+               Line2D([], [], color="white", ls=":", label="engine orders "
+                      + ", ".join(f"{k:g}" for k in orders)),
+               Line2D([], [], ls="none", marker="o", mfc="none", mec="lime", mew=1.5,
+                      label="impact band: strongest unexplained peak"),
+               Line2D([], [], marker="x", color="lime", mew=1.5,
+                      label="impact band: centroid of the rest (100-3000 Hz)")]
+    if not orders:
+        handles.pop(1)
+    legend = ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.11),
+                       ncol=2, fontsize="small", facecolor="0.25", labelcolor="white")
+    legend.get_frame().set_edgecolor("0.5")
+    return _save(fig, Path(out_dir) / f"waterfall_{_safe(wheel)}.png"), None
+
+
+# -------------------------------------------------------------------- time histories
+def history_figure(results, case_id, wheel, out_dir, span_s=HISTORY_SPAN_S):
+    """Film thickness, RR and input acceleration of one case (paper figs. 6-8)."""
+    from .excitation import build_series
+    from .storage import load
+
+    if not any((results.directory / "timeseries").glob(f"{case_id}.parquet")):
+        return None, (f"time history of case {case_id} skipped: no timeseries/ file (run the "
+                      "sweep with --timeseries)")
+    ts = load(results.directory, "timeseries", columns=["time_s", "wheel", "h_drive_um",
+                                                        "h_coast_um", "rr"],
+              filters=[("case_id", "==", case_id), ("wheel", "==", wheel)])
+    if ts.empty:
+        return None, f"time history of case {case_id} skipped: no samples of {wheel}"
+    ts = ts.sort_values("time_s")
+    t0 = ts.time_s.iloc[0]
+    ts = ts[ts.time_s <= t0 + span_s]
+    t = ts.time_s.to_numpy()
+    case = results.resolved.get(case_id)
+    rows = 3 if case is not None else 2
+    fig, axes = _figure(8.5, 2.3 * rows + 0.6, rows=rows, sharex=True)
+    axes[0].plot(t, ts.h_drive_um, lw=0.9, label="h_drive (drive flank)")
+    axes[0].plot(t, ts.h_coast_um, lw=0.9, label="h_coast (coast flank)")
+    axes[0].set_ylabel("film thickness [µm]")
+    axes[0].legend(loc="upper right", fontsize="small")
+    axes[1].plot(t, ts.rr, lw=0.8, color="C3", label=f"RR of {wheel}")
+    axes[1].axhline(1.0, color="k", ls="--", lw=1.0, label="RR = 1")
+    axes[1].set_ylabel("rattle ratio RR [-]")
+    axes[1].legend(loc="upper right", fontsize="small")
+    if case is not None:
+        _, _, accel = build_series(case.gearbox.excitation, None).evaluate(t)
+        axes[2].plot(t, accel, lw=0.9, color="C2", label="input (pinion), prescribed")
+        axes[2].set_ylabel("input acceleration [rad/s²]")
+        axes[2].legend(loc="upper right", fontsize="small")
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+    axes[-1].set_xlabel("time [s]")
+    what = case_text(results, case_id)
+    axes[0].set_title(f"{results.name}: {wheel} at {what} (case {case_id})\nfirst "
+                      f"{min(span_s, t[-1] - t0):.3g} s of the analysis window",
+                      fontsize="medium")
+    return _save(fig, Path(out_dir) / f"history_{_safe(case_id)}.png"), None
+
+
+# ------------------------------------------------------------------------ rattle map
+def rattle_map_figure(results, wheel, out_dir):
+    """RR max of one wheel over the first two swept axes, with the RR = 1 contour.
+
+    The grid is drawn cell by cell (one cell per case, the swept values as tick
+    labels); the colour scale is logarithmic and symmetric about RR = 1 (white),
+    and the contour interpolates log RR between neighbouring cases.
+    """
+    from matplotlib.colors import LogNorm
+
+    if len(results.axes) < 2:
+        return None, "rattle map skipped: the sweep has fewer than two swept axes"
+    x_axis, y_axis = results.axes[:2]
+    rows = results.slice_cases({x_axis, y_axis})
+    rows = rows.assign(rr=results.rr.loc[rows.case_id, wheel].to_numpy())
+    grid = rows.pivot_table(index=y_axis, columns=x_axis, values="rr", aggfunc="first")
+    status = rows.pivot_table(index=y_axis, columns=x_axis, values="status", aggfunc="first")
+    x, y, z = grid.columns.to_numpy(float), grid.index.to_numpy(float), grid.to_numpy(float)
+    finite = z[np.isfinite(z) & (z > 0)]
+    if finite.size == 0:
+        return None, f"rattle map of {wheel} skipped: no RR values"
+    spread = max(2.0, float(finite.max()), 1.0 / float(finite.min()))
+    norm = LogNorm(vmin=1.0 / spread, vmax=spread)
+    fig, ax = _figure(7.5, 5.5)
+    ix, iy = np.arange(x.size), np.arange(y.size)
+    mesh = ax.pcolormesh(ix, iy, np.ma.masked_invalid(z), shading="nearest", cmap="RdBu_r",
+                         norm=norm)
+    bar = fig.colorbar(mesh, ax=ax, label=f"RR max of {wheel} [-] (log scale, white: RR = 1)")
+    ticks = [m * 10.0**e for e in range(-4, 5) for m in (1, 2, 5)]
+    bar.set_ticks([v for v in ticks if norm.vmin <= v <= norm.vmax],
+                  labels=[f"{v:g}" for v in ticks if norm.vmin <= v <= norm.vmax])
+    bar.minorticks_off()
+    logz = np.log(np.where(z > 0, z, np.nan))
+    if (z.shape[0] >= 2 and z.shape[1] >= 2 and np.isfinite(logz).all()
+            and logz.min() < 0.0 < logz.max()):
+        contour = ax.contour(ix, iy, logz, levels=[0.0], colors="k", linewidths=2.0)
+        ax.clabel(contour, fmt="RR = 1", fontsize="small")
+    flagged = False
+    for i in iy:
+        for j in ix:
+            if not np.isfinite(z[i, j]):
+                continue
+            text = f"{z[i, j]:.2f}"
+            if status.iloc[i, j] != "ok":
+                text += f"\n({status.iloc[i, j]})"
+                flagged = True
+            ax.text(j, i, text, ha="center", va="center", fontsize="small",
+                    weight="bold" if z[i, j] > 1 else "normal",
+                    color="white" if abs(norm(z[i, j]) - 0.5) > 0.3 else "black")
+    ax.set_xticks(ix, labels=[f"{v:g}" for v in x])
+    ax.set_yticks(iy, labels=[f"{v:g}" for v in y])
+    ax.set_xlabel(axis_label(x_axis))
+    ax.set_ylabel(axis_label(y_axis))
+    where = results.slice_note({x_axis, y_axis})
+    ax.set_title(f"{results.name}: rattle map of {wheel} (red: rattles, RR > 1; black line: "
+                 "RR = 1)" + (f"\n({where})" if where else "")
+                 + ("\n(a status in brackets: the case did not finish ok)" if flagged else ""),
+                 fontsize="medium")
+    return _save(fig, Path(out_dir) / f"rattle_map_{_safe(wheel)}.png"), None
+
+
+# -------------------------------------------------------------------------- Campbell
+def _campbell_base(results):
+    """Gearbox and fixed keywords for the modes: the first case's values, T left free."""
+    rows = results.ok_cases if not results.ok_cases.empty else results.cases
+    first = rows.iloc[0]
+    kwargs = {k: float(first[k]) for k in [*results.axes, *results.fixed]
+              if k != "temperature_c"}
+    sweep = results.sweep
+    return kwargs, {"journal": sweep.get("journal"), "mesh": sweep.get("mesh"),
+                    "gearbox_overrides": sweep.get("gearbox_overrides") or None}
+
+
+def campbell_figure(results, out_dir, fmax_hz=FMAX_HZ):
+    """Undamped natural frequencies against oil temperature, with mesh and order lines."""
+    from matplotlib.lines import Line2D
+
+    from .metrics import mesh_frequency_hz
+    from .model import resolve_case
+    from .modes import natural_modes
+
+    temps = sorted(results.cases.temperature_c.unique())
+    if len(temps) < 2:
+        temps = [float(t) for t in CAMPBELL_TEMPERATURES_C]
+    kwargs, extra = _campbell_base(results)
+    try:
+        cases = [resolve_case(results.gearbox, temperature_c=float(t), **kwargs, **extra)
+                 for t in temps]
+    except InputError as err:
+        return None, "Campbell plot skipped: " + "; ".join(f"{f}: {m}" for f, m in err.problems)
+    modes = [natural_modes(c) for c in cases]
+    fig, ax = _figure(8.5, 5.5)
+    bodies = list(dict.fromkeys(m.dominant for ms in modes for m in ms))
+    colour = {b: f"C{k % 10}" for k, b in enumerate(bodies)}
+    n_modes = len(modes[0])
+    freqs = np.array([[m.frequency_hz for m in ms] for ms in modes])  # (n_temps, n_modes)
+    for k in range(n_modes):
+        ax.plot(temps, freqs[:, k], color="0.6", lw=0.8, zorder=1)
+    hidden = set()
+    for t, ms in zip(temps, modes):
+        for m in ms:
+            if m.frequency_hz > fmax_hz:
+                hidden.add(m.dominant)
+                continue
+            over = math.isnan(m.damped_frequency_hz)
+            ax.plot(t, m.frequency_hz, "o", ms=6, zorder=3, mec=colour[m.dominant],
+                    mfc="white" if over else colour[m.dominant])
+    case = cases[0]
+    crank = case.idle_rpm / 60.0
+    meshes = case.gearbox.meshes
+    f_meshes = [mesh_frequency_hz(case, m) for m in meshes]
+    orders = excitation_orders(case)
+    shown = [m.frequency_hz for ms in modes for m in ms if m.frequency_hz <= fmax_hz]
+    top = min(fmax_hz, 1.15 * max(shown + f_meshes + [k * crank for k in orders]))
+    harmonics = len(meshes) <= CAMPBELL_HARMONIC_MESHES
+    for mesh, f_mesh in zip(meshes, f_meshes):
+        for n in range(1, int(top / f_mesh) + 1 if harmonics else 2):
+            if n * f_mesh > top:
+                continue
+            ax.axhline(n * f_mesh, color="k", ls="--", lw=0.8, zorder=2)
+            ax.annotate(f"{n}×{mesh.name}" if n > 1 else mesh.name, (1.0, n * f_mesh),
+                        xycoords=("axes fraction", "data"), xytext=(3, 0),
+                        textcoords="offset points", va="center", fontsize="x-small")
+    for k in orders:
+        ax.axhline(k * crank, color="C7", ls=":", lw=1.0, zorder=2)
+    ax.set_xlim(temps[0] - 2.0, temps[-1] + 2.0)
+    ax.set_ylim(0.0, top)
+    ax.set_xlabel(axis_label("temperature_c"))
+    ax.set_ylabel("frequency [Hz]")
+    note = f"; modes of {', '.join(sorted(hidden))} above {fmax_hz:g} Hz" if hidden else ""
+    ax.set_title(f"{results.name}: linearised natural frequencies at {case.idle_rpm:g} rpm"
+                 f"\n(undamped; hollow: overdamped{note})", fontsize="medium")
+    ax.grid(True, alpha=0.3)
+    handles = [Line2D([], [], ls="none", marker="o", color=colour[b], label=f"mode of {b}")
+               for b in bodies if b not in hidden or any(
+                   m.dominant == b and m.frequency_hz <= fmax_hz for ms in modes for m in ms)]
+    handles += [Line2D([], [], color="k", ls="--", lw=0.8,
+                       label="mesh harmonics" if harmonics else "mesh frequencies"),
+                Line2D([], [], color="C7", ls=":", label="engine orders "
+                       + ", ".join(f"{k:g}" for k in orders))]
+    if not orders:
+        handles.pop()
+    ax.legend(handles=handles, loc="center left", bbox_to_anchor=(1.08, 0.5),
+              fontsize="small")
+    return _save(fig, Path(out_dir) / "campbell.png"), None
+
+
+# ---------------------------------------------------------------- measured overlay
+def read_measured(path):
+    """A measured spectrum CSV (``freq_hz, amplitude``): ``(freq, amp)``; InputError if bad."""
+    import pandas as pd
+
+    path = Path(path)
+    field = "measured"
+    if not path.is_file():
+        raise InputError((field, f"{path}: no such file; expected a CSV with columns "
+                          "freq_hz, amplitude"))
+    try:
+        frame = pd.read_csv(path, skipinitialspace=True)
+    except Exception as err:  # any parser error is the user's file, said in one line
+        first = str(err).splitlines()[0] if str(err) else ""
+        raise InputError((field, f"{path}: unreadable CSV ({type(err).__name__}: "
+                          f"{first})")) from None
+    frame.columns = [str(c).strip() for c in frame.columns]
+    if not {"freq_hz", "amplitude"} <= set(frame.columns):
+        raise InputError((field, f"{path}: columns {list(frame.columns)}; expected freq_hz, "
+                          "amplitude"))
+    try:
+        freq = frame["freq_hz"].to_numpy(dtype=float)
+        amp = frame["amplitude"].to_numpy(dtype=float)
+    except (TypeError, ValueError):
+        raise InputError((field, f"{path}: non-numeric values")) from None
+    if freq.size < 2:
+        raise InputError((field, f"{path}: {freq.size} rows; expected at least 2"))
+    if not (np.all(np.isfinite(freq)) and np.all(np.isfinite(amp))):
+        raise InputError((field, f"{path}: NaN or infinite values"))
+    if np.any(freq < 0) or np.any(amp < 0):
+        raise InputError((field, f"{path}: negative frequencies or amplitudes"))
+    order = np.argsort(freq, kind="stable")
+    return freq[order], amp[order]
+
+
+def measured_figure(results, measured, channel, case_ids, out_dir, name="measured",
+                    fmax_hz=FMAX_HZ):
+    """A measured spectrum over the simulated ``channel`` of ``case_ids``."""
+    from .storage import load
+
+    freq_m, amp_m = measured
+    top = min(fmax_hz * 2, max(float(freq_m.max()), fmax_hz))
+    spectra = read_spectra(results, [channel], case_ids, top)
+    units = load(results.directory, "spectra", columns=["unit"],
+                 filters=[("channel", "==", channel), ("case_id", "in", list(case_ids)[:1])])
+    unit = units.unit.iloc[0] if not units.empty else ""
+    fig, ax = _figure(8.5, 5.0)
+    for cid in case_ids:
+        if (cid, channel) not in spectra:
+            continue
+        f, a = spectra[(cid, channel)]
+        ax.semilogy(f[1:], np.maximum(a[1:], 1e-12), lw=0.8,
+                    label=f"simulated, {case_text(results, cid)}")
+    keep = (freq_m > 0) & (freq_m <= top)
+    ax.semilogy(freq_m[keep], np.maximum(amp_m[keep], 1e-12), color="k", lw=1.0,
+                label=f"measured ({name})")
+    ax.set_xlim(0.0, top)
+    ax.set_xlabel("frequency [Hz]")
+    ax.set_ylabel(f"amplitude [{unit}]" if unit else "amplitude")
+    ax.set_title(f"{results.name}: measured spectrum over {channel}")
+    ax.grid(True, alpha=0.3, which="both")
+    ax.legend(loc="upper right", fontsize="small")
+    return _save(fig, Path(out_dir) / f"measured_{_safe(channel)}.png"), None
+
+
+# ---------------------------------------------------------------------------- all
+def write_figures(results, out_dir, wheel=None, case_ids=(), measured=None, channel=None,
+                  measured_name="measured", plots=True, fmax_hz=FMAX_HZ):
+    """Write the report's figures into ``out_dir``.
+
+    Returns
+    -------
+    figures : list of (caption, Path)
+    notes : list of str   figures skipped and why
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    figures, notes = [], []
+
+    def add(caption, made):
+        path, note = made
+        if path is not None:
+            figures.append((caption, path))
+        if note:
+            notes.append(note)
+
+    if plots:
+        add("RR max per wheel against " + AXIS_LABELS.get(results.primary, (results.primary,))[0],
+            rr_figure(results, out))
+        for w in results.wheels:
+            add(f"Waterfall of {w}", waterfall_figure(results, w, out, fmax_hz))
+        for cid in case_ids:
+            add(f"Time history of {wheel} at {case_text(results, cid)} (case {cid})",
+                history_figure(results, cid, wheel, out))
+        if len(results.axes) >= 2:
+            add(f"Rattle map of {wheel}", rattle_map_figure(results, wheel, out))
+        add("Campbell plot: natural frequencies against oil temperature",
+            campbell_figure(results, out, fmax_hz))
+    if measured is not None:
+        add(f"Measured spectrum over {channel}",
+            measured_figure(results, measured, channel, case_ids, out, measured_name, fmax_hz))
+    return figures, notes
