@@ -5,20 +5,27 @@ module            job
 ================= ===============================================================
 _numba_cache      keys Numba's on-disk cache on the kernel sources (runs first)
 errors            ``InputError``: one line per bad field, naming it
+schema            declarative checks of TOML tables (types, ranges, unknown keys)
 lubricant         viscosity-temperature laws (Walther, Vogel, exponential, fixed)
 geometry          involute helical mesh geometry and the tabulated line integrals
 gearbox           the gearbox TOML format: parse, validate, built-ins
 excitation        prescribed input-shaft motion (engine orders, measured record)
 model             resolve a gearbox + overrides into one case; pack kernel arrays
+solve             static state and the kernel run of one case (worker-safe)
+compute           one case to plain result columns (worker-safe, no pandas)
 simulation        ``simulate()``: one case end to end, as DataFrames
 metrics           per-wheel and per-shaft metrics from the raw kernel output
 spectra           anti-alias decimation and amplitude spectra
 modes             linearised natural frequencies about the static state
+peaks             spectral peaks labelled by source; the impact band
 ranges            the ``start:stop:step`` range grammar
 sweep             sweep planning and parallel execution (joblib / Dask)
+study             study TOML files: a named sweep with overrides
 storage           atomic Parquet writes, resume, ``load()``
 reporting         ``rattle-sweep report``: summary tables, impact bands, markdown
 plots             the report's figures (matplotlib, imported only when drawing)
+report            rich terminal tables (cases, geometry, modes, sweeps, verdicts)
+validation        the paper's claims (MODEL.md §11) as computed verdicts
 cli               the ``rattle-sweep`` command (typer), a thin shell
 ================= ===============================================================
 
