@@ -11,21 +11,17 @@ documented in ``docs/gearbox-format.md``; the built-ins live in
 
 import copy
 import math
+import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
-try:
-    import tomllib
-except ModuleNotFoundError:  # Python 3.10
-    import tomli as tomllib
-
 from .errors import InputError
 from .geometry import MeshGeometry
 from .lubricant import Lubricant, lubricant_from_table
-from .schema import Field, check_table, positive
+from .schema import NAME_RULE, Field, check_table, plain_name, positive
 
 # Harris' roller-bearing constant [N/mm^1.11 per mm^(8/9)]: 0.2453 * 7.86e4 / 2^1.11.
 HARRIS_CONSTANT = 0.2453 * 7.86e4 / 2.0**1.11
@@ -256,8 +252,8 @@ def parse_gearbox(table, base_dir=None):
         if key not in TOP_FIELDS:
             problems.append((key, "unknown key; accepted: " + ", ".join(TOP_FIELDS)))
     name = table.get("name", "gearbox")
-    if not isinstance(name, str) or not name:
-        problems.append(("name", "expected a non-empty string"))
+    if not plain_name(name):
+        problems.append(("name", f"got {name!r}; expected {NAME_RULE}"))
         name = "gearbox"
     sections = {}
     for section, fields in SECTIONS.items():
@@ -265,6 +261,9 @@ def parse_gearbox(table, base_dir=None):
         if not isinstance(raw, dict):
             problems.append((section, "expected a table of named entries"))
             raw = {}
+        for key in raw:
+            if not plain_name(key):
+                problems.append((f"{section}.{key}", f"bad name {key!r}; expected {NAME_RULE}"))
         sections[section] = {key: check_table(value, fields, f"{section}.{key}", problems)
                              for key, value in raw.items()}
     model = check_table(table.get("model", {}), MODEL_FIELDS, "model", problems)

@@ -19,17 +19,13 @@
     excitation.accel_rad_s2 = [7.2, 48.0, 14.4, 6.0, 3.0]
 """
 
+import tomllib
 from pathlib import Path
-
-try:
-    import tomllib
-except ModuleNotFoundError:  # Python 3.10
-    import tomli as tomllib
 
 from .errors import InputError
 from .model import Solver
 from .ranges import parse_range
-from .schema import Field, check_table
+from .schema import NAME_RULE, Field, check_table, plain_name
 from .sweep import KEYWORDS, SweepSpec
 
 TOP = {"name", "description", "gearbox", "mesh", "journal", "axes", "solver", "outputs"}
@@ -62,8 +58,8 @@ def read_study(path):
         if key not in TOP | {"gearbox"}:
             problems.append((key, "unknown key; accepted: " + ", ".join(sorted(TOP))))
     name = table.get("name", path.stem)
-    if not isinstance(name, str) or not name:
-        problems.append(("name", "expected a non-empty string"))
+    if not plain_name(name):  # it names the output folder results/<name>
+        problems.append(("name", f"got {name!r}; expected {NAME_RULE}"))
     if not isinstance(gearbox, str):
         problems.append(("gearbox", "expected a built-in name or a path"))
         gearbox = "pair"
