@@ -14,7 +14,7 @@ import sys
 import tempfile
 import threading
 import time
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 
 import numpy as np
@@ -199,7 +199,7 @@ def write_readme(rows, scipy_rows, cold, warm, make_run, mem_duration, mem_cases
     lines = [
         "# Benchmarks", "",
         f"Written by `make bench` (`python benchmarks/run.py{' --quick' if quick else ''}`) on "
-        f"{datetime.now(timezone.utc):%Y-%m-%d %H:%M} UTC; machine: {cpu}, {os.cpu_count()} "
+        f"{datetime.now(UTC):%Y-%m-%d %H:%M} UTC; machine: {cpu}, {os.cpu_count()} "
         f"cores, Python {platform.python_version()}. Targets are ratios measured in the same "
         "run; absolute figures vary between machines and runs.", "",
         "## Kernel (one core, dt = 2 µs, 39.4 °C)", "",

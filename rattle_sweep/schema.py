@@ -5,9 +5,20 @@ so that a gearbox or study file gets one complete report.
 """
 
 import math
+import re
 from dataclasses import dataclass
 
 REQUIRED = object()
+# Names become file and channel names (figures, spectra channels): keep them
+# plain so that no name from a file can make a path escape its directory.
+NAME_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]{0,63}")
+NAME_RULE = ("a name of 1-64 letters, digits, '_', '.', '+' or '-', starting with a letter "
+             "or digit")
+
+
+def plain_name(name):
+    """True for a name safe to use in file names (no separators, no '..')."""
+    return isinstance(name, str) and NAME_PATTERN.fullmatch(name) is not None and ".." not in name
 
 
 @dataclass(frozen=True)

@@ -9,12 +9,12 @@ traceback, and leave no output directory behind.
 """
 
 import copy
+import tomllib
 from importlib import resources
 
 import numpy as np
 import pytest
 import tomli_w
-import tomllib
 from typer.testing import CliRunner
 
 from rattle_sweep.cli import app

@@ -11,11 +11,11 @@ and show no traceback. The same table through ``parse_gearbox`` must raise an
 import copy
 import importlib
 import math
+import tomllib
 from importlib import resources
 
 import pytest
 import tomli_w
-import tomllib
 from typer.testing import CliRunner
 
 from rattle_sweep import report

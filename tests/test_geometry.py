@@ -22,11 +22,11 @@ separately from ``MeshGeometry.line_integrals``:
 import dataclasses
 import functools
 import math
+import tomllib
 from importlib import resources
 
 import numpy as np
 import pytest
-import tomllib
 
 from rattle_sweep.gearbox import load_gearbox
 from rattle_sweep.geometry import COLUMNS, TABLE_SIZE

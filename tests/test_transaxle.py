@@ -2,10 +2,10 @@
 
 import copy
 import math
+import tomllib
 
 import numpy as np
 import pytest
-import tomllib
 
 from rattle_sweep.gearbox import builtin_text
 from rattle_sweep.kernels import newmark
