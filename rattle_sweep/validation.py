@@ -58,10 +58,20 @@ def _specs(solver):
     }
 
 
-def run_cases(out_dir, solver=None, jobs=None, progress=None):
-    """Run (or reuse) every case the claims need; returns ``{name: directory}``."""
+def run_cases(out_dir, solver=None, jobs=None, progress=None, only=None,
+              gearbox_overrides=None):
+    """Run (or reuse) the cases the claims need; returns ``{name: directory}``.
+
+    ``only`` restricts to some of the studies (names of :func:`_specs`);
+    ``gearbox_overrides`` are merged into every study's gearbox (for tests that
+    change an input and expect a verdict to flip).
+    """
     dirs = {}
     for name, spec in _specs(solver).items():
+        if only is not None and name not in only:
+            continue
+        if gearbox_overrides:
+            spec.gearbox_overrides = {**spec.gearbox_overrides, **gearbox_overrides}
         dirs[name] = Path(out_dir) / name
         execute(spec, dirs[name], jobs=jobs, progress=progress)
     return dirs
@@ -92,7 +102,15 @@ def _pair_lines(directory):
 
 
 def evaluate_claims(dirs):
-    """Apply every claim's criterion to the results in ``dirs``."""
+    """Apply each claim's criterion to the results in ``dirs`` (claims whose studies ran)."""
+    verdicts = []
+    for needs, claims in CLAIMS:
+        if all(n in dirs for n in needs):
+            verdicts += claims(dirs)
+    return verdicts
+
+
+def _claims_1_2(dirs):
     from scipy.stats import spearmanr
 
     verdicts = []
@@ -100,7 +118,7 @@ def evaluate_claims(dirs):
     rr = pt["rr_max"]
     grid = [t for t in PAIR_TEMPS if t != 39.4]
     rho = spearmanr(grid, [rr[t] for t in grid]).statistic
-    ok1 = rr[20.0] < 1.0 < rr[80.0] and rho >= 0.9
+    ok1 = bool(rr[20.0] < 1.0 < rr[80.0] and rho >= 0.9)  # a NaN rho (flat RR) fails
     verdicts.append(Verdict(
         "1 pair RR vs temperature", "RR < 1 at 20 °C, > 1 at 80 °C, rising",
         f"RR max {rr[20.0]:.2f} (20 °C), {rr[80.0]:.2f} (80 °C); Spearman {rho:.2f}",
@@ -111,16 +129,15 @@ def evaluate_claims(dirs):
         "2 pair film peak-to-peak", "≈ 3 µm at 20 °C, > 10 µm at 80 °C",
         f"{pp20:.2f} µm (20 °C), {pp80:.1f} µm (80 °C)", "2-5 µm at 20 °C; > 10 µm at 80 °C",
         2.0 <= pp20 <= 5.0 and pp80 > 10.0))
-    verdicts.append(_claim3(dirs))
-    verdicts.append(_claim4(dirs))
+    return verdicts
+
+
+def _claim5(dirs):
     pb = _metrics(dirs["pair-backlash"]).set_index("backlash_um")["rr_max"]
     change = abs(pb[150.0] / pb[79.0] - 1.0)
-    verdicts.append(Verdict(
+    return [Verdict(
         "5 pair backlash 79 -> 150 µm", "little influence on RR", f"RR max {pb[79.0]:.3f} -> "
-        f"{pb[150.0]:.3f} ({change:+.1%})", "|ΔRR max| <= 20 %", change <= 0.2))
-    verdicts.append(_claim6(dirs))
-    verdicts += _claims_transaxle(dirs)
-    return verdicts
+        f"{pb[150.0]:.3f} ({change:+.1%})", "|ΔRR max| <= 20 %", change <= 0.2)]
 
 
 def _case_filter(column, value):
@@ -253,9 +270,22 @@ def _claims_transaxle(dirs):
     return out
 
 
+CLAIMS = (
+    (("pair-temperature",), _claims_1_2),
+    (("pair-temperature",), lambda d: [_claim3(d), _claim4(d)]),
+    (("pair-backlash",), _claim5),
+    (("pair-clearance",), lambda d: [_claim6(d)]),
+    (("transaxle-39.4", "transaxle-24.2"), _claims_transaxle),
+)
+
+
 def markdown(verdicts, note=""):
     """The verdict table as markdown."""
     lines = ["| claim | paper | ours | criterion | verdict |", "|---|---|---|---|---|"]
+    def cell(text):
+        return text.replace("|", "\\|")
+
     for v in verdicts:
-        lines.append(f"| {v.claim} | {v.paper} | {v.ours} | {v.criterion} | {v.verdict} |")
+        lines.append(f"| {cell(v.claim)} | {cell(v.paper)} | {cell(v.ours)} | "
+                     f"{cell(v.criterion)} | {v.verdict} |")
     return (note + "\n\n" if note else "") + "\n".join(lines) + "\n"
