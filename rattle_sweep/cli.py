@@ -260,7 +260,7 @@ def _sweep(spec, out, jobs, fresh, retry_failed, scheduler, dask_local, yes):
     from .report import print_sweep, sweep_progress
     from .sweep import execute, prepare
 
-    cases = prepare(spec, jobs, yes)  # every input error before the progress bar or a file
+    cases = prepare(spec, jobs, yes, out_dir=out)  # every input error before any output
     with sweep_progress(spec.count()) as advance:
         outcome = execute(spec, out, jobs=jobs, fresh=fresh, retry_failed=retry_failed,
                           scheduler=scheduler, dask_local=dask_local, progress=advance,

@@ -8,6 +8,7 @@ Layout of a result directory::
     spectra/<case_id>.parquet    case_id, channel, freq_hz, amplitude, unit
     timeseries/<case_id>.parquet on request
     sweep.toml                   the resolved sweep definition
+    .lock                        while a sweep runs: its pid, under an advisory lock
 
 Every file's schema metadata holds the case's full resolved parameters and the
 code version.
@@ -16,6 +17,7 @@ code version.
 import json
 import os
 import tempfile
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -26,8 +28,14 @@ from . import __version__
 from .errors import InputError
 from .model import MODEL_VERSION
 
+try:
+    import fcntl
+except ImportError:  # not POSIX: sweeps run without the directory lock
+    fcntl = None
+
 DATASETS = ("metrics", "shafts", "spectra", "timeseries")  # cases/ is written after these
 META_KEY = b"rattle_sweep"
+LOCK_NAME = ".lock"
 
 
 def _table(columns, case_id, parameters):
@@ -93,6 +101,78 @@ def prepare_dir(out_dir):
     except OSError as err:
         raise InputError(("out", f"cannot create {out}: {err.strerror}")) from None
     return out
+
+
+def _in_use(out_dir, fd):
+    owner = os.read(fd, 32).decode(errors="replace").strip()
+    return InputError(("out", f"{out_dir} is in use by another sweep (pid {owner or 'unknown'}); "
+                       "wait for it or choose another --out"))
+
+
+@contextmanager
+def locked(out_dir):
+    """Hold ``out_dir/.lock`` (an exclusive ``flock``) for one sweep; InputError if taken.
+
+    The lock file holds the owner's pid and is removed on release. The kernel
+    drops the lock when its process dies, however it dies, so a stale file left
+    by a killed sweep never blocks the next one.
+    """
+    path = Path(out_dir) / LOCK_NAME
+    fd = None
+    while fcntl is not None:
+        try:
+            fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
+        except OSError as err:
+            raise InputError(("out", f"cannot create {path}: {err.strerror}")) from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            err = _in_use(out_dir, fd)
+            os.close(fd)
+            raise err from None
+        except OSError:  # a filesystem without locks (ENOLCK): advisory, so run unlocked
+            os.close(fd)
+            fd = None
+            break
+        try:  # the previous owner may have removed the file between our open and flock
+            if os.stat(path).st_ino == os.fstat(fd).st_ino:
+                break
+        except FileNotFoundError:
+            pass
+        os.close(fd)
+        fd = None
+    if fd is None:  # no locking here (not POSIX, or not this filesystem)
+        yield path
+        return
+    try:
+        os.ftruncate(fd, 0)
+        os.write(fd, f"{os.getpid()}\n".encode())
+        yield path
+    finally:
+        path.unlink(missing_ok=True)  # before the unlock: a waiter then re-opens a new file
+        os.close(fd)
+
+
+def check_unlocked(out_dir):
+    """Raise the InputError of :func:`locked` if a sweep holds ``out_dir`` now.
+
+    Creates nothing: an early, friendly check; :func:`locked` still decides.
+    """
+    if fcntl is None:
+        return
+    try:
+        fd = os.open(Path(out_dir) / LOCK_NAME, os.O_RDONLY)
+    except OSError:  # no lock file (or no such directory: prepare_dir says so)
+        return
+    try:  # held for an instant: a sweep starting in that instant is refused (and may retry)
+        fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+        fcntl.flock(fd, fcntl.LOCK_UN)
+    except BlockingIOError:
+        raise _in_use(out_dir, fd) from None
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
 
 
 def write_case(out_dir, result, parameters):

@@ -1,22 +1,32 @@
 """Sweeps: plan cases, run them in parallel (joblib or Dask), stream them to Parquet.
 
-Parallelism is across cases only: joblib's process pool on one machine, or an
-existing Dask cluster through joblib's ``dask`` backend. Workers compute and
-return plain columns; the parent writes every file (no shared filesystem is
-needed on a cluster). Finished cases are skipped on a rerun by their case id,
-a content hash of the full resolved parameters.
+Parallelism is across cases only: joblib's process pool (loky) on one machine,
+or a Dask cluster, one future per case. Workers compute and return plain
+columns; the parent writes every file (no shared filesystem is needed on a
+cluster). Finished cases are skipped on a rerun by their case id, a content
+hash of the full resolved parameters.
+
+Faults: a case that fails numerically is a row (``compute``); a worker process
+that dies costs only its case (:func:`_results`, ``worker_died`` rows); Ctrl-C
+stops the workers and keeps every finished case; ``DIR/.lock`` keeps a second
+sweep out of a directory in use.
 """
 
 import itertools
 import os
+import re
+import signal
 import time
+import uuid
+import warnings
+from contextlib import closing
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from .compute import compute, strip_raw
 from .errors import InputError
 from .model import Solver, resolve_case
-from .storage import atomic_text, finished_cases, prepare_dir, write_case
+from .storage import atomic_text, check_unlocked, finished_cases, locked, prepare_dir, write_case
 
 # CLI axis name -> (case keyword, unit shown in tables)
 AXES = {
@@ -28,6 +38,8 @@ AXES = {
 }
 KEYWORDS = {kw: axis for axis, (kw, _) in AXES.items()}
 CONFIRM_ABOVE = 1000
+RETRIES = 2  # reruns, alone, of a case whose joblib worker process died
+TEST_KILL_ENV = "RATTLE_SWEEP_TEST_KILL_CASE"
 
 
 @dataclass
@@ -82,16 +94,33 @@ def plan(spec: SweepSpec):
 
 def run_one(case, with_timeseries):
     """Worker entry point: one case to plain columns. An unexpected error is a row."""
+    _test_kill_hook(case.case_id)
     try:
         return strip_raw(compute(case, with_timeseries))
     except Exception as err:  # a bug must cost one case, not the sweep; said in the row
-        from .compute import case_row
-        from .solve import Raw
+        return _failed_result(case, "error", f"{type(err).__name__}: {err}")
 
-        raw = Raw("error", f"{type(err).__name__}: {err}", float("nan"), "", None, None, None,
-                  None, 0.0, 0, 0, 0.0, 0.0)
-        return {"case_id": case.case_id, "case": case_row(case, raw), "metrics": None,
-                "shafts": None, "spectra": None, "timeseries": None, "raw": None}
+
+def _failed_result(case, status, message, wall_s=0.0):
+    """The result of a case that produced nothing but its ``cases`` row."""
+    from .compute import case_row
+    from .solve import Raw
+
+    raw = Raw(status, message, float("nan"), "", None, None, None, None, 0.0, 0, 0, 0.0,
+              wall_s)
+    return {"case_id": case.case_id, "case": case_row(case, raw), "metrics": None,
+            "shafts": None, "spectra": None, "timeseries": None, "raw": None}
+
+
+def _test_kill_hook(case_id):
+    """Fault injection for the test suite: SIGKILL the process that starts a case.
+
+    ``RATTLE_SWEEP_TEST_KILL_CASE=ID[,ID...]`` names the case ids whose process
+    kills itself each time it starts them. Nothing else (option, study or
+    gearbox file) sets it; unset, it costs one dictionary look-up per case.
+    """
+    if case_id in os.environ.get(TEST_KILL_ENV, "").split(","):
+        os.kill(os.getpid(), signal.SIGKILL)
 
 
 def warm_up(case):
@@ -160,15 +189,21 @@ def _worker_version():
     return rattle_sweep.__version__
 
 
-def prepare(spec, jobs=None, yes=False):
-    """Check the sweep's settings and resolve every case; InputError before any file."""
+def prepare(spec, jobs=None, yes=False, out_dir=None):
+    """Check the sweep's settings and resolve every case; InputError before any file.
+
+    With ``out_dir``, also refuse a directory that another sweep is using now.
+    """
     if jobs is not None and jobs < 1:
         raise InputError(("jobs", f"got {jobs}; expected a number of workers >= 1"))
     n_cases = spec.count()
     if n_cases > CONFIRM_ABOVE and not yes:
         raise InputError(("cases", f"the sweep has {n_cases} cases; pass --yes to run more "
                           f"than {CONFIRM_ABOVE}"))
-    return plan(spec)
+    cases = plan(spec)
+    if out_dir is not None:
+        check_unlocked(out_dir)
+    return cases
 
 
 def execute(spec, out_dir, jobs=None, fresh=False, retry_failed=False, scheduler=None,
@@ -178,6 +213,7 @@ def execute(spec, out_dir, jobs=None, fresh=False, retry_failed=False, scheduler
     ``cases`` are the output of :func:`prepare` (computed here if not given).
     ``progress(done, total, result)`` is called after each case. Returns an
     :class:`Outcome`. A Ctrl-C keeps every finished case and sets ``interrupted``.
+    InputError, before any case runs, if another sweep is using ``out_dir``.
     """
     if cases is None:
         cases = prepare(spec, jobs, yes)
@@ -194,6 +230,11 @@ def execute(spec, out_dir, jobs=None, fresh=False, retry_failed=False, scheduler
 
 def _execute(spec, cases, out_dir, jobs, fresh, retry_failed, client, progress):
     out = prepare_dir(out_dir)
+    with locked(out):  # held until the last case is written: one sweep per directory
+        return _execute_locked(spec, cases, out, jobs, fresh, retry_failed, client, progress)
+
+
+def _execute_locked(spec, cases, out, jobs, fresh, retry_failed, client, progress):
     import tomli_w
 
     atomic_text(tomli_w.dumps(spec.as_table()), out / "sweep.toml")
@@ -206,10 +247,11 @@ def _execute(spec, cases, out_dir, jobs, fresh, retry_failed, client, progress):
     outcome = Outcome(out, ids, 0, len(set(ids)) - len(todo), statuses)
     if not todo:
         return outcome
-    warm_up(todo[0])
     params = {c.case_id: c.parameters for c in todo}
+    results = _results(todo, spec.timeseries, jobs, client)
     try:
-        for result in _results(todo, spec.timeseries, jobs, client):
+        warm_up(todo[0])
+        for result in results:
             write_case(out, result, params[result["case_id"]])
             statuses[result["case_id"]] = result["case"]["status"]
             outcome.computed += 1
@@ -217,25 +259,115 @@ def _execute(spec, cases, out_dir, jobs, fresh, retry_failed, client, progress):
                 progress(outcome.computed, len(todo), result)
     except KeyboardInterrupt:
         outcome.interrupted = True
+    finally:
+        with warnings.catch_warnings():  # joblib warns that it cancels tasks: we asked it to
+            warnings.simplefilter("ignore")
+            results.close()  # stops the workers now (joblib kills its loky processes)
     return outcome
 
 
 def _results(cases, with_ts, jobs, client):
-    """Yield results as cases finish: serial, joblib processes, or Dask (``client``)."""
-    from joblib import Parallel, delayed, parallel_config
+    """Yield results as cases finish: serial, joblib processes, or Dask (``client``).
 
-    tasks = (delayed(run_one)(c, with_ts) for c in cases)
+    A joblib worker process that dies (killed, out of memory, a crash in
+    compiled code) breaks the whole batch: loky raises ``TerminatedWorkerError``.
+    Every case already yielded is written by then. Of the rest, the cases that
+    had been dispatched but had not come back are suspects: each runs alone
+    (:func:`_alone`), which tells the killer from the bystanders; the cases not
+    yet dispatched go back into a new batch.
+    """
     if client is not None:
-        with parallel_config(backend="dask", client=client):
-            yield from Parallel(n_jobs=-1, return_as="generator_unordered")(tasks)
+        yield from _dask_results(cases, with_ts, client)
         return
     n_jobs = jobs or os.cpu_count() or 1
     if n_jobs == 1 or len(cases) == 1:
-        for c in cases:
+        for c in cases:  # in this process: a worker death here ends the sweep
             yield run_one(c, with_ts)
         return
-    yield from Parallel(n_jobs=min(n_jobs, len(cases)), backend="loky",
-                        return_as="generator_unordered")(tasks)
+    from joblib.externals.loky.process_executor import TerminatedWorkerError
+
+    todo = {c.case_id: c for c in cases}
+    while todo:
+        sent = []
+        try:
+            with closing(_batch(list(todo.values()), with_ts, n_jobs, sent)) as batch:
+                for result in batch:
+                    del todo[result["case_id"]]
+                    yield result
+        except TerminatedWorkerError:
+            suspects = [cid for cid in dict.fromkeys(sent) if cid in todo]
+            if not suspects:  # no case was running: nothing to blame, no progress
+                raise
+        else:
+            return
+        for cid in suspects:
+            yield _alone(todo.pop(cid), with_ts, n_jobs)
+
+
+def _batch(cases, with_ts, n_jobs, sent):
+    """Run ``cases`` on loky processes, results as they finish; ``sent`` gets each id sent."""
+    from joblib import Parallel, delayed
+
+    def tasks():
+        for c in cases:
+            sent.append(c.case_id)
+            yield delayed(run_one)(c, with_ts)
+
+    # One case a task, sent as workers free up: when a worker dies, the suspects
+    # are the few cases in flight, not the backlog. Never n_jobs=1 here: joblib
+    # would run the case in this process.
+    yield from Parallel(n_jobs=max(2, min(n_jobs, len(cases))), backend="loky", batch_size=1,
+                        pre_dispatch="n_jobs", return_as="generator_unordered")(tasks())
+
+
+def _alone(case, with_ts, n_jobs):
+    """Rerun a suspect of a worker death by itself, up to :data:`RETRIES` times.
+
+    Returns its result, or a ``worker_died`` row if its worker died every time.
+    """
+    from joblib.externals.loky.process_executor import TerminatedWorkerError
+
+    start, codes = time.perf_counter(), None
+    for _ in range(RETRIES):
+        try:
+            return list(_batch([case], with_ts, n_jobs, []))[0]
+        except TerminatedWorkerError as err:
+            codes = re.search(r"exit codes of the workers are \{([^}]*)\}", str(err))
+    how = f" (exit code {codes.group(1)})" if codes else ""
+    return _failed_result(case, "worker_died", f"the worker process died running this case"
+                         f"{how}; retried {RETRIES} times, alone, and it died every time",
+                         time.perf_counter() - start)
+
+
+def _dask_results(cases, with_ts, client):
+    """Yield results from a Dask cluster, one future per case, as they finish.
+
+    Dask reschedules a case whose worker died and gives up on it after
+    ``distributed.scheduler.allowed-failures`` deaths (``KilledWorker``): that
+    case becomes a ``worker_died`` row. Futures rather than joblib's ``dask``
+    backend, which never returns when a task fails that way (joblib 1.6).
+    """
+    from distributed import KilledWorker, as_completed
+
+    # Keys name the case (for the scheduler's logs) and are unique to this sweep.
+    pending = {client.submit(run_one, c, with_ts, key=f"run_one-{c.case_id}-{uuid.uuid4().hex}"): c
+               for c in cases}
+    try:
+        for future, result in as_completed(pending, with_results=True, raise_errors=False):
+            case = pending.pop(future)
+            if future.status == "finished":
+                yield result
+                continue
+            err = result[1] if isinstance(result, tuple) else result
+            if not isinstance(err, KilledWorker):
+                raise err
+            yield _failed_result(case, "worker_died", f"Dask gave up on this case: "
+                                f"{err.allowed_failures + 1} workers died running it "
+                                f"(distributed.scheduler.allowed-failures = "
+                                f"{err.allowed_failures})")
+    finally:
+        if pending:  # interrupted: nothing more is computed for this sweep
+            client.cancel(list(pending))
 
 
 def timed(func):
