@@ -20,6 +20,7 @@ modes             linearised natural frequencies about the static state
 peaks             spectral peaks labelled by source; the impact band
 ranges            the ``start:stop:step`` range grammar
 sweep             sweep planning and parallel execution (joblib / Dask)
+worker            what a sweep worker runs (no pandas, no pyarrow in workers)
 study             study TOML files: a named sweep with overrides
 storage           atomic Parquet writes, resume, ``load()``
 reporting         ``rattle-sweep report``: summary tables, impact bands, markdown

@@ -9,7 +9,6 @@ harmonics and impacts from far above into the band.
 import math
 
 import numpy as np
-from scipy import signal
 
 BAND_HZ = 6000.0
 MIN_DECIMATED_RATE_HZ = 12_000.0
@@ -23,6 +22,8 @@ def decimation_factor(rate_hz):
 
 def antialias_taps(rate_hz, factor):
     """Kaiser FIR passing 0-6 kHz and stopping what would alias into it."""
+    from scipy import signal  # lazily: it is most of a worker's start-up time
+
     new_rate = rate_hz / factor
     stop = new_rate - BAND_HZ  # anything above folds below 6 kHz after decimation
     width = (stop - BAND_HZ) / (0.5 * rate_hz)
@@ -37,6 +38,8 @@ def decimate(x, rate_hz):
     factor = decimation_factor(rate_hz)
     if factor == 1:
         return np.asarray(x, float), rate_hz
+    from scipy import signal
+
     taps = antialias_taps(rate_hz, factor)
     y = signal.resample_poly(np.asarray(x, float), 1, factor, axis=0, window=taps,
                              padtype="line")
@@ -69,6 +72,8 @@ def amplitude_spectrum(x, rate_hz, band_hz=BAND_HZ):
 
 def welch_psd(x, rate_hz, segment_s=0.25):
     """Welch power spectral density [unit^2/Hz] with Hann segments."""
+    from scipy import signal
+
     nper = min(len(x), int(segment_s * rate_hz))
     return signal.welch(x, fs=rate_hz, window="hann", nperseg=nper, axis=0)
 

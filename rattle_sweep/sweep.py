@@ -15,7 +15,6 @@ sweep out of a directory in use.
 import itertools
 import os
 import re
-import signal
 import time
 import uuid
 import warnings
@@ -23,10 +22,10 @@ from contextlib import closing
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .compute import compute, strip_raw
 from .errors import InputError
 from .model import Solver, resolve_case
 from .storage import atomic_text, check_unlocked, finished_cases, locked, prepare_dir, write_case
+from .worker import _failed_result, _worker_version, run_one
 
 # CLI axis name -> (case keyword, unit shown in tables)
 AXES = {
@@ -39,7 +38,6 @@ AXES = {
 KEYWORDS = {kw: axis for axis, (kw, _) in AXES.items()}
 CONFIRM_ABOVE = 1000
 RETRIES = 2  # reruns, alone, of a case whose joblib worker process died
-TEST_KILL_ENV = "RATTLE_SWEEP_TEST_KILL_CASE"
 
 
 @dataclass
@@ -90,37 +88,6 @@ def plan(spec: SweepSpec):
                                   mesh=spec.mesh, gearbox_overrides=spec.gearbox_overrides,
                                   **point))
     return cases
-
-
-def run_one(case, with_timeseries):
-    """Worker entry point: one case to plain columns. An unexpected error is a row."""
-    _test_kill_hook(case.case_id)
-    try:
-        return strip_raw(compute(case, with_timeseries))
-    except Exception as err:  # a bug must cost one case, not the sweep; said in the row
-        return _failed_result(case, "error", f"{type(err).__name__}: {err}")
-
-
-def _failed_result(case, status, message, wall_s=0.0):
-    """The result of a case that produced nothing but its ``cases`` row."""
-    from .compute import case_row
-    from .solve import Raw
-
-    raw = Raw(status, message, float("nan"), "", None, None, None, None, 0.0, 0, 0, 0.0,
-              wall_s)
-    return {"case_id": case.case_id, "case": case_row(case, raw), "metrics": None,
-            "shafts": None, "spectra": None, "timeseries": None, "raw": None}
-
-
-def _test_kill_hook(case_id):
-    """Fault injection for the test suite: SIGKILL the process that starts a case.
-
-    ``RATTLE_SWEEP_TEST_KILL_CASE=ID[,ID...]`` names the case ids whose process
-    kills itself each time it starts them. Nothing else (option, study or
-    gearbox file) sets it; unset, it costs one dictionary look-up per case.
-    """
-    if case_id in os.environ.get(TEST_KILL_ENV, "").split(","):
-        os.kill(os.getpid(), signal.SIGKILL)
 
 
 def warm_up(case):
@@ -181,12 +148,6 @@ def _dask_client(scheduler, dask_local):
         raise InputError(("scheduler", f"workers run another rattle_sweep version "
                           f"({wrong}); expected {__version__} everywhere"))
     return client
-
-
-def _worker_version():
-    import rattle_sweep
-
-    return rattle_sweep.__version__
 
 
 def prepare(spec, jobs=None, yes=False, out_dir=None):

@@ -4,7 +4,7 @@ Every sweep runs the 1-DOF ``pair`` with a short window (``--duration-s 0.1
 --dt-us 2``, about 0.2 s a case). Faults come from outside the code under
 test: a signal to the CLI process, the directory lock held by the test, and
 the test-only hook ``RATTLE_SWEEP_TEST_KILL_CASE`` that makes the process
-starting a given case SIGKILL itself (:func:`rattle_sweep.sweep._test_kill_hook`).
+starting a given case SIGKILL itself (:func:`rattle_sweep.worker._test_kill_hook`).
 Results are compared with one uninterrupted run, in every column but ``wall_s``.
 """
 
@@ -32,7 +32,8 @@ from rattle_sweep.errors import InputError
 from rattle_sweep.model import Solver
 from rattle_sweep.ranges import parse_range
 from rattle_sweep.storage import LOCK_NAME, check_unlocked, finished_cases, locked, prepare_dir
-from rattle_sweep.sweep import RETRIES, TEST_KILL_ENV, SweepSpec, _test_kill_hook, execute, prepare
+from rattle_sweep.sweep import RETRIES, SweepSpec, execute, prepare
+from rattle_sweep.worker import TEST_KILL_ENV, _test_kill_hook
 
 CLI = Path(sys.executable).with_name("rattle-sweep")
 FAST = ["--gearbox", "pair", "--duration-s", "0.1", "--dt-us", "2"]
