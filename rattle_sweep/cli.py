@@ -40,6 +40,17 @@ def guarded(func):
 
 
 DebugOpt = typer.Option(False, "--debug", help="Show tracebacks.")
+# Options shared by the sweep commands (typer reads these defaults per command).
+JobsOpt = typer.Option(None, help="Worker processes (default: all cores).")
+DurationOpt = typer.Option(None, help="Analysis window after settling [s] (1.2).")
+SettleOpt = typer.Option(None, help="Discarded settling time [s] (0.6).")
+DtOpt = typer.Option(None, help="Time step [µs] (2).")
+TimeseriesOpt = typer.Option(False, help="Also write time series.")
+FreshOpt = typer.Option(False, help="Recompute finished cases.")
+RetryOpt = typer.Option(False, help="Rerun failed cases.")
+SchedulerOpt = typer.Option(None, help="Dask scheduler address tcp://HOST:PORT.")
+DaskLocalOpt = typer.Option(None, help="Start a local Dask cluster of N workers.")
+YesOpt = typer.Option(False, help="Allow more than 1000 cases.")
 DEFAULT_GEARBOX = "transaxle"
 GearboxOpt = typer.Option(DEFAULT_GEARBOX, "--gearbox", help="Built-in name or TOML path.")
 
@@ -64,9 +75,9 @@ def run(
     backlash_um: float = typer.Option(None, help="Normal backlash [µm]."),
     mesh: str = typer.Option(None, help="Apply the backlash to this mesh only."),
     idle_rpm: float = typer.Option(None, help="Idle speed [rpm]."),
-    duration_s: float = typer.Option(None, help="Analysis window after settling [s] (1.2)."),
-    settle_s: float = typer.Option(None, help="Discarded settling time [s] (0.6)."),
-    dt_us: float = typer.Option(None, help="Time step [µs] (2)."),
+    duration_s: float = DurationOpt,
+    settle_s: float = SettleOpt,
+    dt_us: float = DtOpt,
     timeseries: bool = typer.Option(True, help="Write the time series dataset."),
     out: Path = typer.Option(None, help="Output directory (default results/<gearbox>-run)."),
     debug: bool = DebugOpt,
@@ -125,8 +136,8 @@ def modes(
 @app.command()
 def validate(
     out: Path = typer.Option(Path("results") / "validate", help="Where the cases are kept."),
-    duration_s: float = typer.Option(None, help="Analysis window [s] (1.2)."),
-    jobs: int = typer.Option(None, help="Worker processes (default: all cores)."),
+    duration_s: float = DurationOpt,
+    jobs: int = JobsOpt,
     markdown: Path = typer.Option(None, help="Also write the table as markdown."),
     debug: bool = DebugOpt,
 ):
@@ -274,10 +285,6 @@ def _sweep(spec, out, jobs, fresh, retry_failed, scheduler, dask_local, yes):
         raise typer.Exit(EXIT_FAILED)
 
 
-def _solver_spec(duration_s, settle_s, dt_us):
-    return solver_from(duration_s, settle_s, dt_us)
-
-
 def _axis_command(axis, unit, what):
     """Register ``rattle-sweep <axis> RANGE``: one parametric sweep."""
 
@@ -289,16 +296,16 @@ def _axis_command(axis, unit, what):
         mesh: str = typer.Option(None, help="Backlash sweeps: this mesh only."),
         temperature_c: float = typer.Option(None, help="Fixed oil temperature [°C] (39.4)."),
         out: Path = typer.Option(None, help="Output directory (results/<gearbox>-<axis>)."),
-        jobs: int = typer.Option(None, help="Worker processes (default: all cores)."),
-        duration_s: float = typer.Option(None, help="Analysis window [s] (1.2)."),
-        settle_s: float = typer.Option(None, help="Settling time [s] (0.6)."),
-        dt_us: float = typer.Option(None, help="Time step [µs] (2)."),
-        timeseries: bool = typer.Option(False, help="Also write time series."),
-        fresh: bool = typer.Option(False, help="Recompute finished cases."),
-        retry_failed: bool = typer.Option(False, help="Rerun failed cases."),
-        scheduler: str = typer.Option(None, help="Dask scheduler address tcp://HOST:PORT."),
-        dask_local: int = typer.Option(None, help="Start a local Dask cluster of N workers."),
-        yes: bool = typer.Option(False, help="Allow more than 1000 cases."),
+        jobs: int = JobsOpt,
+        duration_s: float = DurationOpt,
+        settle_s: float = SettleOpt,
+        dt_us: float = DtOpt,
+        timeseries: bool = TimeseriesOpt,
+        fresh: bool = FreshOpt,
+        retry_failed: bool = RetryOpt,
+        scheduler: str = SchedulerOpt,
+        dask_local: int = DaskLocalOpt,
+        yes: bool = YesOpt,
         debug: bool = DebugOpt,
     ):
         DEBUG["on"] = debug
@@ -312,7 +319,7 @@ def _axis_command(axis, unit, what):
             if temperature_c is not None and keyword != "temperature_c":
                 axes = {"temperature_c": [temperature_c], **axes}
             spec = SweepSpec(name=f"{Path(gearbox).stem}-{axis}", gearbox=gearbox, axes=axes,
-                             solver=_solver_spec(duration_s, settle_s, dt_us),
+                             solver=solver_from(duration_s, settle_s, dt_us),
                              timeseries=timeseries, journal=journal, mesh=mesh)
             _sweep(spec, out or Path("results") / spec.name, jobs, fresh, retry_failed,
                    scheduler, dask_local, yes)
@@ -336,16 +343,16 @@ def grid(
                                      help="e.g. temperature=20:80:10 clearance=10:60:10"),
     gearbox: str = GearboxOpt,
     out: Path = typer.Option(None, help="Output directory (results/<gearbox>-grid)."),
-    jobs: int = typer.Option(None, help="Worker processes (default: all cores)."),
-    duration_s: float = typer.Option(None, help="Analysis window [s] (1.2)."),
-    settle_s: float = typer.Option(None, help="Settling time [s] (0.6)."),
-    dt_us: float = typer.Option(None, help="Time step [µs] (2)."),
-    timeseries: bool = typer.Option(False, help="Also write time series."),
-    fresh: bool = typer.Option(False, help="Recompute finished cases."),
-    retry_failed: bool = typer.Option(False, help="Rerun failed cases."),
-    scheduler: str = typer.Option(None, help="Dask scheduler address tcp://HOST:PORT."),
-    dask_local: int = typer.Option(None, help="Start a local Dask cluster of N workers."),
-    yes: bool = typer.Option(False, help="Allow more than 1000 cases."),
+    jobs: int = JobsOpt,
+    duration_s: float = DurationOpt,
+    settle_s: float = SettleOpt,
+    dt_us: float = DtOpt,
+    timeseries: bool = TimeseriesOpt,
+    fresh: bool = FreshOpt,
+    retry_failed: bool = RetryOpt,
+    scheduler: str = SchedulerOpt,
+    dask_local: int = DaskLocalOpt,
+    yes: bool = YesOpt,
     debug: bool = DebugOpt,
 ):
     """Sweep the cartesian product of several axes."""
@@ -366,7 +373,7 @@ def grid(
             parsed[AXES[name][0]] = parse_range(text, name)
         spec = SweepSpec(name=f"{Path(gearbox).stem}-grid-" + "-".join(
             a.partition("=")[0] for a in axes), gearbox=gearbox, axes=parsed,
-            solver=_solver_spec(duration_s, settle_s, dt_us), timeseries=timeseries)
+            solver=solver_from(duration_s, settle_s, dt_us), timeseries=timeseries)
         _sweep(spec, out or Path("results") / spec.name, jobs, fresh, retry_failed, scheduler,
                dask_local, yes)
 
@@ -377,12 +384,12 @@ def grid(
 def study(
     file: Path = typer.Argument(..., help="Study TOML file (see studies/)."),
     out: Path = typer.Option(None, help="Output directory (results/<study name>)."),
-    jobs: int = typer.Option(None, help="Worker processes (default: all cores)."),
-    fresh: bool = typer.Option(False, help="Recompute finished cases."),
-    retry_failed: bool = typer.Option(False, help="Rerun failed cases."),
-    scheduler: str = typer.Option(None, help="Dask scheduler address tcp://HOST:PORT."),
-    dask_local: int = typer.Option(None, help="Start a local Dask cluster of N workers."),
-    yes: bool = typer.Option(False, help="Allow more than 1000 cases."),
+    jobs: int = JobsOpt,
+    fresh: bool = FreshOpt,
+    retry_failed: bool = RetryOpt,
+    scheduler: str = SchedulerOpt,
+    dask_local: int = DaskLocalOpt,
+    yes: bool = YesOpt,
     debug: bool = DebugOpt,
 ):
     """Run a study file: gearbox, axes, solver settings, outputs and gearbox overrides."""
