@@ -255,6 +255,26 @@ def write_readme(rows, scipy_rows, cold, warm, make_run, mem_duration, mem_cases
         + "; against the number of cases (2 workers, 0.3 s windows): "
         + ", ".join(f"{n} cases: {m:.0f} MiB" for n, m in mem_cases.items()) + ".", "",
     ]
+    pair, trans = rows["pair"], rows["transaxle"]
+    evals = max(pair["evals_per_step"], trans["evals_per_step"])
+    worst_ivp = min(min(r["LSODA"]["wall_s"], r["Radau"]["wall_s"]) / r["Newmark"]["wall_s"]
+                    for _, _, r in scipy_rows if {"LSODA", "Radau", "Newmark"} <= set(r))
+    checks = [
+        ("pair kernel >= 3× its baseline", f"{pair['ratio']:.1f}×", pair["ratio"] >= 3),
+        ("transaxle kernel >= 3× its baseline", f"{trans['ratio']:.1f}×", trans["ratio"] >= 3),
+        ("<= 2 force evaluations per step", f"{evals:.2f}", evals <= 2),
+        (">= 20× the best solve_ivp at equal accuracy (worst case)", f"{worst_ivp:.0f}×",
+         worst_ivp >= 20),
+        ("2-worker sweep efficiency >= 90 %", f"{s1 / s2 / 2:.0%}", s1 / s2 / 2 >= 0.9),
+        ("`make run` <= 30 s warm", f"{make_run[0]:.1f} s", make_run[0] <= 30),
+        ("`make run` peak memory <= 1 GiB", f"{make_run[1]:.0f} MiB", make_run[1] <= 1024),
+    ]
+    lines += ["## Targets", "", "| target | measured | met |", "|---|---|---|"]
+    lines += [f"| {t} | {m} | {'yes' if ok else '**no**'} |" for t, m, ok in checks]
+    lines += ["", "Where a target is missed, see the notes below.", ""]
+    notes = HERE / "NOTES.md"
+    if notes.exists():
+        lines += [notes.read_text()]
     (HERE / "README.md").write_text("\n".join(lines))
     print(f"wrote {HERE / 'README.md'}")
 

@@ -132,39 +132,41 @@ def steps_of(case):
     return dt, n_settle, n_window, block
 
 
-def _cycle_changes(h_drive, start, stop, cycle):
-    """``|Δ cycle-mean h_drive|`` between consecutive engine cycles in [start, stop)."""
+def _cycle_means(h_drive, start, stop, cycle):
+    """Cycle-mean ``h_drive`` of each whole engine cycle in [start, stop), per wheel."""
     n = (stop - start) // cycle
-    if n < 2:
-        return np.zeros((0, h_drive.shape[1]))
-    means = h_drive[start:start + n * cycle].reshape(n, cycle, -1).mean(axis=1)
-    return np.abs(np.diff(means, axis=0))
+    return h_drive[start:start + n * cycle].reshape(n, cycle, h_drive.shape[1]).mean(axis=1)
 
 
 def settled(case, wheel, n_settle_samples, store_dt):
     """Whether the settling transient is over; returns ``(ok, worst wheel name)``.
 
     MODEL.md §7: the cycle-mean ``h_drive`` must change by less than 1 % between
-    the last two engine cycles of the settling time, taken here relative to half
-    the backlash (the film's scale). A chaotic rattling wheel never meets that:
-    its cycle mean keeps wandering by a few % in the stationary state. So the
-    bound for each wheel is the larger of 1 % and the largest cycle-to-cycle
-    change seen inside the analysis window: the transient is over once its drift
-    is no larger than the stationary fluctuation (docs/numerics.md).
+    the last two engine cycles of the settling time (taken relative to half the
+    backlash, the film's scale). A chaotic rattling wheel never meets that: its
+    cycle mean keeps wandering by a few % in the stationary state. Such a wheel
+    is settled when its last settling cycle is statistically one of the
+    stationary ones: within 4 standard deviations (estimated from successive
+    differences) of the analysis window's cycle means (docs/numerics.md).
     """
     cycle = int(round(2.0 * 60.0 / case.idle_rpm / store_dt))  # engine cycle: two revs
     if n_settle_samples < 2 * cycle:
         return True, ""
     h_drive = wheel[:, :, 0]
-    last = _cycle_changes(h_drive, n_settle_samples - 2 * cycle, n_settle_samples, cycle)[-1]
-    stationary = _cycle_changes(h_drive, n_settle_samples, h_drive.shape[0], cycle)
+    last_two = _cycle_means(h_drive, n_settle_samples - 2 * cycle, n_settle_samples, cycle)
+    window = _cycle_means(h_drive, n_settle_samples, h_drive.shape[0], cycle)
     half_gap = np.array([case.gearbox.mesh_driving(w.name).geometry.backlash / 2
                          for w in case.gearbox.wheels])
-    bound = np.maximum(0.01 * half_gap, stationary.max(axis=0) if stationary.size else 0.0)
-    excess = last / bound
-    worst = int(np.argmax(excess))
-    if excess[worst] < 1.0:
+    change = np.abs(last_two[1] - last_two[0])
+    ok = change < 0.01 * half_gap
+    if window.shape[0] >= 3:
+        # Spread from successive differences (von Neumann): a slow trend left in the
+        # window does not inflate it the way it would a plain standard deviation.
+        spread = np.sqrt(0.5 * np.mean(np.diff(window, axis=0) ** 2, axis=0))
+        ok |= np.abs(last_two[1] - window.mean(axis=0)) <= 4.0 * spread
+    if ok.all():
         return True, ""
+    worst = int(np.argmax(np.where(ok, -np.inf, change / half_gap)))
     return False, case.gearbox.wheels[worst].name
 
 
@@ -221,7 +223,7 @@ def run(case: Case):
                 status = "not_settled"
                 where = f"wheel {worst}"
                 message = (f"cycle-mean h_drive of {worst} still drifted at the end of settling "
-                           f"(more than 1 % of half the backlash and more than its stationary "
-                           f"cycle-to-cycle change); raise settle_s")
+                           f"(by more than 1 % of half the backlash, and away from its "
+                           f"stationary cycle means); raise settle_s")
     return Raw(status, message, fail_time, where, wheel, shaft, trackers, x0, dt * block,
                n_settle // block, n_window, float(evals), time.perf_counter() - start)
