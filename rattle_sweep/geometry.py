@@ -249,7 +249,7 @@ class MeshGeometry:
         out = np.zeros((offsets.size, N_COLUMNS))
         for j in range(-j_max, j_max + 1):
             xi0 = self.xi_start + offsets + j * self.base_pitch  # ξ at z = 0
-            if t > 0.0:
+            if self.lead > 1e-9 * self.base_pitch:  # helical (a near-zero tilt is spur)
                 z_lo = np.clip((self.xi_start - xi0) / t, 0.0, b)
                 z_hi = np.clip((self.xi_end - xi0) / t, 0.0, b)
                 z_p = np.clip((self.xi_pitch - xi0) / t, z_lo, z_hi)

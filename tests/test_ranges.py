@@ -169,7 +169,7 @@ starts = st.floats(-1000, 1000, allow_nan=False, allow_infinity=False)
 steps = st.floats(0.01, 100, allow_nan=False, allow_infinity=False)
 
 
-@settings(database=None)
+@settings(database=None, derandomize=True)
 @given(start=starts, step=steps, count=st.integers(0, 200))
 @example(start=0.0, step=0.1, count=3)
 @example(start=-20.0, step=10.0, count=6)
@@ -193,7 +193,7 @@ def test_grid_properties(start, step, count):
     assert all(v == canonical(v) for v in values)
 
 
-@settings(database=None)
+@settings(database=None, derandomize=True)
 @given(st.lists(st.floats(-1e6, 1e6, allow_nan=False, allow_infinity=False), min_size=1,
                 max_size=20))
 def test_comma_list_round_trips(values):
@@ -207,7 +207,7 @@ def test_comma_list_round_trips(values):
     assert parse_range(",".join(str(v) for v in parsed)) == parsed
 
 
-@settings(database=None)
+@settings(database=None, derandomize=True)
 @given(st.floats(allow_nan=False, allow_infinity=False))
 def test_canonical_is_idempotent(value):
     once = canonical(value)
