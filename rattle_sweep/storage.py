@@ -33,7 +33,8 @@ try:
 except ImportError:  # not POSIX: sweeps run without the directory lock
     fcntl = None
 
-DATASETS = ("metrics", "shafts", "spectra", "timeseries")  # cases/ is written after these
+DATASETS = ("metrics", "shafts", "spectra", "peaks", "timeseries")  # cases/ is written last
+RESULT_DATASETS = ("metrics", "shafts", "spectra", "peaks")  # what every finished case has
 META_KEY = b"rattle_sweep"
 LOCK_NAME = ".lock"
 
@@ -69,10 +70,19 @@ def atomic_write(table, path):
     try:
         pq.write_table(table, tmp)
         _public(tmp)
+        _fsync(tmp)  # the data is on disk before the name points at it
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def _fsync(path):
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
 
 
 def atomic_text(text, path):
@@ -181,21 +191,35 @@ def write_case(out_dir, result, parameters):
     case_id = result["case_id"]
     for name in DATASETS:
         cols = result.get(name)
+        target = out / name / f"{case_id}.parquet"
         if cols is not None:
-            atomic_write(_table(cols, case_id, parameters), out / name / f"{case_id}.parquet")
+            atomic_write(_table(cols, case_id, parameters), target)
+        else:  # a rerun that now fails (or runs without time series) leaves nothing stale
+            target.unlink(missing_ok=True)
     row = {k: [v] for k, v in result["case"].items()}
     atomic_write(_table(row, case_id, parameters), out / "cases" / f"{case_id}.parquet")
+    _fsync(out / "cases")  # the directory entry too: the case row survives a crash
 
 
-def finished_cases(out_dir):
-    """``{case_id: status}`` of every complete case (its ``cases/`` file parses)."""
-    folder = Path(out_dir) / "cases"
+def finished_cases(out_dir, timeseries=False):
+    """``{case_id: status}`` of every complete case.
+
+    Complete: its ``cases/`` file parses and, for a case that produced results,
+    every result dataset's file (and the time series, when asked) exists and its
+    footer parses. Anything less is recomputed.
+    """
+    out = Path(out_dir)
+    folder = out / "cases"
     done = {}
     if not folder.is_dir():
         return done
+    needs = RESULT_DATASETS + (("timeseries",) if timeseries else ())
     for path in folder.glob("*.parquet"):
         try:
             status = pq.read_table(path, columns=["status"]).column("status")[0].as_py()
+            if status in ("ok", "not_settled"):
+                for name in needs:
+                    pq.read_schema(out / name / path.name)
         except (OSError, pa.ArrowException, IndexError):
             continue  # not a complete case: it is recomputed
         done[path.stem] = status

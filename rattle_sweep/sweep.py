@@ -200,7 +200,7 @@ def _execute_locked(spec, cases, out, jobs, fresh, retry_failed, client, progres
 
     atomic_text(tomli_w.dumps(spec.as_table()), out / "sweep.toml")
     ids = [c.case_id for c in cases]
-    done = finished_cases(out)
+    done = finished_cases(out, timeseries=spec.timeseries)
     keep = set() if fresh else {cid for cid, st in done.items()
                                 if st == "ok" or not retry_failed}
     todo = list({c.case_id: c for c in cases if c.case_id not in keep}.values())
@@ -220,6 +220,11 @@ def _execute_locked(spec, cases, out, jobs, fresh, retry_failed, client, progres
                 progress(outcome.computed, len(todo), result)
     except KeyboardInterrupt:
         outcome.interrupted = True
+        # The interrupt may land between a case's last file and the count: count the disk.
+        on_disk = finished_cases(out, timeseries=spec.timeseries)
+        computed = [c.case_id for c in todo if c.case_id in on_disk]
+        outcome.computed = len(computed)
+        statuses.update({cid: on_disk[cid] for cid in computed})
     finally:
         with warnings.catch_warnings():  # joblib warns that it cancels tasks: we asked it to
             warnings.simplefilter("ignore")

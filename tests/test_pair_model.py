@@ -49,7 +49,7 @@ def test_static_start_has_no_transient_without_excitation():
     per_mesh = 107  # samples of 20 µs in one 466.7 Hz mesh period
     mean = np.convolve(h, np.ones(per_mesh) / per_mesh, mode="valid")
     settled = mean[-1000:].mean()
-    assert np.max(np.abs(mean - settled)) < 0.03 * h[0]  # < 1 % of the backlash
+    assert np.max(np.abs(mean - settled)) < 0.03 * h[0]  # 3 % of the static film (0.7 % of C_b)
     after_30ms = mean[1500:]
     assert np.max(np.abs(after_30ms - settled)) < 1e-3 * h[0]
 
