@@ -91,7 +91,7 @@ class Work(NamedTuple):
     wheel_acc_abs: np.ndarray  # (nw,) absolute angular acceleration [rad/s^2]
     bearing: np.ndarray  # (ndof,) bearing force per lateral DOF [N]
     t_passed: np.ndarray  # (nw,) Σ r_bp cos β_b |W_d − W_c| over the meshes a wheel drives
-    length: np.ndarray  # (nm,) contact-line length of the loaded flank [m]
+    length: np.ndarray  # (nm,) contact-line length of the flank carrying the larger load [m]
 
 
 @kernel
@@ -193,6 +193,7 @@ def forces(t, x, v, p, wk):
         for f in range(2):
             wk.w_roll[m, f] = 0.0
             wk.w_sq[m, f] = 0.0
+        for f in range(2):
             if (f == 0 and not load_d) or (f == 1 and not load_c):
                 continue
             hf = wk.h[m, f]
@@ -207,7 +208,8 @@ def forces(t, x, v, p, wk):
                 _col(tab, m, i0, i1, fr, 8), _col(tab, m, i0, i1, fr, 9), p.signed_friction)
             t_w += tw
             t_p += tp
-            wk.length[m] = _col(tab, m, i0, i1, fr, 0)
+            if wr + ws >= wk.w_roll[m, 1 - f] + wk.w_sq[m, 1 - f]:  # the flank carrying most
+                wk.length[m] = _col(tab, m, i0, i1, fr, 0)
         wd = wk.w_roll[m, 0] + wk.w_sq[m, 0]
         wc = wk.w_roll[m, 1] + wk.w_sq[m, 1]
         cb = p.cos_bb[m]
@@ -265,14 +267,20 @@ def place(x, v, a, a_new, dt, beta, gamma, x_out, v_out):
 
 
 @kernel
-def _film_change(h_new, h_old, tol):
-    """True when ``max |Δh| ≤ tol · min h`` over the thinner film of each mesh."""
+def _film_change(h_new, h_old, tol, both_flanks):
+    """True when ``max |Δh| ≤ tol · min h`` over the loaded films (MODEL.md §7).
+
+    The loaded films are the thinner one of each mesh, or both with
+    ``far_flank = both``.
+    """
     dmax = 0.0
     hmin = 1e300
     for m in range(h_new.shape[0]):
-        f = 0 if h_new[m, 0] <= h_new[m, 1] else 1
-        dmax = max(dmax, abs(h_new[m, f] - h_old[m, f]))
-        hmin = min(hmin, h_new[m, f])
+        thinner = 0 if h_new[m, 0] <= h_new[m, 1] else 1
+        for f in range(2):
+            if f == thinner or both_flanks:
+                dmax = max(dmax, abs(h_new[m, f] - h_old[m, f]))
+                hmin = min(hmin, h_new[m, f])
     return dmax <= tol * hmin
 
 
@@ -343,7 +351,7 @@ def integrate(p, x0, dt, n_steps, n_settle, block, beta, gamma, tol, max_iter,
                 if abs(x_new[nw + j] - u_old[j]) > tol * max(abs(x_new[nw + j]), 1e-9):
                     ok_u = False
             films(t1, x_new, v_new, p, wk.h, wk.hdot)
-            if ok_u and _film_change(wk.h, h_old, tol):
+            if ok_u and _film_change(wk.h, h_old, tol, p.both_flanks):
                 converged = True
                 break
         # Final state of the step: forces consistent with the accepted x_new.
