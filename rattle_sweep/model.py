@@ -77,8 +77,15 @@ class Case:
 
     @property
     def case_id(self):
-        """Content hash of the parameters and the model version (16 hex digits)."""
-        text = json.dumps({"model_version": MODEL_VERSION, **self.parameters}, sort_keys=True)
+        """Content hash of the parameters, the model and the code version (16 hex digits).
+
+        The code version is in it too, so that a release that changes metrics or
+        spectra without touching the physics does not resume onto stale rows.
+        """
+        from . import __version__
+
+        text = json.dumps({"model_version": MODEL_VERSION, "code_version": __version__,
+                           **self.parameters}, sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
