@@ -56,12 +56,10 @@ GearboxOpt = typer.Option(DEFAULT_GEARBOX, "--gearbox", help="Built-in name or T
 
 
 def solver_from(duration_s, settle_s, dt_us):
-    """A Solver with the given settings over the defaults."""
+    """A checked Solver with the given settings over the defaults."""
     from .model import Solver
 
-    settings = {k: v for k, v in (("duration_s", duration_s), ("settle_s", settle_s),
-                                  ("dt_us", dt_us)) if v is not None}
-    return Solver(**settings).check()
+    return Solver().replaced(duration_s=duration_s, settle_s=settle_s, dt_us=dt_us).check()
 
 
 @app.command()

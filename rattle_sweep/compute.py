@@ -6,8 +6,6 @@ The serial path, the joblib workers and the Dask workers all call
 
 import math
 
-import numpy as np
-
 from . import __version__
 from .metrics import peaks, shaft_metrics, spectra, timeseries, wheel_metrics
 from .model import Case
@@ -78,4 +76,4 @@ def strip_raw(out):
     return out
 
 
-__all__ = ["compute", "case_row", "strip_raw", "np"]
+__all__ = ["compute", "case_row", "strip_raw"]

@@ -35,6 +35,11 @@ class Solver:
     settle_s: float = 0.6
     duration_s: float = 1.2
 
+    def replaced(self, **settings):
+        """A copy with the given settings; ``None`` leaves a setting as it is."""
+        given = {k: v for k, v in settings.items() if v is not None}
+        return Solver(**{**self.__dict__, **given})
+
     def check(self):
         """Raise InputError naming every out-of-range setting."""
         problems = []

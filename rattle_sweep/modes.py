@@ -25,7 +25,7 @@ import numpy as np
 from .kernels.bearings import bearing_tangent_stiffness
 from .kernels.films import SQUEEZE_COEFF
 from .model import pack
-from .solve import _evaluate, static_state
+from .solve import evaluate, static_state
 
 
 @dataclass(frozen=True)
@@ -73,7 +73,7 @@ def matrices(case, p=None, x0=None):
     mass = np.diag(np.concatenate([p.inertia, np.repeat(p.mass, 2)]))
     stiff = np.zeros((ndof, ndof))
     damp = np.zeros((ndof, ndof))
-    _, h = _evaluate(p, x0)  # films of the static state; input speed at t = 0:
+    _, h, _ = evaluate(p, x0)  # films of the static state; input speed at t = 0:
     grads = _gradients(p)
     means = p.table.mean(axis=1)  # (nm, 10): cycle-averaged line integrals
     w_in = p.mean_speed - float(np.sum(p.exc_accel / p.exc_omega * np.cos(p.exc_phase)))

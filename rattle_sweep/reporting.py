@@ -12,13 +12,9 @@ figures are asked for).
 
 import math
 import os
+import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
-
-try:
-    import tomllib
-except ModuleNotFoundError:  # Python 3.10
-    import tomli as tomllib
 
 from .errors import InputError
 

@@ -80,10 +80,8 @@ def simulate(gearbox="pair", *, timeseries=True, duration_s=None, settle_s=None,
     -------
     Result
     """
-    base = solver or Solver()
-    settings = {k: v for k, v in (("duration_s", duration_s), ("settle_s", settle_s),
-                                  ("dt_us", dt_us)) if v is not None}
-    solver = Solver(**{**base.__dict__, **settings})
+    solver = (solver or Solver()).replaced(duration_s=duration_s, settle_s=settle_s,
+                                           dt_us=dt_us)
     case = resolve_case(gearbox, solver=solver, **overrides)
     out = compute(case, with_timeseries=timeseries)
     cid = case.case_id

@@ -50,14 +50,9 @@ def evaluate(p, x, t=0.0, v=None):
     return acc, h, loads
 
 
-def _evaluate(p, x, t=0.0, v=None):
-    acc, h, _ = evaluate(p, x, t, v)
-    return acc, h
-
-
 def _residual(p, x):
     """Generalised force residual of the static state [N m | N]."""
-    acc, h = _evaluate(p, x)
+    acc, h, _ = evaluate(p, x)
     nw = p.inertia.size
     mass = np.concatenate([p.inertia, np.repeat(p.mass, 2)])
     return acc * mass, h, nw

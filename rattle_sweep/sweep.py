@@ -335,8 +335,3 @@ def _dask_results(cases, with_ts, client):
         if pending:  # interrupted: nothing more is computed for this sweep
             client.cancel(list(pending))
 
-
-def timed(func):
-    """Return ``(result, seconds)``."""
-    start = time.perf_counter()
-    return func(), time.perf_counter() - start
