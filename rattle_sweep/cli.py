@@ -144,12 +144,14 @@ def validate(
 
     def body():
         from .report import print_verdicts, sweep_progress
-        from .validation import evaluate_claims, run_cases
+        from .validation import CLAIM9_WINDOW_S, SCALES, evaluate_claims, run_cases
         from .validation import markdown as to_markdown
 
         solver = solver_from(duration_s, None, None)
         note = (f"Analysis window {solver.duration_s:g} s after {solver.settle_s:g} s of "
-                f"settling, dt = {solver.dt_us:g} µs; cases in {out}/.")
+                f"settling (claim 9: {CLAIM9_WINDOW_S:g} s), dt = {solver.dt_us:g} µs; each "
+                f"claim at {', '.join(f'{s:g}' for s in SCALES)} × the calibrated excitation "
+                f"amplitudes; cases in {out}/.")
         with sweep_progress(0) as advance:
             dirs = run_cases(out, solver, jobs, progress=advance)
         verdicts = evaluate_claims(dirs)

@@ -58,8 +58,8 @@ def compute(case: Case, with_timeseries=False):
         out["metrics"] = wheel_metrics(case, raw)
         out["shafts"] = shaft_metrics(case, raw)
         out["spectra"] = spectra(case, raw)
-        natural = [m.frequency_hz for m in natural_modes(case, x0=raw.x0)]
-        out["peaks"], bands = peaks(case, out["spectra"], natural)
+        modes = natural_modes(case, x0=raw.x0)
+        out["peaks"], bands = peaks(case, out["spectra"], modes)
         out["metrics"].update(bands)
         out["timeseries"] = timeseries(case, raw) if with_timeseries else None
     else:

@@ -19,6 +19,15 @@ from .schema import Field, check_table, positive
 ENGINE_CYCLE_REVS = 2.0  # a four-stroke engine cycle is two crank revolutions
 RECORD_COLUMNS = ("accel_rad_s2", "speed_rpm", "speed_rad_s")
 
+# Shared by both kinds (MODEL.md §2 v3): an amplitude factor on the fluctuating
+# part, and seeded cycle-to-cycle variability (coefficient of variation σ).
+VARIATION_FIELDS = {
+    "scale": Field(float, 1.0, low=0.0, high=100.0),
+    "cycle_cov": Field(float, 0.0, low=0.0, high=0.3),
+    "seed": Field(int, 0, low=0, high=2**63 - 1),
+}
+MAX_RECORD_CYCLES = 4096  # longest record period searched for the variability's grid
+
 ORDER_FIELDS = {
     "kind": Field(str, "orders", choices=("orders", "measured")),
     "idle_rpm": positive("rpm"),
@@ -26,12 +35,14 @@ ORDER_FIELDS = {
     "accel_rad_s2": Field(list, None, low=0.0),
     "speed_fluctuation_rpm": Field(list, None, low=0.0),
     "phases_deg": Field(list, None),
+    **VARIATION_FIELDS,
 }
 MEASURED_FIELDS = {
     "kind": Field(str, choices=("orders", "measured")),
     "file": Field(str),
     "idle_rpm": positive("rpm", default=None),
     "max_frequency_hz": positive("Hz", default=1000.0),
+    **VARIATION_FIELDS,
 }
 
 
@@ -196,8 +207,82 @@ def series_from_record(table, idle_rpm=None, field="excitation.file"):
     return HarmonicSeries(mean, omega, accel, phase)
 
 
-def build_series(table, idle_rpm=None):
-    """The input motion of a checked excitation table, optionally at another idle speed."""
+def scaled(series, factor):
+    """The series with its fluctuating part multiplied by ``factor``."""
+    if factor == 1.0:
+        return series
+    return HarmonicSeries(series.mean_speed, series.omega, series.accel * factor, series.phase)
+
+
+def _record_cycles(series):
+    """Smallest whole number of engine cycles over which ``series`` is periodic."""
+    cycle_omega = 2.0 * math.pi / (ENGINE_CYCLE_REVS * 2.0 * math.pi / series.mean_speed)
+    for q in range(1, MAX_RECORD_CYCLES + 1):
+        n = series.omega * q / cycle_omega
+        if np.all(np.abs(n - np.round(n)) <= 1e-6 * np.maximum(1.0, n)):
+            return q
+    raise InputError(("excitation.cycle_cov", "cycle-to-cycle variability needs an excitation "
+                      "periodic over whole engine cycles (orders that are multiples of 0.5)"))
+
+
+def with_cycle_variability(series, cov, seed, span_s):
+    """Seeded cycle-to-cycle variability (MODEL.md §2 v3) as an exact Fourier series.
+
+    Engine cycle ``k`` (two crank revolutions) gets the factor ``1 + cov ε_k`` on
+    the fluctuating acceleration, ``ε_k`` standard normal from
+    ``numpy.random.default_rng(seed)``. The factors are blended by the
+    trigonometric interpolant through the cycle centres, whose period is the
+    whole number of cycles ``N`` covering ``span_s`` [s] (a multiple of the
+    series' own period), so nothing repeats inside the simulated span and the
+    product is again a finite harmonic series: ``φ, φ̇, φ̈`` stay exact
+    integrals of one another. Each line ``ω_j`` becomes lines at
+    ``ω_j ± n ω_0`` (``ω_0 = 2π / (N T_cycle)``, ``n ≤ N/2``).
+    """
+    cycle_s = ENGINE_CYCLE_REVS * 2.0 * math.pi / series.mean_speed
+    q = _record_cycles(series)
+    n_cycles = q * max(1, math.ceil(span_s / (q * cycle_s) - 1e-9))
+    omega0 = 2.0 * math.pi / (n_cycles * cycle_s)
+    eps = np.random.default_rng(seed).standard_normal(n_cycles)
+    # Trigonometric interpolant through (k T_cycle, eps_k) in τ = t − T_cycle/2:
+    # m(τ) − 1 = cov Re Σ_n d_n e^{i n ω0 τ}.
+    d = np.fft.rfft(eps) / n_cycles
+    d[1:] *= 2.0
+    if n_cycles % 2 == 0:
+        d[-1] *= 0.5  # the Nyquist term is shared by ±N/2
+    shift = np.arange(d.size) * omega0 * 0.5 * cycle_s
+    mod_amp, mod_phase = cov * np.abs(d), np.angle(d) - shift
+    index = np.round(series.omega / omega0).astype(np.int64)
+    top = int(index.max()) + d.size
+    phasor = np.zeros(top + 1, dtype=complex)  # Σ of a e^{iθ} per line index
+    np.add.at(phasor, index, series.accel * np.exp(1j * series.phase))
+    for n in range(d.size):  # sin(x) cos(y) = [sin(x + y) + sin(x − y)] / 2
+        half = 0.5 * series.accel * mod_amp[n]
+        np.add.at(phasor, index + n, half * np.exp(1j * (series.phase + mod_phase[n])))
+        lower = index - n
+        # sin(−w t + θ) = sin(w t − θ + π): fold a negative line onto its mirror.
+        folded = np.where(lower >= 0, series.phase - mod_phase[n],
+                          math.pi - series.phase + mod_phase[n])
+        np.add.at(phasor, np.abs(lower), half * np.exp(1j * folded))
+    phasor[0] = 0.0  # a constant acceleration would make the mean speed drift
+    keep = np.nonzero(np.abs(phasor) > 1e-12 * np.abs(phasor).max())[0]
+    return HarmonicSeries(series.mean_speed, keep * omega0, np.abs(phasor[keep]),
+                          np.angle(phasor[keep]))
+
+
+def build_series(table, idle_rpm=None, span_s=None):
+    """The input motion of a checked excitation table, optionally at another idle speed.
+
+    ``span_s`` [s], the simulated span (settling + window), is needed when the
+    table asks for cycle-to-cycle variability.
+    """
     if table["kind"] == "measured":
-        return series_from_record(table, idle_rpm)
-    return series_from_orders(table, idle_rpm)
+        series = series_from_record(table, idle_rpm)
+    else:
+        series = series_from_orders(table, idle_rpm)
+    series = scaled(series, table.get("scale", 1.0))
+    cov = table.get("cycle_cov", 0.0)
+    if cov > 0.0:
+        if span_s is None:
+            raise ValueError("cycle_cov needs the simulated span")
+        series = with_cycle_variability(series, cov, table.get("seed", 0), span_s)
+    return series

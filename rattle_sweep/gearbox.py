@@ -76,7 +76,6 @@ MODEL_FIELDS = {
     "driver_friction_reaction": Field(bool, False),
     "roughness_um": Field(float, 0.5, low=0.0, unit="um"),
     "pressure_viscosity_per_pa": Field(float, 2e-8, low=0.0, unit="1/Pa"),
-    "impact_threshold_um": positive("um", default=5.0),
 }
 TOP_FIELDS = ("name", "description", "bodies", "shafts", "meshes", "journals", "bearings",
               "lubricant", "excitation", "model")

@@ -12,26 +12,36 @@ from .spectra import amplitude_spectrum, decimate
 W = {name: k for k, name in enumerate(WHEEL_CHANNELS)}
 T = {name: k for k, name in enumerate(TRACKERS)}
 S = {name: k for k, name in enumerate(SHAFT_CHANNELS)}
-APPROACH_SEARCH_S = 1e-3  # look this far back from a film minimum for the approach speed
+SEPARATION_FACTOR = 2.0  # a flank is in free flight once its film exceeds this × static
 
 
 def _exceedance(series, threshold):
     return float(np.mean(series > threshold)) if series.size else float("nan")
 
 
-def impacts(h, hdot, threshold, store_dt):
-    """Film minima below ``threshold`` [m] and their approach speeds [m/s].
+def impacts(h, hdot, h_static):
+    """Closures after a free flight (MODEL.md §8 v3): indices and approach speeds [m/s].
 
-    A minimum is a stored sample lower than its neighbours; its approach speed is
-    the fastest closing ``|ḣ|`` in the preceding ``APPROACH_SEARCH_S``.
+    A flank is in free flight once its film ``h`` [m] rises above
+    ``SEPARATION_FACTOR × h_static`` (``h_static`` [m]: the film that carries
+    the drag in the static state); the flight ends in an impact at the first
+    local minimum of ``h`` below ``h_static``. Mesh ripple on a loaded film that
+    never separates is no impact. The approach speed is the fastest closing
+    ``|ḣ|`` between the last sample in flight and the closure.
     """
     if h.size < 3:
-        return np.zeros(0), np.zeros(0)
+        return np.zeros(0, dtype=np.int64), np.zeros(0)
+    idx = np.arange(h.size)
+    in_flight = h > SEPARATION_FACTOR * h_static
+    last_flight = np.maximum.accumulate(np.where(in_flight, idx, -1))
     mid = h[1:-1]
-    idx = np.nonzero((mid < h[:-2]) & (mid <= h[2:]) & (mid < threshold))[0] + 1
-    back = max(1, int(APPROACH_SEARCH_S / store_dt))
-    speeds = np.array([max(0.0, -hdot[max(0, i - back):i + 1].min()) for i in idx])
-    return idx, speeds
+    minima = np.nonzero((mid < h[:-2]) & (mid <= h[2:]) & (mid < h_static))[0] + 1
+    flight = last_flight[minima]
+    # The first minimum after each flight closes it; minima before any flight are ripple.
+    first = np.concatenate([[True], flight[1:] != flight[:-1]]) & (flight >= 0)
+    closures, starts = minima[first], flight[first]
+    speeds = np.array([max(0.0, -hdot[a:c + 1].min()) for a, c in zip(starts, closures)])
+    return closures, speeds.reshape(-1)
 
 
 def wheel_metrics(case, raw):
@@ -41,10 +51,10 @@ def wheel_metrics(case, raw):
     n_win = raw.n_window_steps
     duration = raw.wheel[w0:].shape[0] * raw.store_dt_s
     sigma3 = 3.0 * gb.model["roughness_um"] * 1e-6
-    threshold = gb.model["impact_threshold_um"] * 1e-6
     rows = {}
     for i, wheel in enumerate(gb.wheels):
         mesh = gb.mesh_driving(wheel.name)
+        h_static = float(raw.h_static[gb.meshes.index(mesh)].min())  # the loaded flank
         g = mesh.geometry
         ch = raw.wheel[w0:, i, :]
         tr = raw.trackers[i]
@@ -54,8 +64,8 @@ def wheel_metrics(case, raw):
         rr_kin = wheel.inertia * ch[:, W["abs_driver_accel"]] * ratio / drag
         sr = ch[:, W["sr"]]
         hd, hc = ch[:, W["h_drive"]], ch[:, W["h_coast"]]
-        i_d, v_d = impacts(hd, ch[:, W["hdot_drive"]], threshold, raw.store_dt_s)
-        i_c, v_c = impacts(hc, ch[:, W["hdot_coast"]], threshold, raw.store_dt_s)
+        i_d, v_d = impacts(hd, ch[:, W["hdot_drive"]], h_static)
+        i_c, v_c = impacts(hc, ch[:, W["hdot_coast"]], h_static)
         v_all = np.concatenate([v_d, v_c])
         accel = ch[:, W["accel"]]
         row = {
@@ -79,6 +89,7 @@ def wheel_metrics(case, raw):
             "h_coast_max_um": hc.max() * 1e6,
             "h_coast_pp_um": (hc.max() - hc.min()) * 1e6,
             "h_min_um": tr[T["min_h"]] * 1e6,
+            "h_static_um": h_static * 1e6,
             "frac_h_below_3sigma": float(np.mean(np.minimum(hd, hc) < sigma3)),
             "pressure_viscosity_max": tr[T["max_pressure"]],
             "accel_rms_rad_s2": float(np.sqrt(np.mean(accel**2))),
@@ -189,38 +200,48 @@ def timeseries(case, raw):
 PEAKS_PER_CHANNEL = 10
 
 
-def peaks(case, spectra_cols, natural_hz=()):
+def peaks(case, spectra_cols, modes=()):
     """The strongest peaks of every wheel's acceleration spectrum, labelled by source.
 
+    ``modes`` are the case's linearised modes (:func:`rattle_sweep.modes.natural_modes`).
     Returns the ``peaks`` columns (``channel, rank, freq_hz, amplitude, unit,
-    label``) and, per wheel, its impact band (strongest unexplained peak in
-    100-3000 Hz and the centroid of what remains there).
+    label``) and, per wheel, its resonance band (MODEL.md §8): ``band_hz``
+    (centre of the smoothed envelope over 150-3000 Hz, mesh lines removed),
+    ``band_level_rad_s2`` (the envelope's RMS there) and ``film_mode_hz`` (the
+    undamped mode in which the wheel dominates; nan if none).
     """
-    from .peaks import impact_band, labelled_peaks
+    from .peaks import labelled_peaks, resonance_band
 
     gb = case.gearbox
     crank = case.idle_rpm / 60.0
-    max_order = int(2 * max(gb.excitation.get("orders") or [8]))
+    natural_hz = [m.frequency_hz for m in modes]
+    own_mode = {}
+    for m in modes:  # lowest mode a wheel dominates
+        own_mode.setdefault(m.dominant, m.frequency_hz)
     channel = np.asarray(spectra_cols["channel"])
     cols = {"channel": [], "rank": [], "freq_hz": [], "amplitude": [], "unit": [], "label": []}
-    bands = {"impact_band_hz": [], "impact_band_amplitude": [], "impact_band_centroid_hz": []}
+    bands = {"band_hz": [], "band_level_rad_s2": [], "film_mode_hz": []}
     for wheel in gb.wheels:
         name = f"{wheel.name}.accel"
         sel = channel == name
         freq = np.asarray(spectra_cols["freq_hz"])[sel]
         amp = np.asarray(spectra_cols["amplitude"])[sel]
-        # The wheel's own meshes: the one driving it and those it drives.
-        meshes = [mesh_frequency_hz(case, m) for m in gb.meshes
-                  if wheel.name in (m.driven, m.driver)]
-        for rank, (f, a, lab) in enumerate(labelled_peaks(freq, amp, meshes, crank, max_order,
-                                                          natural_hz, PEAKS_PER_CHANNEL), 1):
+        meshes = wheel_mesh_frequencies_hz(case, wheel.name)
+        for rank, (f, a, lab) in enumerate(labelled_peaks(freq, amp, meshes, crank, natural_hz,
+                                                          PEAKS_PER_CHANNEL), 1):
             for key, value in zip(cols, (name, rank, f, a, "rad/s^2", lab)):
                 cols[key].append(value)
-        peak_hz, peak_amp, centroid = impact_band(freq, amp, meshes, crank, max_order)
-        bands["impact_band_hz"].append(peak_hz)
-        bands["impact_band_amplitude"].append(peak_amp)
-        bands["impact_band_centroid_hz"].append(centroid)
+        centre, level = resonance_band(freq, amp, meshes, crank)
+        bands["band_hz"].append(centre)
+        bands["band_level_rad_s2"].append(level)
+        bands["film_mode_hz"].append(float(own_mode.get(wheel.name, float("nan"))))
     cols["channel"] = np.array(cols["channel"], dtype=object)
     cols["unit"] = np.array(cols["unit"], dtype=object)
     cols["label"] = np.array(cols["label"], dtype=object)
     return cols, bands
+
+
+def wheel_mesh_frequencies_hz(case, wheel_name):
+    """Mesh frequencies [Hz] of a wheel's own meshes: the one driving it and those it drives."""
+    return [mesh_frequency_hz(case, m) for m in case.gearbox.meshes
+            if wheel_name in (m.driven, m.driver)]

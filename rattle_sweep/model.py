@@ -155,7 +155,7 @@ def resolve_case(gearbox="pair", *, temperature_c=None, viscosity_pa_s=None,
         eta = gb.lubricant.viscosity_pa_s(temp)
     else:
         swept["viscosity_pa_s"] = eta
-    series = build_series(gb.excitation, None)
+    series = build_series({**gb.excitation, "cycle_cov": 0.0}, None)  # only its mean speed
     rpm_eff = series.mean_speed * 60.0 / (2.0 * math.pi)
     parameters = {
         "gearbox": gb.source,
@@ -202,10 +202,18 @@ def lateral_dofs(gb):
     return {s.name: nw + 2 * k for k, s in enumerate(lateral)}, lateral
 
 
+def simulated_span_s(case):
+    """Settling plus analysis window, as the kernel steps them [s]."""
+    from .solve import steps_of
+
+    dt, n_settle, n_window, _ = steps_of(case)
+    return (n_settle + n_window) * dt
+
+
 def pack(case, series=None):
     """Build the kernel :class:`Params` of a case (all SI float64)."""
     gb = case.gearbox
-    series = series or build_series(gb.excitation, None)
+    series = series or build_series(gb.excitation, None, simulated_span_s(case))
     wheel_index = {w.name: i for i, w in enumerate(gb.wheels)}
     kappa, sense = kinematic_ratios(gb)
     dofs, lateral = lateral_dofs(gb)

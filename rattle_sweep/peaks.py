@@ -1,29 +1,54 @@
-"""Peak identification and labelling of amplitude spectra (MODEL.md §8, §11).
+"""Peak identification, labelling and the resonance band of spectra (MODEL.md §8, §11).
 
 Every mesh harmonic is also an integer crank order, and a periodic response has
 only integer orders, so a label says which *source* explains a peak, in this
 precedence: ``mesh`` (n × f_mesh of the wheel's meshes), ``sideband``
 (n × f_mesh ± k × f_crank, k = 1, 2: the paper's 13 Hz modulation and the
-firing order's), ``order`` (k × f_crank up to twice the highest excitation
-order), ``natural`` (within tolerance of a linearised mode), else
-``unexplained``. Tolerance: max(1 bin, 0.5 %).
+firing order's), ``order`` (any integer crank order up to the analysis band),
+``natural`` (within tolerance of a linearised mode), else ``unexplained``
+(non-integer orders only: sub-harmonics, natural frequencies, variability).
+Tolerance: one bin for the lines (mesh, sideband, order: exact frequencies,
+and the window holds whole revolutions); max(1 bin, 0.5 %) for a linearised
+mode, which is an estimate. A relative tolerance for the lines would make
+everything above ~1.3 kHz an order: 0.5 % exceeds half the order spacing there.
+
+The resonance band (the paper's "band of frequencies related to contact
+stiffness") is the hump of the smoothed spectral envelope, with the mesh lines
+and their sidebands removed, over :data:`RESONANCE_BAND_HZ`.
 """
+
+import math
 
 import numpy as np
 from scipy.signal import find_peaks
 
+from .spectra import BAND_HZ as ANALYSIS_BAND_HZ
+
 LABELS = ("mesh", "sideband", "order", "natural", "unexplained")
 SIDEBAND_ORDERS = (1, 2)
+RESONANCE_BAND_HZ = (150.0, 3000.0)  # where the resonance band's centre is looked for
+SMOOTHING_OCTAVES = 1.0 / 6.0  # width of the envelope's smoothing window
+MASK_BINS = 2  # a Hann-windowed line spreads over ± 2 bins
+
+
+def max_order(crank_hz):
+    """Highest integer crank order inside the analysis band (0-6 kHz)."""
+    return int(math.floor(ANALYSIS_BAND_HZ / crank_hz))
 
 
 def tolerance_hz(freq_hz, bin_hz):
-    """Matching tolerance: max(one bin, 0.5 % of the frequency)."""
+    """Matching tolerance of a linearised mode: max(one bin, 0.5 % of the frequency)."""
     return max(bin_hz, 0.005 * freq_hz)
 
 
-def label(freq_hz, bin_hz, mesh_hz, crank_hz, max_order, natural_hz=()):
+def line_tolerance_hz(bin_hz):
+    """Matching tolerance of a mesh, sideband or order line: one bin (and its rounding)."""
+    return 1.000001 * bin_hz
+
+
+def label(freq_hz, bin_hz, mesh_hz, crank_hz, natural_hz=()):
     """Source label of a peak at ``freq_hz``."""
-    tol = tolerance_hz(freq_hz, bin_hz)
+    tol = line_tolerance_hz(bin_hz)
     for f_mesh in mesh_hz:
         n = round(freq_hz / f_mesh)
         if n >= 1 and abs(freq_hz - n * f_mesh) <= tol:
@@ -35,7 +60,7 @@ def label(freq_hz, bin_hz, mesh_hz, crank_hz, max_order, natural_hz=()):
                 if n >= 1 and abs(freq_hz - (n * f_mesh + sign * k * crank_hz)) <= tol:
                     return "sideband"
     k = round(freq_hz / crank_hz)
-    if 1 <= k <= max_order and abs(freq_hz - k * crank_hz) <= tol:
+    if 1 <= k <= max_order(crank_hz) and abs(freq_hz - k * crank_hz) <= tol:
         return "order"
     if any(abs(freq_hz - f) <= tolerance_hz(f, bin_hz) for f in natural_hz):
         return "natural"
@@ -49,30 +74,57 @@ def strongest_peaks(freq_hz, amplitude, count=10, fmin=0.0, fmax=np.inf):
     return idx[np.argsort(amplitude[idx])[::-1][:count]]
 
 
-def labelled_peaks(freq_hz, amplitude, mesh_hz, crank_hz, max_order, natural_hz=(), count=12,
+def labelled_peaks(freq_hz, amplitude, mesh_hz, crank_hz, natural_hz=(), count=12,
                    fmin=5.0, fmax=np.inf):
     """The strongest peaks with their labels: list of (freq_hz, amplitude, label)."""
     bin_hz = freq_hz[1] - freq_hz[0]
     return [(float(freq_hz[i]), float(amplitude[i]),
-             label(freq_hz[i], bin_hz, mesh_hz, crank_hz, max_order, natural_hz))
+             label(freq_hz[i], bin_hz, mesh_hz, crank_hz, natural_hz))
             for i in strongest_peaks(freq_hz, amplitude, count, fmin, fmax)]
 
 
-def impact_band(freq_hz, amplitude, mesh_hz, crank_hz, max_order, band=(100.0, 3000.0)):
-    """The impact band: strongest unexplained peak, and the centroid of what remains.
-
-    Returns ``(peak_hz, peak_amplitude, centroid_hz)``; the centroid is over the
-    band with every mesh, sideband and order line (± tolerance) removed.
-    """
+def mesh_line_mask(freq_hz, mesh_hz, crank_hz):
+    """True on the bins of every mesh harmonic and its ±1, ±2 order sidebands."""
+    freq_hz = np.asarray(freq_hz, float)
     bin_hz = freq_hz[1] - freq_hz[0]
-    sel = (freq_hz >= band[0]) & (freq_hz <= band[1])
-    peak_hz, peak_amp = float("nan"), 0.0
-    for i in strongest_peaks(freq_hz, amplitude, 200, *band):
-        if label(freq_hz[i], bin_hz, mesh_hz, crank_hz, max_order) == "unexplained":
-            peak_hz, peak_amp = float(freq_hz[i]), float(amplitude[i])
-            break
-    keep = np.array([label(f, bin_hz, mesh_hz, crank_hz, max_order) == "unexplained"
-                     for f in freq_hz[sel]], dtype=bool)
-    f, a = freq_hz[sel][keep], amplitude[sel][keep]
-    centroid = float(np.sum(f * a) / np.sum(a)) if a.size and np.sum(a) > 0 else float("nan")
-    return peak_hz, peak_amp, centroid
+    tol = MASK_BINS * bin_hz
+    mask = np.zeros(freq_hz.size, dtype=bool)
+    for f_mesh in mesh_hz:
+        for shift in (0.0,) + tuple(s * k * crank_hz for k in SIDEBAND_ORDERS for s in (1, -1)):
+            n = np.maximum(1.0, np.round((freq_hz - shift) / f_mesh))
+            mask |= np.abs(freq_hz - (n * f_mesh + shift)) <= tol
+    return mask
+
+
+def smoothed_envelope(freq_hz, amplitude, keep, octaves=SMOOTHING_OCTAVES):
+    """RMS amplitude over a window of ``octaves`` centred (geometrically) on each bin.
+
+    Only the bins where ``keep`` is true count; a window with none gives 0.
+    """
+    freq_hz = np.asarray(freq_hz, float)
+    power = np.where(keep, np.asarray(amplitude, float) ** 2, 0.0)
+    cum_p = np.concatenate([[0.0], np.cumsum(power)])
+    cum_n = np.concatenate([[0], np.cumsum(keep.astype(np.int64))])
+    half = 2.0 ** (0.5 * octaves)
+    lo = np.searchsorted(freq_hz, freq_hz / half, side="left")
+    hi = np.searchsorted(freq_hz, freq_hz * half, side="right")
+    count = cum_n[hi] - cum_n[lo]
+    mean = np.divide(cum_p[hi] - cum_p[lo], count, out=np.zeros(freq_hz.size), where=count > 0)
+    return np.sqrt(mean)
+
+
+def resonance_band(freq_hz, amplitude, mesh_hz, crank_hz, band=RESONANCE_BAND_HZ):
+    """Centre [Hz] and level of the resonance band: the maximum of the smoothed envelope.
+
+    The envelope is the 1/6-octave RMS of the spectrum with the mesh lines and
+    their sidebands removed (MODEL.md §8), searched over ``band``. Returns
+    ``(centre_hz, level)``, ``(nan, 0)`` when the band holds nothing.
+    """
+    freq_hz = np.asarray(freq_hz, float)
+    keep = ~mesh_line_mask(freq_hz, mesh_hz, crank_hz)
+    env = smoothed_envelope(freq_hz, amplitude, keep)
+    sel = np.nonzero((freq_hz >= band[0]) & (freq_hz <= band[1]))[0]
+    if sel.size == 0 or not np.any(env[sel] > 0):
+        return float("nan"), 0.0
+    best = sel[int(np.argmax(env[sel]))]
+    return float(freq_hz[best]), float(env[best])

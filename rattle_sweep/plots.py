@@ -176,12 +176,13 @@ def waterfall_figure(results, wheel, out_dir, fmax_hz=FMAX_HZ):
     for k in orders:
         ax.plot(xs, per_case(k * crank), color="white", ls=":", lw=0.9, alpha=0.9)
     bands = results.bands.loc[[(cid, wheel) for cid in ids]]
-    band = bands.peak_hz.to_numpy(float)
+    band = bands.band_hz.to_numpy(float)
     shown = np.isfinite(band) & (band <= fmax_hz)
-    ax.plot(x[shown], band[shown], "o", mfc="none", mec="lime", mew=1.5, ms=7)
-    centroid = bands.centroid_hz.to_numpy(float)
-    shown = np.isfinite(centroid) & (centroid <= fmax_hz)
-    ax.plot(x[shown], centroid[shown], "x-", color="lime", mew=1.5, ms=7, lw=1.0)
+    ax.plot(x[shown], band[shown], "o-", mfc="none", mec="lime", color="lime", mew=1.5, ms=7,
+            lw=1.0)
+    mode = bands.film_mode_hz.to_numpy(float)
+    shown = np.isfinite(mode) & (mode <= fmax_hz)
+    ax.plot(x[shown], mode[shown], "x--", color="deepskyblue", mew=1.5, ms=7, lw=1.0)
     ax.set_xlim(xs[0], xs[-1])
     ax.set_ylim(0.0, fmax_hz)
     ax.set_xlabel(axis_label(x_axis))
@@ -193,10 +194,10 @@ def waterfall_figure(results, wheel, out_dir, fmax_hz=FMAX_HZ):
     handles = [Line2D([], [], color="cyan", ls="--", label="mesh harmonics n × f_mesh"),
                Line2D([], [], color="white", ls=":", label="engine orders "
                       + ", ".join(f"{k:g}" for k in orders)),
-               Line2D([], [], ls="none", marker="o", mfc="none", mec="lime", mew=1.5,
-                      label="impact band: strongest unexplained peak"),
-               Line2D([], [], marker="x", color="lime", mew=1.5,
-                      label="impact band: centroid of the rest (100-3000 Hz)")]
+               Line2D([], [], marker="o", mfc="none", mec="lime", color="lime", mew=1.5,
+                      label="resonance band centre (smoothed, mesh lines removed)"),
+               Line2D([], [], marker="x", color="deepskyblue", ls="--", mew=1.5,
+                      label="linearised film mode")]
     if not orders:
         handles.pop(1)
     legend = ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.11),
@@ -209,6 +210,7 @@ def waterfall_figure(results, wheel, out_dir, fmax_hz=FMAX_HZ):
 def history_figure(results, case_id, wheel, out_dir, span_s=HISTORY_SPAN_S):
     """Film thickness, RR and input acceleration of one case (paper figs. 6-8)."""
     from .excitation import build_series
+    from .model import simulated_span_s
     from .storage import load
 
     if not any((results.directory / "timeseries").glob(f"{case_id}.parquet")):
@@ -235,7 +237,8 @@ def history_figure(results, case_id, wheel, out_dir, span_s=HISTORY_SPAN_S):
     axes[1].set_ylabel("rattle ratio RR [-]")
     axes[1].legend(loc="upper right", fontsize="small")
     if case is not None:
-        _, _, accel = build_series(case.gearbox.excitation, None).evaluate(t)
+        _, _, accel = build_series(case.gearbox.excitation, None,
+                                   simulated_span_s(case)).evaluate(t)
         axes[2].plot(t, accel, lw=0.9, color="C2", label="input (pinion), prescribed")
         axes[2].set_ylabel("input acceleration [rad/s²]")
         axes[2].legend(loc="upper right", fontsize="small")

@@ -2,10 +2,10 @@
 
 A result directory is read back as the cases its ``sweep.toml`` plans (cases
 of an earlier run left in the same folder, e.g. at another time step, have
-other case ids and are left out), with every wheel's RR max and its impact
-band: :func:`rattle_sweep.peaks.impact_band` on the wheel's angular
-acceleration spectrum, with the mesh harmonics of the wheel's meshes, the crank
-orders and their sidebands taken out. The figures are drawn by
+other case ids and are left out), with every wheel's RR max and its resonance
+band as the sweep stored it in ``metrics`` (``band_hz``, the centre of the
+smoothed envelope with the mesh lines removed, :func:`rattle_sweep.peaks.resonance_band`;
+``film_mode_hz``, the wheel's linearised film mode). The figures are drawn by
 :mod:`rattle_sweep.plots` (matplotlib is imported only there, and only when
 figures are asked for).
 """
@@ -29,7 +29,6 @@ AXIS_LABELS = {
 SHORT = {"temperature_c": "T [°C]", "journal_clearance_um": "clearance [µm]",
          "backlash_um": "backlash [µm]", "idle_rpm": "speed [rpm]",
          "viscosity_pa_s": "η [Pa s]"}  # table headers
-BAND_HZ = (100.0, 3000.0)  # where the impact band is looked for (MODEL.md §8)
 SPECTRA_CHUNK = 64  # cases read per spectra query: bounded memory on big sweeps
 
 
@@ -56,8 +55,8 @@ class SweepResults:
     rr : DataFrame
         RR max, index case_id, one column per wheel (NaN for a failed case).
     bands : DataFrame
-        Index (case_id, wheel); columns ``peak_hz`` (strongest unexplained peak
-        in 100-3000 Hz), ``peak_amplitude`` [rad/s^2], ``centroid_hz``.
+        Index (case_id, wheel); columns ``band_hz`` (resonance band centre, as
+        stored in ``metrics``) and ``film_mode_hz`` (linearised film mode).
     sweep : dict
         ``sweep.toml`` as read ({} when absent).
     notes : list of str
@@ -214,19 +213,21 @@ def collect(directory):
                          "or modes for some cases")
     cases = cases.sort_values([*axes, "case_id"], kind="stable").reset_index(drop=True)
     ids = list(cases.case_id)
-    metrics = load(directory, "metrics", columns=["wheel", "rr_max"],
+    metrics = load(directory, "metrics", columns=["wheel", "rr_max", *BAND_COLUMNS],
                    filters=[("case_id", "in", ids)])
     if metrics.empty:
         wheels = []
         rr = pd.DataFrame(index=pd.Index(ids, name="case_id"))
+        bands = pd.DataFrame(columns=list(BAND_COLUMNS),
+                             index=pd.MultiIndex.from_tuples([], names=["case_id", "wheel"]))
     else:
         wheels = list(dict.fromkeys(metrics.wheel))
         rr = metrics.pivot(index="case_id", columns="wheel", values="rr_max").reindex(
             index=ids, columns=wheels)
-    results = SweepResults(directory, table.get("name", directory.name), gearbox, axes, fixed,
-                           cases, resolved, wheels, rr, None, table, notes)
-    results.bands = impact_bands(results)
-    return results
+        full = pd.MultiIndex.from_product([ids, wheels], names=["case_id", "wheel"])
+        bands = metrics.set_index(["case_id", "wheel"])[list(BAND_COLUMNS)].reindex(full)
+    return SweepResults(directory, table.get("name", directory.name), gearbox, axes, fixed,
+                        cases, resolved, wheels, rr, bands, table, notes)
 
 
 def spectral_lines(case, wheel):
@@ -236,24 +237,10 @@ def spectral_lines(case, wheel):
     -------
     mesh_hz : list of float  fundamentals of the meshes the wheel is in [Hz]
     crank_hz : float         crank rotation frequency [Hz]
-    max_order : int          orders up to twice the highest excitation order
     """
-    from .metrics import mesh_frequency_hz
+    from .metrics import wheel_mesh_frequencies_hz
 
-    gb = case.gearbox
-    mesh_hz = [mesh_frequency_hz(case, m) for m in gb.meshes if wheel in (m.driver, m.driven)]
-    crank_hz = case.idle_rpm / 60.0
-    return mesh_hz, crank_hz, max_order(case)
-
-
-def max_order(case):
-    """Twice the highest excitation order (a measured record: its highest harmonic)."""
-    exc = case.gearbox.excitation
-    if exc.get("kind") == "measured":
-        highest = exc.get("max_frequency_hz", 1000.0) / (case.idle_rpm / 60.0)
-    else:
-        highest = max(exc["orders"])
-    return int(2 * highest)
+    return wheel_mesh_frequencies_hz(case, wheel), case.idle_rpm / 60.0
 
 
 def excitation_orders(case):
@@ -281,30 +268,6 @@ def read_spectra(results, channels, case_ids, fmax_hz=None):
             group = group.sort_values("freq_hz")
             out[(cid, channel)] = (group.freq_hz.to_numpy(), group.amplitude.to_numpy())
     return out
-
-
-def impact_bands(results):
-    """Impact band of every wheel in every case (NaN where there is no spectrum)."""
-    import pandas as pd
-
-    from .peaks import impact_band
-
-    ids = [cid for cid in results.ok_cases.case_id if cid in results.resolved]
-    spectra = read_spectra(results, [f"{w}.accel" for w in results.wheels], ids)
-    rows = []
-    for cid in results.cases.case_id:
-        for wheel in results.wheels:
-            peak = amp = centroid = math.nan
-            if (cid, f"{wheel}.accel") in spectra:
-                freq, amplitude = spectra[(cid, f"{wheel}.accel")]
-                mesh_hz, crank_hz, orders = spectral_lines(results.resolved[cid], wheel)
-                if freq.size > 1:
-                    peak, amp, centroid = impact_band(freq, amplitude, mesh_hz, crank_hz,
-                                                      orders, band=BAND_HZ)
-            rows.append((cid, wheel, peak, amp, centroid))
-    frame = pd.DataFrame(rows, columns=["case_id", "wheel", "peak_hz", "peak_amplitude",
-                                        "centroid_hz"])
-    return frame.set_index(["case_id", "wheel"])
 
 
 # ------------------------------------------------------------------ choices (checked)
@@ -368,8 +331,8 @@ def _fmt_rr(value, markup):
     return text
 
 
-def _fmt_band(peak, centroid):
-    fmt = ["-" if math.isnan(v) else f"{v:.0f}" for v in (peak, centroid)]
+def _fmt_band(centre, mode):
+    fmt = ["-" if math.isnan(v) else f"{v:.0f}" for v in (centre, mode)]
     return "-" if fmt == ["-", "-"] else f"{fmt[0]} / {fmt[1]}"
 
 
@@ -390,14 +353,14 @@ def table_rows(results, markup="{}"):
 
 
 def band_rows(results):
-    """Rows of the impact-band table: swept values, ``peak / centroid`` Hz per wheel."""
+    """Rows of the resonance-band table: swept values, ``band / film mode`` Hz per wheel."""
     cols = [*results.axes] or [results.primary]
     rows = []
     for row in results.cases.itertuples():
         cells = [f"{getattr(row, c):g}" for c in cols]
         for wheel in results.wheels:
             band = results.bands.loc[(row.case_id, wheel)]
-            cells.append(_fmt_band(band.peak_hz, band.centroid_hz))
+            cells.append(_fmt_band(float(band.band_hz), float(band.film_mode_hz)))
         rows.append(cells)
     return [SHORT.get(c, c) for c in cols] + list(results.wheels), rows
 
@@ -415,8 +378,9 @@ def settings_line(results):
     return "; ".join(parts)
 
 
-BAND_CAPTION = ("peak: the strongest peak in 100-3000 Hz not explained by mesh harmonics, "
-                "orders or sidebands; centroid: the spectral centroid of what remains")
+BAND_COLUMNS = ("band_hz", "film_mode_hz")
+BAND_CAPTION = ("band: centre of the 1/6-octave smoothed spectrum over 150-3000 Hz with the "
+                "mesh lines and their sidebands removed; mode: the wheel's linearised film mode")
 
 
 def print_report(results):
@@ -436,13 +400,13 @@ def print_report(results):
         table.add_row(*cells)
     console.print(table)
     header, rows = band_rows(results)
-    bands = Table(title="impact band [Hz]")
+    bands = Table(title="resonance band [Hz]")
     for col in header:
         bands.add_column(col, justify="right")
     for cells in rows:
         bands.add_row(*cells)
     console.print(bands)
-    console.print(f"impact band cells: peak / centroid [Hz]; {BAND_CAPTION}")
+    console.print(f"resonance band cells: band / mode [Hz]; {BAND_CAPTION}")
     console.print(settings_line(results) + f"; results in {results.directory}/")
     for note in results.notes:
         console.print(f"note: {note}")
@@ -465,7 +429,7 @@ def markdown(results, figures=(), base_dir=None, figure_notes=()):
     parts = [f"# {results.name}: rattle report", "", settings_line(results)
              + f"; results in `{results.directory}`.", "",
              "## RR max per wheel", "", "Bold: the wheel rattles (RR max > 1).", "",
-             _md_table(header, rows), "", "## Impact band [Hz]: peak / centroid", "",
+             _md_table(header, rows), "", "## Resonance band [Hz]: band / film mode", "",
              BAND_CAPTION[0].upper() + BAND_CAPTION[1:] + ".", ""]
     header, rows = band_rows(results)
     parts += [_md_table(header, rows), ""]

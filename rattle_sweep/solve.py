@@ -34,6 +34,7 @@ class Raw:
     shaft: np.ndarray
     trackers: np.ndarray
     x0: np.ndarray
+    h_static: np.ndarray  # (nm, 2) drive, coast films of the static state [m]
     store_dt_s: float
     window: int
     n_window_steps: int
@@ -178,6 +179,7 @@ def run(case: Case):
     trackers = np.zeros((nw, len(newmark.TRACKERS)))
     info = np.zeros(4)
     x0, ok = static_state(p)
+    h_static = evaluate(p, x0)[1]
     fail_time, where, message = math.nan, "", ""
     wheels = [w.name for w in case.gearbox.wheels]
     meshes = [m.name for m in case.gearbox.meshes]
@@ -220,5 +222,5 @@ def run(case: Case):
                 message = (f"cycle-mean h_drive of {worst} still drifted at the end of settling "
                            f"(by more than 1 % of half the backlash, and away from its "
                            f"stationary cycle means); raise settle_s")
-    return Raw(status, message, fail_time, where, wheel, shaft, trackers, x0, dt * block,
+    return Raw(status, message, fail_time, where, wheel, shaft, trackers, x0, h_static, dt * block,
                n_settle // block, n_window, float(evals), time.perf_counter() - start)

@@ -1,50 +1,117 @@
 """The paper's results (MODEL.md §11) as computed verdicts: ``rattle-sweep validate``.
 
 Runs the cases behind each claim through the sweep engine (so they are cached
-and resumable), reads the Parquet results back and applies each claim's
-criterion. Misses are reported with the nearest result, never hidden.
+and resumable) at 0.9×, 1.0× and 1.1× the calibrated excitation amplitudes
+(``excitation.scale``, every order together), reads the Parquet results back
+and applies each claim's criterion at each amplitude. A claim *holds* when its
+criterion holds at all three, is *fragile* when it holds at 1.0× but not at
+all three, and *differs* when it fails at 1.0× (MODEL.md §11 v3, robust
+verdicts). Misses are reported with the nearest result and the sub-criterion
+that stands in the way, never hidden.
 """
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from .peaks import impact_band, labelled_peaks
+from .peaks import labelled_peaks, line_tolerance_hz
 from .study import read_study
 from .sweep import SweepSpec, execute
 
 STUDIES_DIR = Path(__file__).resolve().parent.parent / "studies"
 PAIR_TEMPS = (20.0, 30.0, 39.4, 40.0, 50.0, 60.0, 70.0, 80.0)
+SCALES = (0.9, 1.0, 1.1)  # excitation amplitude factors of a robust verdict
+NOMINAL = 1.0
 MARGIN_LOW, MARGIN_HIGH = 0.8, 1.2  # calibration margins of MODEL.md §11
+# Claim 9 separates WR's 108.33 Hz mesh line from order 8 (106.67 Hz): 1.67 Hz
+# apart. A 4.8 s window has 0.21 Hz bins, so the Hann-windowed lines (± 2 bins)
+# are 8 bins apart and resolved.
+CLAIM9_WINDOW_S = 4.8
+CLAIM9_TOP = 10  # the mesh line must be among this many strongest peaks
+BAND_TOLERANCE = 0.3  # claim 3: band centre within ±30 % of the film mode
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """One claim at one excitation amplitude: what we got, and each sub-criterion."""
+
+    ours: str
+    checks: dict  # sub-criterion (readable) -> bool
+
+    @property
+    def holds(self):
+        """Every sub-criterion holds."""
+        return all(self.checks.values())
+
+    @property
+    def failed(self):
+        """The sub-criteria that do not hold."""
+        return [name for name, ok in self.checks.items() if not ok]
 
 
 @dataclass
 class Verdict:
-    """One claim's outcome."""
+    """One claim's outcome over the amplitudes it was run at."""
 
     claim: str
     paper: str
-    ours: str
     criterion: str
-    holds: bool
-    margin: bool | None = None  # calibration margins met (RR <= 0.8 / >= 1.2), if relevant
+    outcomes: dict = field(default_factory=dict)  # scale -> Outcome
+
+    @property
+    def nominal(self):
+        """The outcome at the calibrated amplitudes (1.0×), or None."""
+        return self.outcomes.get(NOMINAL)
+
+    @property
+    def ours(self):
+        """What we got at 1.0×."""
+        return self.nominal.ours if self.nominal else "not run"
+
+    @property
+    def holds(self):
+        """Holds at every amplitude it was run at (1.0× included)."""
+        return self.nominal is not None and all(o.holds for o in self.outcomes.values())
 
     @property
     def verdict(self):
-        """``holds``, ``holds (inside margin)`` or ``differs``."""
-        if not self.holds:
-            return "differs"
-        return "holds" if self.margin in (None, True) else "holds (inside margin)"
+        """``holds`` (every amplitude), ``fragile`` (1.0× only) or ``differs``."""
+        if self.nominal is None:
+            return "not run"
+        if self.holds:
+            return "holds"
+        return "fragile" if self.nominal.holds else "differs"
+
+    @property
+    def amplitudes(self):
+        """The criterion at each amplitude, e.g. ``0.9×: holds; 1.1×: fails``."""
+        return "; ".join(f"{s:g}×: {'holds' if o.holds else 'fails'}"
+                         for s, o in sorted(self.outcomes.items()))
+
+    @property
+    def in_the_way(self):
+        """For a miss: the sub-criteria that fail, and at which amplitude."""
+        if self.holds:
+            return ""
+        parts = []
+        for s, o in sorted(self.outcomes.items()):
+            if not o.holds:
+                text = f"{s:g}×: " + "; ".join(o.failed)
+                if s != NOMINAL:
+                    text += f" ({o.ours})"
+                parts.append(text)
+        return " | ".join(parts)
 
 
-def _specs(solver):
+def _specs(solver, scale):
     from .model import Solver
 
     solver = solver or Solver()
     fig16 = read_study(STUDIES_DIR / "fig16.toml")
-    return {
+    long = solver.replaced(duration_s=max(solver.duration_s, CLAIM9_WINDOW_S))
+    specs = {
         "pair-temperature": SweepSpec("pair-temperature", "pair",
                                       {"temperature_c": list(PAIR_TEMPS)}, solver),
         "pair-backlash": SweepSpec("pair-backlash", "pair", {"temperature_c": [20.0],
@@ -55,25 +122,46 @@ def _specs(solver):
                                     solver),
         "transaxle-24.2": SweepSpec("transaxle-24.2", "transaxle", {"temperature_c": [24.2]},
                                     solver, gearbox_overrides=fig16.gearbox_overrides),
+        "transaxle-39.4-long": SweepSpec("transaxle-39.4-long", "transaxle",
+                                         {"temperature_c": [39.4]}, long),
     }
+    if scale != NOMINAL:  # 1.0× leaves the table as it is: the same cases as a plain run
+        for spec in specs.values():
+            spec.gearbox_overrides = _merge(spec.gearbox_overrides,
+                                            {"excitation": {"scale": scale}})
+    return specs
+
+
+def _merge(base, extra):
+    from .gearbox import deep_merge
+
+    return deep_merge(base, extra)
+
+
+def study_names():
+    """Names of the validation studies."""
+    return list(_specs(None, NOMINAL))
 
 
 def run_cases(out_dir, solver=None, jobs=None, progress=None, only=None,
-              gearbox_overrides=None):
-    """Run (or reuse) the cases the claims need; returns ``{name: directory}``.
+              gearbox_overrides=None, scales=SCALES):
+    """Run (or reuse) the cases the claims need; returns ``{scale: {name: directory}}``.
 
-    ``only`` restricts to some of the studies (names of :func:`_specs`);
+    ``only`` restricts to some of the studies (:func:`study_names`);
     ``gearbox_overrides`` are merged into every study's gearbox (for tests that
-    change an input and expect a verdict to flip).
+    change an input and expect a verdict to flip); ``scales`` are the
+    excitation amplitude factors.
     """
     dirs = {}
-    for name, spec in _specs(solver).items():
-        if only is not None and name not in only:
-            continue
-        if gearbox_overrides:
-            spec.gearbox_overrides = {**spec.gearbox_overrides, **gearbox_overrides}
-        dirs[name] = Path(out_dir) / name
-        execute(spec, dirs[name], jobs=jobs, progress=progress)
+    for scale in scales:
+        dirs[scale] = {}
+        for name, spec in _specs(solver, scale).items():
+            if only is not None and name not in only:
+                continue
+            if gearbox_overrides:
+                spec.gearbox_overrides = _merge(spec.gearbox_overrides, gearbox_overrides)
+            dirs[scale][name] = Path(out_dir) / f"scale-{scale:g}" / name
+            execute(spec, dirs[scale][name], jobs=jobs, progress=progress)
     return dirs
 
 
@@ -91,201 +179,250 @@ def _spectrum(directory, case_filter, channel):
     return s.freq_hz.to_numpy(), s.amplitude.to_numpy()
 
 
-def _pair_lines(directory):
-    from .metrics import mesh_frequency_hz
+def _pair_lines():
+    from .metrics import wheel_mesh_frequencies_hz
     from .model import resolve_case
 
     case = resolve_case("pair")
-    mesh = case.gearbox.meshes[0]
-    orders = case.gearbox.excitation["orders"]
-    return [mesh_frequency_hz(case, mesh)], case.idle_rpm / 60.0, int(2 * max(orders))
-
-
-def evaluate_claims(dirs):
-    """Apply each claim's criterion to the results in ``dirs`` (claims whose studies ran)."""
-    verdicts = []
-    for needs, claims in CLAIMS:
-        if all(n in dirs for n in needs):
-            verdicts += claims(dirs)
-    return verdicts
-
-
-def _claims_1_2(dirs):
-    from scipy.stats import spearmanr
-
-    verdicts = []
-    pt = _metrics(dirs["pair-temperature"]).set_index("temperature_c")
-    rr = pt["rr_max"]
-    grid = [t for t in PAIR_TEMPS if t != 39.4]
-    rho = spearmanr(grid, [rr[t] for t in grid]).statistic
-    ok1 = bool(rr[20.0] < 1.0 < rr[80.0] and rho >= 0.9)  # a NaN rho (flat RR) fails
-    verdicts.append(Verdict(
-        "1 pair RR vs temperature", "RR < 1 at 20 °C, > 1 at 80 °C, rising",
-        f"RR max {rr[20.0]:.2f} (20 °C), {rr[80.0]:.2f} (80 °C); Spearman {rho:.2f}",
-        "RR(20) < 1 < RR(80); Spearman over 20:80:10 >= 0.9", ok1,
-        rr[20.0] <= MARGIN_LOW and rr[80.0] >= MARGIN_HIGH))
-    pp20, pp80 = pt["h_drive_pp_um"][20.0], pt["h_drive_pp_um"][80.0]
-    verdicts.append(Verdict(
-        "2 pair film peak-to-peak", "≈ 3 µm at 20 °C, > 10 µm at 80 °C",
-        f"{pp20:.2f} µm (20 °C), {pp80:.1f} µm (80 °C)", "2-5 µm at 20 °C; > 10 µm at 80 °C",
-        2.0 <= pp20 <= 5.0 and pp80 > 10.0))
-    return verdicts
-
-
-def _claim5(dirs):
-    pb = _metrics(dirs["pair-backlash"]).set_index("backlash_um")["rr_max"]
-    change = abs(pb[150.0] / pb[79.0] - 1.0)
-    return [Verdict(
-        "5 pair backlash 79 -> 150 µm", "little influence on RR", f"RR max {pb[79.0]:.3f} -> "
-        f"{pb[150.0]:.3f} ({change:+.1%})", "|ΔRR max| <= 20 %", change <= 0.2)]
+    return wheel_mesh_frequencies_hz(case, "W5"), case.idle_rpm / 60.0
 
 
 def _case_filter(column, value):
     return [(column, "==", value)]
 
 
-def _claim3(dirs):
-    d = dirs["pair-temperature"]
-    mesh, crank, max_order = _pair_lines(d)
-    f20, a20 = _spectrum(d, _case_filter("temperature_c", 20.0), "W5.accel")
-    top20 = labelled_peaks(f20, a20, mesh, crank, max_order, count=1, fmin=150.0)[0]
-    f39, a39 = _spectrum(d, _case_filter("temperature_c", 39.4), "W5.accel")
-    top39 = labelled_peaks(f39, a39, mesh, crank, max_order, count=1)[0]
-    mesh_amp = a39[np.argmin(np.abs(f39 - mesh[0]))]
-    band39, amp39, _ = impact_band(f39, a39, mesh, crank, max_order, band=(150.0, 600.0))
-    f80, a80 = _spectrum(d, _case_filter("temperature_c", 80.0), "W5.accel")
-    band80, _, _ = impact_band(f80, a80, mesh, crank, max_order, band=(100.0, 3000.0))
-    band39_wide, _, _ = impact_band(f39, a39, mesh, crank, max_order, band=(100.0, 3000.0))
-    ok = (top20[2] == "mesh" and top39[2] == "order" and not math.isnan(band39)
-          and amp39 >= 0.1 * mesh_amp and band80 < band39_wide)
-    return Verdict(
-        "3 pair spectra vs temperature",
-        "20 °C: mesh line dominates above 150 Hz; 39.4 °C: orders dominate and an impact "
-        "band appears (≈ 261 Hz); 80 °C: the band moves lower",
-        f"20 °C: strongest > 150 Hz at {top20[0]:.1f} Hz ({top20[2]}); 39.4 °C: strongest "
-        f"{top39[0]:.1f} Hz ({top39[2]}), unexplained 150-600 Hz peak "
-        f"{_hz(band39)} at {amp39 / mesh_amp:.0%} of the mesh line; impact band "
-        f"{_hz(band39_wide)} (39.4 °C) vs {_hz(band80)} (80 °C)",
-        "labels by source; unexplained peak >= 10 % of the mesh line; band(80) < band(39.4)",
-        bool(ok))
-
-
 def _hz(value):
     return "none" if math.isnan(value) else f"{value:.0f} Hz"
 
 
+def _rr_stats(m, key):
+    """``RR max / p99 / fraction > 1`` of one metrics row, for the ours column."""
+    return (f"{m.rr_max[key]:.2f} (p99 {m.rr_p99[key]:.2f}, "
+            f"{m.rr_frac_above_1[key]:.1%} > 1)")
+
+
+def _claims_1_2(dirs):
+    from scipy.stats import spearmanr
+
+    pt = _metrics(dirs["pair-temperature"]).set_index("temperature_c")
+    rr = pt["rr_max"]
+    grid = [t for t in PAIR_TEMPS if t != 39.4]
+    rho = spearmanr(grid, [rr[t] for t in grid]).statistic
+    one = Outcome(
+        f"RR max {_rr_stats(pt, 20.0)} at 20 °C, {_rr_stats(pt, 80.0)} at 80 °C; "
+        f"Spearman {rho:.2f}",
+        {"RR(20 °C) < 1": bool(rr[20.0] < 1.0), "RR(80 °C) > 1": bool(rr[80.0] > 1.0),
+         "Spearman >= 0.9": bool(rho >= 0.9)})  # a NaN rho (flat RR) fails
+    pp20, pp80 = pt["h_drive_pp_um"][20.0], pt["h_drive_pp_um"][80.0]
+    two = Outcome(f"{pp20:.2f} µm (20 °C), {pp80:.1f} µm (80 °C)",
+                  {"2-5 µm at 20 °C": bool(2.0 <= pp20 <= 5.0),
+                   "> 10 µm at 80 °C": bool(pp80 > 10.0)})
+    return {"1": one, "2": two}
+
+
+def _claim3(dirs):
+    from .model import resolve_case
+
+    d = dirs["pair-temperature"]
+    mesh, crank = _pair_lines()
+    orders = resolve_case("pair").gearbox.excitation["orders"]
+    f20, a20 = _spectrum(d, _case_filter("temperature_c", 20.0), "W5.accel")
+    top20 = labelled_peaks(f20, a20, mesh, crank, count=1, fmin=150.0)[0]
+    f39, a39 = _spectrum(d, _case_filter("temperature_c", 39.4), "W5.accel")
+    top39 = labelled_peaks(f39, a39, mesh, crank, count=1)[0]
+    top39_order = top39[0] / crank
+    is_exc_order = top39[2] == "order" and any(
+        abs(top39[0] - k * crank) <= line_tolerance_hz(f39[1] - f39[0]) for k in orders)
+    m = _metrics(d).set_index("temperature_c")
+    band39, mode39, band80 = m.band_hz[39.4], m.film_mode_hz[39.4], m.band_hz[80.0]
+    near_mode = abs(band39 / mode39 - 1.0) <= BAND_TOLERANCE if mode39 > 0 else False
+    return {"3": Outcome(
+        f"20 °C: strongest > 150 Hz {top20[0]:.1f} Hz ({top20[2]}); 39.4 °C: strongest "
+        f"{top39[0]:.1f} Hz ({top39[2]}, order {top39_order:.2f}), band {_hz(band39)} vs "
+        f"film mode {_hz(mode39)} ({band39 / mode39 - 1.0:+.0%}); 80 °C: band {_hz(band80)}",
+        {"20 °C: strongest > 150 Hz is a mesh line": top20[2] == "mesh",
+         "39.4 °C: strongest peak is an excitation order": bool(is_exc_order),
+         "39.4 °C: band in 150-600 Hz": bool(150.0 <= band39 <= 600.0),
+         "39.4 °C: band within ±30 % of the film mode": bool(near_mode),
+         "band(80 °C) < band(39.4 °C)": bool(band80 < band39)})}
+
+
 def _claim4(dirs):
     d = dirs["pair-temperature"]
-    mesh, crank, _ = _pair_lines(d)
+    mesh, crank = _pair_lines()
     f, a = _spectrum(d, _case_filter("temperature_c", 39.4), "W5.accel")
     floor = np.median(a[(f > 10) & (f < 3000)])
 
     def present(target):
         i = int(np.argmin(np.abs(f - target)))
         window = a[max(0, i - 2):i + 3]
-        return a[i] >= window.max() and a[i] > 10 * floor
+        return bool(a[i] >= window.max() and a[i] > 10 * floor)
 
-    orders = {k: present(k * crank) for k in (2, 4, 6, 8)}
-    sidebands = {s: present(mesh[0] + s * crank) for s in (-1, 1)}
-    ok = all(orders.values()) and all(sidebands.values())
-    return Verdict(
-        "4 pair orders and sidebands", "orders 2, 4, 6, 8 (26.7-106.7 Hz); mesh ± 13.33 Hz",
-        "orders " + ", ".join(f"{k}: {'yes' if v else 'no'}" for k, v in orders.items())
-        + "; sidebands " + ", ".join(f"{s:+d}: {'yes' if v else 'no'}"
-                                     for s, v in sidebands.items()),
-        "a local maximum > 10 × the median level at each line (39.4 °C)", bool(ok))
+    checks = {f"order {k}": present(k * crank) for k in (2, 4, 6, 8)}
+    checks |= {f"sideband {s:+d}": present(mesh[0] + s * crank) for s in (-1, 1)}
+    return {"4": Outcome(", ".join(f"{k}: {'yes' if v else 'no'}" for k, v in checks.items()),
+                         checks)}
+
+
+def _claim5(dirs):
+    pb = _metrics(dirs["pair-backlash"]).set_index("backlash_um")["rr_max"]
+    change = abs(pb[150.0] / pb[79.0] - 1.0)
+    return {"5": Outcome(f"RR max {pb[79.0]:.3f} -> {pb[150.0]:.3f} ({change:+.1%})",
+                         {"|ΔRR max| <= 20 %": bool(change <= 0.2)})}
 
 
 def _claim6(dirs):
     d = dirs["pair-clearance"]
-    mesh, crank, max_order = _pair_lines(d)
-    out = {}
+    mesh, _ = _pair_lines()
+    m = _metrics(d).set_index("journal_clearance_um")
+    ratio = {}
     for c in (10.0, 60.0):
         f, a = _spectrum(d, _case_filter("journal_clearance_um", c), "W5.accel")
-        peak, _, centroid = impact_band(f, a, mesh, crank, max_order)
-        fund = a[np.argmin(np.abs(f - mesh[0]))]
-        third = a[np.argmin(np.abs(f - 3 * mesh[0]))]
-        out[c] = (peak, centroid, third / fund)
-    ok = out[10.0][1] > out[60.0][1] and out[10.0][2] > out[60.0][2]
-    return Verdict(
-        "6 pair journal clearance 10 -> 60 µm", "impact band ≈ 1565 -> 249 Hz; 3rd mesh "
-        "harmonic relatively stronger at 10 µm",
-        f"band centroid {out[10.0][1]:.0f} -> {out[60.0][1]:.0f} Hz (strongest unexplained "
-        f"{_hz(out[10.0][0])} -> {_hz(out[60.0][0])}); 3rd/1st mesh harmonic "
-        f"{out[10.0][2]:.2f} -> {out[60.0][2]:.2f}",
-        "centroid(10) > centroid(60) and ratio(10) > ratio(60)", bool(ok))
+        ratio[c] = a[np.argmin(np.abs(f - 3 * mesh[0]))] / a[np.argmin(np.abs(f - mesh[0]))]
+    return {"6": Outcome(
+        f"band {_hz(m.band_hz[10.0])} -> {_hz(m.band_hz[60.0])} (film mode "
+        f"{_hz(m.film_mode_hz[10.0])} -> {_hz(m.film_mode_hz[60.0])}); 3rd/1st mesh harmonic "
+        f"{ratio[10.0]:.2f} -> {ratio[60.0]:.2f}",
+        {"band(10 µm) > band(60 µm)": bool(m.band_hz[10.0] > m.band_hz[60.0]),
+         "3rd/1st(10 µm) > 3rd/1st(60 µm)": bool(ratio[10.0] > ratio[60.0])})}
 
 
-def _claims_transaxle(dirs):
+def _claims_7_8(dirs):
+    m39 = _metrics(dirs["transaxle-39.4"]).set_index("wheel")
+    m24 = _metrics(dirs["transaxle-24.2"]).set_index("wheel")
+    three = ("W1", "W4", "W6")
+    seven = Outcome(
+        "RR max " + ", ".join(f"{w} {_rr_stats(m39, w)}" for w in three)
+        + "; SR max " + ", ".join(f"{w} {m39.sr_max[w]:.2f}" for w in three),
+        {"RR(W1) > 1": bool(m39.rr_max["W1"] > 1.0),
+         "RR(W4) <= 1": bool(m39.rr_max["W4"] <= 1.0),
+         "RR(W6) <= 1": bool(m39.rr_max["W6"] <= 1.0),
+         **{f"SR({w}) < 1": bool(m39.sr_max[w] < 1.0) for w in three}})
+    sr_above = [w for w in m24.index if m24.sr_max[w] > 1.0]
+    eight = Outcome(
+        f"RR max W1 {_rr_stats(m24, 'W1')}, WR {_rr_stats(m24, 'WR')}; SR max W1 "
+        f"{m24.sr_max['W1']:.2f}, WR {m24.sr_max['WR']:.2f}; SR > 1: "
+        f"{', '.join(sr_above) or 'none'}",
+        {"RR(W1) > 1": bool(m24.rr_max["W1"] > 1.0), "RR(WR) > 1": bool(m24.rr_max["WR"] > 1.0),
+         "SR > 1 exactly for WR": sr_above == ["WR"]})
+    return {"7": seven, "8": eight}
+
+
+def mesh_line_rank(freq_hz, amplitude, mesh_hz, crank_hz, search=50):
+    """Rank (1 = strongest) of the mesh line among the spectrum's peaks; None beyond ``search``."""
+    bin_hz = freq_hz[1] - freq_hz[0]
+    top = labelled_peaks(freq_hz, amplitude, [mesh_hz], crank_hz, count=search)
+    for rank, (f, _, _) in enumerate(top, 1):
+        if abs(f - mesh_hz) <= line_tolerance_hz(bin_hz):
+            return rank
+    return None
+
+
+def _claim9(dirs):
     from .metrics import mesh_frequency_hz
     from .model import resolve_case
     from .modes import natural_modes
-
-    m39 = _metrics(dirs["transaxle-39.4"]).set_index("wheel")
-    m24 = _metrics(dirs["transaxle-24.2"]).set_index("wheel")
-    out = []
-    cross = {w: m39.rr_max[w] > 1.0 for w in ("W1", "W4", "W6")}
-    sr_ok = all(m39.sr_max[w] < 1.0 for w in ("W1", "W4", "W6"))
-    margin = m39.rr_max["W1"] >= MARGIN_HIGH and all(m39.rr_max[w] <= MARGIN_LOW
-                                                     for w in ("W4", "W6"))
-    out.append(Verdict(
-        "7 transaxle 39.4 °C", "of W1, W4, W6 only W1 crosses RR = 1; all SR < 1",
-        "RR max " + ", ".join(f"{w} {m39.rr_max[w]:.2f}" for w in ("W1", "W4", "W6"))
-        + "; SR max " + ", ".join(f"{w} {m39.sr_max[w]:.2f}" for w in ("W1", "W4", "W6")),
-        "RR(W1) > 1 >= RR(W4), RR(W6); SR < 1 for all three",
-        cross == {"W1": True, "W4": False, "W6": False} and sr_ok, margin))
-    sr_above = [w for w in m24.index if m24.sr_max[w] > 1.0]
-    ok8 = m24.rr_max["W1"] > 1.0 and m24.rr_max["WR"] > 1.0 and sr_above == ["WR"]
-    out.append(Verdict(
-        "8 transaxle 24.2 °C", "W1 and WR cross RR = 1; only WR has SR > 1",
-        f"RR max W1 {m24.rr_max['W1']:.2f}, WR {m24.rr_max['WR']:.2f}; SR max W1 "
-        f"{m24.sr_max['W1']:.2f}, WR {m24.sr_max['WR']:.2f}; SR > 1: {sr_above or 'none'}",
-        "RR(W1), RR(WR) > 1; the wheels with SR > 1 are exactly [WR]", ok8,
-        m24.rr_max["W1"] >= MARGIN_HIGH and m24.rr_max["WR"] >= MARGIN_HIGH))
-    case = resolve_case("transaxle", temperature_c=39.4)
     from .storage import load
 
-    spectra = load(dirs["transaxle-39.4"], "spectra")
-    missing = []
+    case = resolve_case("transaxle", temperature_c=39.4)
+    spectra = load(dirs["transaxle-39.4-long"], "spectra")
     crank = case.idle_rpm / 60.0
+    ranks = {}
     for wheel in case.gearbox.wheels:
         s = spectra[spectra.channel == f"{wheel.name}.accel"].sort_values("freq_hz")
-        f, a = s.freq_hz.to_numpy(), s.amplitude.to_numpy()
         fm = mesh_frequency_hz(case, case.gearbox.mesh_driving(wheel.name))
-        top = labelled_peaks(f, a, [fm], crank, 16, count=10)
-        if not any(abs(p[0] - fm) <= max(f[1] - f[0], 0.005 * fm) for p in top):
-            missing.append(wheel.name)
-    modes39 = {m.dominant: m.frequency_hz for m in natural_modes(case)}
-    modes24 = {m.dominant: m.frequency_hz for m in natural_modes(
-        resolve_case("transaxle", temperature_c=24.2))}
+        ranks[wheel.name] = mesh_line_rank(s.freq_hz.to_numpy(), s.amplitude.to_numpy(), fm,
+                                           crank)
+    missing = [w for w, r in ranks.items() if r is None or r > CLAIM9_TOP]
+    modes39 = {}
+    for m in natural_modes(case):
+        modes39.setdefault(m.dominant, m.frequency_hz)
+    modes24 = {}
+    for m in natural_modes(resolve_case("transaxle", temperature_c=24.2)):
+        modes24.setdefault(m.dominant, m.frequency_hz)
     lateral = min(f for name, f in modes39.items() if "." in name)
-    ok9 = (not missing and 100 <= modes39["W2"] <= 600 and 100 <= modes39["W4"] <= 600
-           and modes39["W2"] < modes39["W4"] < modes24["W4"] and lateral > 1000)
-    out.append(Verdict(
-        "9 transaxle spectra and modes", "mesh line in each wheel's top 10; W2, W4 modes "
-        "198, 266 Hz (39.4 °C); W4 266 -> 352 Hz at 24.2 °C; shaft modes > 1 kHz",
-        f"mesh line missing from top 10: {missing or 'none'}; W2 {modes39['W2']:.0f} Hz, W4 "
-        f"{modes39['W4']:.0f} -> {modes24['W4']:.0f} Hz; lowest shaft mode {lateral:.0f} Hz",
-        "all wheels; 100-600 Hz, W2 < W4, W4 rises; lowest lateral > 1 kHz", bool(ok9)))
-    return out
+    rank_text = ", ".join(f"{w} {r if r is not None else '> 50'}" for w, r in ranks.items())
+    return {"9": Outcome(
+        f"mesh-line rank ({CLAIM9_WINDOW_S:g} s window): {rank_text}; W2 {modes39['W2']:.0f} "
+        f"Hz, W4 {modes39['W4']:.0f} -> {modes24['W4']:.0f} Hz; lowest shaft mode "
+        f"{lateral:.0f} Hz",
+        {f"mesh line in the top {CLAIM9_TOP} of every wheel"
+         + (f" (not {', '.join(missing)})" if missing else ""): not missing,
+         "W2, W4 in 100-600 Hz": bool(100 <= modes39["W2"] <= 600 and 100 <= modes39["W4"] <= 600),
+         "W2 < W4": bool(modes39["W2"] < modes39["W4"]),
+         "W4 rises at 24.2 °C": bool(modes39["W4"] < modes24["W4"]),
+         "lowest lateral mode > 1 kHz": bool(lateral > 1000)})}
 
 
+# claim -> (paper, criterion); the order of the table.
+CLAIM_TEXT = {
+    "1": ("pair RR vs temperature", "RR < 1 at 20 °C, > 1 at 80 °C, rising",
+          "RR(20) < 1 < RR(80); Spearman over 20:80:10 >= 0.9"),
+    "2": ("pair film peak-to-peak", "≈ 3 µm at 20 °C, > 10 µm at 80 °C",
+          "2-5 µm at 20 °C; > 10 µm at 80 °C"),
+    "3": ("pair spectra vs temperature",
+          "20 °C: mesh line dominates above 150 Hz; 39.4 °C: orders dominate and a band "
+          "appears (≈ 261 Hz); 80 °C: the band moves lower",
+          "20 °C: strongest > 150 Hz is a mesh line; 39.4 °C: strongest is an excitation "
+          "order, band centre in 150-600 Hz and within ±30 % of the film mode; "
+          "band(80) < band(39.4)"),
+    "4": ("pair orders and sidebands", "orders 2, 4, 6, 8 (26.7-106.7 Hz); mesh ± 13.33 Hz",
+          "a local maximum > 10 × the median level at each line (39.4 °C)"),
+    "5": ("pair backlash 79 -> 150 µm", "little influence on RR", "|ΔRR max| <= 20 %"),
+    "6": ("pair journal clearance 10 -> 60 µm",
+          "band ≈ 1565 -> 249 Hz; 3rd mesh harmonic relatively stronger at 10 µm",
+          "band(10) > band(60) and 3rd/1st(10) > 3rd/1st(60)"),
+    "7": ("transaxle 39.4 °C", "of W1, W4, W6 only W1 crosses RR = 1; all SR < 1",
+          "RR(W1) > 1 >= RR(W4), RR(W6); SR < 1 for all three"),
+    "8": ("transaxle 24.2 °C", "W1 and WR cross RR = 1; only WR has SR > 1",
+          "RR(W1), RR(WR) > 1; the wheels with SR > 1 are exactly [WR]"),
+    "9": ("transaxle spectra and modes",
+          "mesh line in each wheel's top 10; W2, W4 modes 198, 266 Hz (39.4 °C); W4 "
+          "266 -> 352 Hz at 24.2 °C; shaft modes > 1 kHz",
+          f"mesh line among the {CLAIM9_TOP} strongest peaks ({CLAIM9_WINDOW_S:g} s window); "
+          "W2, W4 in 100-600 Hz, W2 < W4, W4 rises; lowest lateral > 1 kHz"),
+}
+# the studies a group of claims needs -> the function judging them at one amplitude
 CLAIMS = (
     (("pair-temperature",), _claims_1_2),
-    (("pair-temperature",), lambda d: [_claim3(d), _claim4(d)]),
+    (("pair-temperature",), lambda d: _claim3(d) | _claim4(d)),
     (("pair-backlash",), _claim5),
-    (("pair-clearance",), lambda d: [_claim6(d)]),
-    (("transaxle-39.4", "transaxle-24.2"), _claims_transaxle),
+    (("pair-clearance",), _claim6),
+    (("transaxle-39.4", "transaxle-24.2"), _claims_7_8),
+    (("transaxle-39.4-long",), _claim9),
+)
+NOT_MODELLED = (
+    ("10 transaxle casing spectra", "engine orders, W4's line, mesh lines and casing modes at "
+     "the two accelerometers (figs. 13, 17)",
+     "not judged: the casing model (MODEL.md §12) is not built yet"),
 )
 
 
+def evaluate_claims(dirs):
+    """Judge each claim whose studies ran (``dirs``: ``{scale: {name: dir}}``)."""
+    verdicts = {}
+    for scale, by_name in dirs.items():
+        for needs, judge in CLAIMS:
+            if all(n in by_name for n in needs):
+                for key, outcome in judge(by_name).items():
+                    title, paper, criterion = CLAIM_TEXT[key]
+                    verdicts.setdefault(key, Verdict(f"{key} {title}", paper, criterion))
+                    verdicts[key].outcomes[scale] = outcome
+    return [verdicts[k] for k in CLAIM_TEXT if k in verdicts]
+
+
 def markdown(verdicts, note=""):
-    """The verdict table as markdown."""
-    lines = ["| claim | paper | ours | criterion | verdict |", "|---|---|---|---|---|"]
+    """The verdict table as markdown (claim 10 listed as not judged)."""
+    lines = ["| claim | paper | ours (1.0×) | criterion | 0.9× / 1.0× / 1.1× | verdict | "
+             "what stands in the way |", "|---|---|---|---|---|---|---|"]
+
     def cell(text):
         return text.replace("|", "\\|")
 
     for v in verdicts:
         lines.append(f"| {cell(v.claim)} | {cell(v.paper)} | {cell(v.ours)} | "
-                     f"{cell(v.criterion)} | {v.verdict} |")
+                     f"{cell(v.criterion)} | {cell(v.amplitudes)} | **{v.verdict}** | "
+                     f"{cell(v.in_the_way)} |")
+    for claim, paper, why in NOT_MODELLED:
+        lines.append(f"| {cell(claim)} | {cell(paper)} | - | - | - | not judged | {cell(why)} |")
     return (note + "\n\n" if note else "") + "\n".join(lines) + "\n"

@@ -26,10 +26,10 @@ def _failed_result(case, status, message, wall_s=0.0):
     from .compute import case_row
     from .solve import Raw
 
-    raw = Raw(status, message, float("nan"), "", None, None, None, None, 0.0, 0, 0, 0.0,
+    raw = Raw(status, message, float("nan"), "", None, None, None, None, None, 0.0, 0, 0, 0.0,
               wall_s)
     return {"case_id": case.case_id, "case": case_row(case, raw), "metrics": None,
-            "shafts": None, "spectra": None, "timeseries": None, "raw": None}
+            "shafts": None, "spectra": None, "peaks": None, "timeseries": None, "raw": None}
 
 
 def _test_kill_hook(case_id):

@@ -3,7 +3,14 @@
 import numpy as np
 import pytest
 
-from rattle_sweep.peaks import impact_band, label, labelled_peaks
+from rattle_sweep.peaks import (
+    SMOOTHING_OCTAVES,
+    label,
+    labelled_peaks,
+    max_order,
+    mesh_line_mask,
+    resonance_band,
+)
 from rattle_sweep.spectra import amplitude_spectrum, decimate, to_db, welch_psd
 
 RATE = 50_000.0  # the kernel's storage rate
@@ -66,24 +73,65 @@ MESH, CRANK = 466.667, 13.3333
 
 @pytest.mark.parametrize(("freq", "expected"), [
     (466.667, "mesh"), (933.33, "mesh"), (480.0, "sideband"), (440.0, "sideband"),
-    (26.667, "order"), (213.33, "order"), (261.0, "unexplained"), (1565.0, "unexplained"),
-    (266.67, "unexplained"),  # order 20 > twice the highest excitation order: no source
+    (26.667, "order"), (213.33, "order"), (261.0, "unexplained"), (1566.5, "unexplained"),
+    (1560.0, "order"),  # order 117
+    (240.0, "order"),  # order 18: a line at an integer order is an order, never unexplained
+    (266.67, "order"), (5986.67, "order"),  # order 20; order 449, inside the 6 kHz band
+    (6013.33, "unexplained"),  # order 451: above the analysis band
+    (3006.67, "unexplained"),  # order 225.5: half-way between orders, even at 3 kHz
 ])
 def test_labels_by_source(freq, expected):
-    assert label(freq, 0.833, [MESH], CRANK, 16) == expected
+    assert label(freq, 0.833, [MESH], CRANK) == expected
+
+
+def test_max_order_is_the_analysis_band():
+    assert max_order(CRANK) == 450  # 450 × 13.3333 Hz = 5999.99 Hz <= 6 kHz
 
 
 def test_natural_label_when_no_other_source():
-    assert label(261.0, 0.833, [MESH], CRANK, 16, natural_hz=[262.0]) == "natural"
-    assert label(466.667, 0.833, [MESH], CRANK, 16, natural_hz=[466.0]) == "mesh"
+    assert label(261.0, 0.833, [MESH], CRANK, natural_hz=[262.0]) == "natural"
+    assert label(466.667, 0.833, [MESH], CRANK, natural_hz=[466.0]) == "mesh"
 
 
-def test_labelled_peaks_and_impact_band_of_a_synthetic_spectrum():
+def test_labelled_peaks_of_a_synthetic_spectrum():
     x = tone(26.6667, 5.0) + tone(MESH, 2.0) + tone(MESH + CRANK, 0.5) + tone(261.3, 0.8)
     y, rate = decimate(x, RATE)
     f, a = amplitude_spectrum(y, rate)
-    peaks = labelled_peaks(f, a, [MESH], CRANK, 16, count=4)
+    peaks = labelled_peaks(f, a, [MESH], CRANK, count=4)
     assert [p[2] for p in peaks] == ["order", "mesh", "unexplained", "sideband"]
-    peak_hz, peak_amp, centroid = impact_band(f, a, [MESH], CRANK, 16)
-    assert abs(peak_hz - 261.3) <= f[1] - f[0]
-    assert 150 < centroid < 600
+
+
+def _hump_spectrum(centre_hz, width_hz, n=N, rate=RATE, seed=1):
+    """Order lines whose amplitudes follow a resonance hump, plus strong mesh lines."""
+    orders = np.arange(1, 200)
+    f_order = orders * CRANK
+    hump = 1.0 / np.sqrt(1.0 + ((f_order - centre_hz) / width_hz) ** 2)
+    t = np.arange(n) / rate
+    phases = np.random.default_rng(seed).uniform(0, 2 * np.pi, orders.size)
+    x = (hump[:, None] * np.sin(2 * np.pi * f_order[:, None] * t + phases[:, None])).sum(0)
+    for k in (1, 2, 3):  # mesh lines and sidebands 20 times stronger than the hump
+        x += 20.0 * np.sin(2 * np.pi * k * MESH * t)
+        x += 5.0 * np.sin(2 * np.pi * (k * MESH + CRANK) * t)
+    return amplitude_spectrum(x, rate)
+
+
+@pytest.mark.parametrize("centre_hz", [261.0, 800.0, 1565.0])
+def test_resonance_band_centre_of_a_known_hump(centre_hz):
+    f, a = _hump_spectrum(centre_hz, 0.1 * centre_hz)
+    found, level = resonance_band(f, a, [MESH], CRANK)
+    smoothing_width = centre_hz * (2.0 ** SMOOTHING_OCTAVES - 1.0)
+    assert abs(found - centre_hz) <= smoothing_width
+    assert level > 0
+
+
+def test_resonance_band_ignores_the_mesh_lines():
+    # Without the mask the 466.7 Hz mesh line (20 × the hump) would be the maximum.
+    f, a = _hump_spectrum(1200.0, 120.0)
+    assert mesh_line_mask(f, [MESH], CRANK)[np.argmin(np.abs(f - MESH))]
+    assert abs(resonance_band(f, a, [MESH], CRANK)[0] - 1200.0) < 1200.0 * 0.12
+
+
+def test_resonance_band_of_an_empty_band_is_nan():
+    f = np.linspace(0, 100, 121)
+    centre, level = resonance_band(f, np.ones_like(f), [MESH], CRANK)
+    assert np.isnan(centre) and level == 0.0
