@@ -27,19 +27,21 @@ def impacts(h, hdot, h_static):
     the drag in the static state); the flight ends in an impact at the first
     local minimum of ``h`` below ``h_static``. Mesh ripple on a loaded film that
     never separates is no impact. The approach speed is the fastest closing
-    ``|ḣ|`` between the last sample in flight and the closure.
+    ``|ḣ|`` from the start of the flight to the closure.
     """
     if h.size < 3:
         return np.zeros(0, dtype=np.int64), np.zeros(0)
     idx = np.arange(h.size)
     in_flight = h > SEPARATION_FACTOR * h_static
     last_flight = np.maximum.accumulate(np.where(in_flight, idx, -1))
+    takeoff = in_flight & ~np.concatenate([[False], in_flight[:-1]])
+    flight_start = np.maximum.accumulate(np.where(takeoff, idx, -1))
     mid = h[1:-1]
     minima = np.nonzero((mid < h[:-2]) & (mid <= h[2:]) & (mid < h_static))[0] + 1
     flight = last_flight[minima]
     # The first minimum after each flight closes it; minima before any flight are ripple.
     first = np.concatenate([[True], flight[1:] != flight[:-1]]) & (flight >= 0)
-    closures, starts = minima[first], flight[first]
+    closures, starts = minima[first], flight_start[flight[first]]
     speeds = np.array([max(0.0, -hdot[a:c + 1].min()) for a, c in zip(starts, closures)])
     return closures, speeds.reshape(-1)
 
