@@ -38,7 +38,7 @@ from . import _numba_cache
 
 _numba_cache.configure()
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 __all__ = ["simulate", "load", "__version__"]
 

@@ -208,11 +208,12 @@ def peaks(case, spectra_cols, modes=()):
     ``modes`` are the case's linearised modes (:func:`rattle_sweep.modes.natural_modes`).
     Returns the ``peaks`` columns (``channel, rank, freq_hz, amplitude, unit,
     label``) and, per wheel, its resonance band (MODEL.md §8): ``band_hz``
-    (centre of the smoothed envelope over 150-3000 Hz, mesh lines removed),
-    ``band_level_rad_s2`` (the envelope's RMS there) and ``film_mode_hz`` (the
-    undamped mode in which the wheel dominates; nan if none).
+    (centre of the smoothed envelope over 150-3000 Hz, mesh lines removed; nan
+    when no hump stands out), ``band_level_rad_s2`` (the envelope's RMS there),
+    ``band_prominence`` (that level over the envelope's median) and
+    ``film_mode_hz`` (the undamped mode in which the wheel dominates; nan if none).
     """
-    from .peaks import labelled_peaks, resonance_band
+    from .peaks import band_sideband_orders, labelled_peaks, resonance_band
 
     gb = case.gearbox
     crank = case.idle_rpm / 60.0
@@ -222,7 +223,9 @@ def peaks(case, spectra_cols, modes=()):
         own_mode.setdefault(m.dominant, m.frequency_hz)
     channel = np.asarray(spectra_cols["channel"])
     cols = {"channel": [], "rank": [], "freq_hz": [], "amplitude": [], "unit": [], "label": []}
-    bands = {"band_hz": [], "band_level_rad_s2": [], "film_mode_hz": []}
+    bands = {"band_hz": [], "band_level_rad_s2": [], "band_prominence": [], "film_mode_hz": []}
+    exc = gb.excitation
+    sidebands = band_sideband_orders(exc["orders"] if exc["kind"] == "orders" else ())
     for wheel in gb.wheels:
         name = f"{wheel.name}.accel"
         sel = channel == name
@@ -233,9 +236,10 @@ def peaks(case, spectra_cols, modes=()):
                                                           PEAKS_PER_CHANNEL), 1):
             for key, value in zip(cols, (name, rank, f, a, "rad/s^2", lab)):
                 cols[key].append(value)
-        centre, level = resonance_band(freq, amp, meshes, crank)
+        centre, level, prominence = resonance_band(freq, amp, meshes, crank, sidebands)
         bands["band_hz"].append(centre)
         bands["band_level_rad_s2"].append(level)
+        bands["band_prominence"].append(prominence)
         bands["film_mode_hz"].append(float(own_mode.get(wheel.name, float("nan"))))
     cols["channel"] = np.array(cols["channel"], dtype=object)
     cols["unit"] = np.array(cols["unit"], dtype=object)

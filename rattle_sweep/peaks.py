@@ -14,7 +14,11 @@ everything above ~1.3 kHz an order: 0.5 % exceeds half the order spacing there.
 
 The resonance band (the paper's "band of frequencies related to contact
 stiffness") is the hump of the smoothed spectral envelope, with the mesh lines
-and their sidebands removed, over :data:`RESONANCE_BAND_HZ`.
+and their sidebands removed, over :data:`RESONANCE_BAND_HZ`. For the band the
+sidebands are those of every excitation order as well as ±1, ±2: the input's
+speed fluctuation at order k modulates the mesh phase, so n f_mesh ± k f_crank
+is a mesh-driven line, not a resonance (docs/model-notes.md). A hump that does
+not stand :data:`BAND_PROMINENCE` times above the envelope's median is no band.
 """
 
 import math
@@ -29,6 +33,7 @@ SIDEBAND_ORDERS = (1, 2)
 RESONANCE_BAND_HZ = (150.0, 3000.0)  # where the resonance band's centre is looked for
 SMOOTHING_OCTAVES = 1.0 / 6.0  # width of the envelope's smoothing window
 MASK_BINS = 2  # a Hann-windowed line spreads over ± 2 bins
+BAND_PROMINENCE = 10 ** 0.5  # a band stands 10 dB above the envelope's median in the band
 
 
 def max_order(crank_hz):
@@ -83,14 +88,14 @@ def labelled_peaks(freq_hz, amplitude, mesh_hz, crank_hz, natural_hz=(), count=1
             for i in strongest_peaks(freq_hz, amplitude, count, fmin, fmax)]
 
 
-def mesh_line_mask(freq_hz, mesh_hz, crank_hz):
-    """True on the bins of every mesh harmonic and its ±1, ±2 order sidebands."""
+def mesh_line_mask(freq_hz, mesh_hz, crank_hz, sideband_orders=SIDEBAND_ORDERS):
+    """True on the bins of every mesh harmonic and its ± ``sideband_orders`` sidebands."""
     freq_hz = np.asarray(freq_hz, float)
     bin_hz = freq_hz[1] - freq_hz[0]
     tol = MASK_BINS * bin_hz
     mask = np.zeros(freq_hz.size, dtype=bool)
     for f_mesh in mesh_hz:
-        for shift in (0.0,) + tuple(s * k * crank_hz for k in SIDEBAND_ORDERS for s in (1, -1)):
+        for shift in (0.0,) + tuple(s * k * crank_hz for k in sideband_orders for s in (1, -1)):
             n = np.maximum(1.0, np.round((freq_hz - shift) / f_mesh))
             mask |= np.abs(freq_hz - (n * f_mesh + shift)) <= tol
     return mask
@@ -113,18 +118,30 @@ def smoothed_envelope(freq_hz, amplitude, keep, octaves=SMOOTHING_OCTAVES):
     return np.sqrt(mean)
 
 
-def resonance_band(freq_hz, amplitude, mesh_hz, crank_hz, band=RESONANCE_BAND_HZ):
-    """Centre [Hz] and level of the resonance band: the maximum of the smoothed envelope.
+def band_sideband_orders(excitation_orders=()):
+    """Sideband orders masked for the band: ±1, ±2 and every integer excitation order."""
+    ints = {int(round(k)) for k in excitation_orders if abs(k - round(k)) < 1e-9 and k >= 1}
+    return tuple(sorted(set(SIDEBAND_ORDERS) | ints))
+
+
+def resonance_band(freq_hz, amplitude, mesh_hz, crank_hz, sideband_orders=SIDEBAND_ORDERS,
+                   band=RESONANCE_BAND_HZ):
+    """Centre [Hz], level and prominence of the resonance band (MODEL.md §8 v3).
 
     The envelope is the 1/6-octave RMS of the spectrum with the mesh lines and
-    their sidebands removed (MODEL.md §8), searched over ``band``. Returns
-    ``(centre_hz, level)``, ``(nan, 0)`` when the band holds nothing.
+    their ``sideband_orders`` sidebands removed, searched over ``band``; the
+    centre is its maximum. Returns ``(centre_hz, level, prominence)``, the
+    prominence being the level over the envelope's median in the band; the
+    centre is nan when the prominence is below :data:`BAND_PROMINENCE` (no hump).
     """
     freq_hz = np.asarray(freq_hz, float)
-    keep = ~mesh_line_mask(freq_hz, mesh_hz, crank_hz)
+    keep = ~mesh_line_mask(freq_hz, mesh_hz, crank_hz, sideband_orders)
     env = smoothed_envelope(freq_hz, amplitude, keep)
     sel = np.nonzero((freq_hz >= band[0]) & (freq_hz <= band[1]))[0]
     if sel.size == 0 or not np.any(env[sel] > 0):
-        return float("nan"), 0.0
+        return float("nan"), 0.0, 0.0
     best = sel[int(np.argmax(env[sel]))]
-    return float(freq_hz[best]), float(env[best])
+    median = float(np.median(env[sel]))
+    prominence = float(env[best] / median) if median > 0 else float("inf")
+    centre = float(freq_hz[best]) if prominence >= BAND_PROMINENCE else float("nan")
+    return centre, float(env[best]), prominence

@@ -5,6 +5,7 @@ import pytest
 
 from rattle_sweep.peaks import (
     SMOOTHING_OCTAVES,
+    band_sideband_orders,
     label,
     labelled_peaks,
     max_order,
@@ -118,7 +119,8 @@ def _hump_spectrum(centre_hz, width_hz, n=N, rate=RATE, seed=1):
 @pytest.mark.parametrize("centre_hz", [261.0, 800.0, 1565.0])
 def test_resonance_band_centre_of_a_known_hump(centre_hz):
     f, a = _hump_spectrum(centre_hz, 0.1 * centre_hz)
-    found, level = resonance_band(f, a, [MESH], CRANK)
+    found, level, prominence = resonance_band(f, a, [MESH], CRANK)
+    assert prominence > 10 ** 0.5
     smoothing_width = centre_hz * (2.0 ** SMOOTHING_OCTAVES - 1.0)
     assert abs(found - centre_hz) <= smoothing_width
     assert level > 0
@@ -133,5 +135,25 @@ def test_resonance_band_ignores_the_mesh_lines():
 
 def test_resonance_band_of_an_empty_band_is_nan():
     f = np.linspace(0, 100, 121)
-    centre, level = resonance_band(f, np.ones_like(f), [MESH], CRANK)
+    centre, level, _ = resonance_band(f, np.ones_like(f), [MESH], CRANK)
     assert np.isnan(centre) and level == 0.0
+
+
+def test_a_flat_spectrum_has_no_band():
+    f = np.linspace(0, 6000, 7201)
+    centre, level, prominence = resonance_band(f, np.ones_like(f), [MESH], CRANK)
+    assert np.isnan(centre) and level > 0 and prominence == pytest.approx(1.0)
+
+
+def test_band_masks_the_sidebands_of_every_excitation_order():
+    # A mesh line modulated at order 4 (sidebands ±4 orders, stronger than the hump)
+    # must not pull the band to the mesh line once order 4 is masked.
+    f, a = _hump_spectrum(1000.0, 100.0)
+    t = np.arange(N) / RATE
+    x = 30.0 * np.sin(2 * np.pi * (MESH - 4 * CRANK) * t)
+    _, side = amplitude_spectrum(x, RATE)
+    a = a + side
+    assert abs(resonance_band(f, a, [MESH], CRANK)[0] - (MESH - 4 * CRANK)) < 30
+    orders = band_sideband_orders([1, 2, 4, 6, 8])
+    assert orders == (1, 2, 4, 6, 8)
+    assert abs(resonance_band(f, a, [MESH], CRANK, orders)[0] - 1000.0) < 100
