@@ -6,7 +6,7 @@ STAMP  := $(VENV)/.installed-stamp
 
 FIGURES := fig06-07 fig08 fig09 fig10 fig11 fig12 fig14-15 fig16 fig18-19
 
-.PHONY: run test lint bench studies clean $(FIGURES)
+.PHONY: run test lint bench studies readme-figures clean $(FIGURES)
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -30,6 +30,10 @@ $(FIGURES): $(STAMP)
 	$(BIN)/rattle-sweep study studies/$@.toml
 
 studies: $(FIGURES)
+
+# The figures shown in the README (docs/figures/), drawn from two sweeps.
+readme-figures: $(STAMP)
+	$(BIN)/python scripts/readme_figures.py
 
 clean:
 	rm -rf $(VENV) build *.egg-info

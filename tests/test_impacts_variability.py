@@ -13,8 +13,8 @@ from rattle_sweep.excitation import (
     with_cycle_variability,
 )
 from rattle_sweep.metrics import SEPARATION_FACTOR, impacts
-from rattle_sweep.sweep import SweepSpec, execute
 from rattle_sweep.model import Solver
+from rattle_sweep.sweep import SweepSpec, execute
 
 H_STATIC = 2e-6  # [m]
 DT = 20e-6  # stored sample interval [s]
@@ -70,8 +70,12 @@ def test_pair_impacts_zero_when_stiff_many_when_rattling():
                      timeseries=False).metrics.iloc[0]
     assert stiff.impacts_drive == 0 and stiff.impacts_coast == 0
     assert stiff.impact_sides == "none" and stiff.impact_rate_hz == 0.0
-    hot = simulate("pair", temperature_c=80.0, duration_s=0.3, timeseries=False).metrics.iloc[0]
-    assert hot.impacts_drive + hot.impacts_coast >= 4  # RR > 1: it leaves its flank
+    # A strong engine at 80 °C (RR max ≈ 5): the wheel leaves its flank every few cycles.
+    strong = {"excitation": {"accel_rad_s2": [24.0, 160.0, 48.0, 20.0, 10.0]}}
+    hot = simulate("pair", temperature_c=80.0, duration_s=0.3, timeseries=False,
+                   gearbox_overrides=strong).metrics.iloc[0]
+    assert hot.rr_max > 1.0
+    assert hot.impacts_drive + hot.impacts_coast >= 4
     assert hot.impact_velocity_max_mm_s > 0
 
 

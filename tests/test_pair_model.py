@@ -1,7 +1,6 @@
-"""The pair model end to end: static state, start-up, MODEL.md §11 claims 1 and 2."""
+"""The pair model end to end: static state and start-up (its claims: tests/test_claims.py)."""
 
 import numpy as np
-from scipy.stats import spearmanr
 
 from rattle_sweep.kernels import newmark
 from rattle_sweep.model import Solver, pack, resolve_case
@@ -62,20 +61,3 @@ def test_static_start_transient_with_excitation_is_small():
     last = h[3 * cycle:4 * cycle]
     # The first cycle already follows the steady response within 2 % of the backlash.
     assert np.max(np.abs(first - last)) < 0.02 * 2 * p.half_backlash[0]
-
-
-def test_claim1_rr_below_1_cold_above_1_hot_and_rising(pair_by_temperature):
-    temps = sorted(pair_by_temperature)
-    rr = [pair_by_temperature[t].metrics["rr_max"].iloc[0] for t in temps]
-    assert all(pair_by_temperature[t].ok for t in temps)
-    assert rr[0] < 1.0 < rr[-1]
-    assert spearmanr(temps, rr).statistic >= 0.9
-    # Calibration margins (MODEL.md §11) so a kernel change cannot flip a verdict.
-    assert rr[0] <= 0.8 and rr[-1] >= 1.2
-
-
-def test_claim2_film_peak_to_peak(pair_by_temperature):
-    pp20 = pair_by_temperature[20.0].metrics["h_drive_pp_um"].iloc[0]
-    pp80 = pair_by_temperature[80.0].metrics["h_drive_pp_um"].iloc[0]
-    assert 2.0 <= pp20 <= 5.0
-    assert pp80 > 10.0

@@ -82,7 +82,7 @@ def test_report_prints_the_table(sweep_dir):
     assert result.exit_code == 0, result.output
     out = result.output
     assert "RR max per wheel" in out and "W5 RR max" in out
-    assert "impact band" in out
+    assert "resonance band" in out
     for t in TEMPERATURES:
         assert re.search(rf"│\s+{t:g} │", out), f"row of {t:g} °C missing"
     rr = load(sweep_dir, "metrics", columns=["temperature_c", "rr_max"]).set_index(

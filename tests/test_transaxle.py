@@ -39,10 +39,11 @@ def subset(wheels, lateral=True, bearing_scale=1.0):
     return t
 
 
-def run_steps(case, n_steps, block=20):
+def run_steps(case, n_steps, block=20, x0=None):
     p = pack(case)
-    x0, ok = static_state(p)
-    assert ok
+    if x0 is None:
+        x0, ok = static_state(p)
+        assert ok
     nw, ns2 = p.inertia.size, 2 * p.mass.size
     wheel = np.zeros((n_steps // block, nw, len(newmark.WHEEL_CHANNELS)))
     shaft = np.zeros((n_steps // block, ns2, len(newmark.SHAFT_CHANNELS)))
@@ -56,11 +57,16 @@ def run_steps(case, n_steps, block=20):
 # ---------------------------------------------------------------- superposition
 def test_uncoupled_meshes_superpose_exactly():
     """Two meshes on rigid shafts share nothing: each wheel behaves as if alone."""
+    alone = [resolve_case(subset([w], lateral=False), temperature_c=60.0) for w in ("W5", "W6")]
+    states = [static_state(pack(c))[0] for c in alone]
     both = resolve_case(subset(["W5", "W6"], lateral=False), temperature_c=60.0)
-    w_both, _ = run_steps(both, 40_000)
-    for k, wheel in enumerate(("W5", "W6")):
-        alone = resolve_case(subset([wheel], lateral=False), temperature_c=60.0)
-        w_alone, _ = run_steps(alone, 40_000)
+    # The joint Newton solve agrees with the separate ones to its tolerance, not to the
+    # bit; the time loop must then superpose exactly from the same initial state.
+    x_both, ok = static_state(pack(both))
+    assert ok and np.allclose(x_both, np.concatenate(states), rtol=1e-9, atol=0)
+    w_both, _ = run_steps(both, 40_000, x0=np.concatenate(states))
+    for k, case in enumerate(alone):
+        w_alone, _ = run_steps(case, 40_000, x0=states[k])
         np.testing.assert_array_equal(w_both[:, k, :], w_alone[:, 0, :])
 
 
@@ -191,23 +197,3 @@ def test_eigenproblem_matches_finite_difference_linearisation():
 
     # 0.5 %: the FD also sees the friction torque's film dependence (~0.2 %).
     np.testing.assert_allclose(np.sort(freqs(k_fd)), np.sort(freqs(stiff)), rtol=5e-3)
-
-
-# ------------------------------------------------------------- claim 9 (modes)
-@pytest.fixture(scope="module")
-def modes_by_temperature():
-    out = {}
-    for t in (39.4, 24.2):
-        out[t] = {m.dominant: m for m in natural_modes(resolve_case("transaxle",
-                                                                     temperature_c=t))}
-    return out
-
-
-def test_claim9_natural_frequencies(modes_by_temperature):
-    at39, at24 = modes_by_temperature[39.4], modes_by_temperature[24.2]
-    f2, f4 = at39["W2"].frequency_hz, at39["W4"].frequency_hz
-    assert 100.0 <= f2 <= 600.0 and 100.0 <= f4 <= 600.0  # paper: 198, 266 Hz
-    assert f2 < f4
-    assert at24["W4"].frequency_hz > f4  # paper: 266 -> 352 Hz
-    lateral = [m.frequency_hz for name, m in at39.items() if "." in name]
-    assert min(lateral) > 1000.0
