@@ -11,7 +11,7 @@ Differences from the kernel, on purpose:
 
 * the contact lines are integrated at every evaluation at the exact mesh phase
   (Gauss-Legendre on each part of each line inside the active zone), not
-  interpolated from a 2048-node table;
+  interpolated from an 8192-node table;
 * every part is split where ``u_s = ω_p ρ_p − ω_w ρ_w`` really changes sign,
   ``ξ* = ω_w g / (ω_p + ω_w)``, not at the fixed pitch point ``ξ_P``;
 * the point formulas of §5 (``w``, ``f``) are integrated, not the tabulated

@@ -19,29 +19,31 @@ Measured (0.1 s window, converged reference: LSODA and Radau at rtol 1e-12 agree
 
 Tolerances:
 
-``SMOOTH_TOL = 1e-6 C_b`` (79 pm) wherever no flank switch has happened. What is
-known to differ there: (i) the kernel's table interpolation (linear, 2048 nodes per
-base pitch) is 3e-8 relative on smooth parts but up to 1.7e-4 relative in the 0.24 %
-of cells that contain a kink of the line integrals (a line end crossing a corner of
-the active zone), (ii) the kernel splits friction at the fixed pitch point, an error
-second order in the wheel's speed deviation, (iii) Newmark's O(dt²). Together they
-give the measured 1 pm; the bound leaves 80x for legitimate changes (table size,
-iteration scheme) and still catches a 1 % error in the friction (0.95 nm) or in the
-squeeze term (8 nm), let alone a factor 2 (82 nm, 540 nm) or Petrov x2 (9.5 µm).
+``SMOOTH_TOL = 1e-6 C_b`` (79 pm) wherever no flank switch has happened. What is known
+to differ there: (i) the kernel's table interpolation (linear, 8192 nodes per base
+pitch; the figures were measured at 2048 nodes, an upper bound) is 3e-8 relative on
+smooth parts but up to 1.7e-4 relative in the 0.24 % of cells that contain a kink of
+the line integrals (a line end crossing a corner of the active zone), (ii) the kernel
+splits friction at the fixed pitch point, an error second order in the wheel's speed
+deviation, (iii) Newmark's O(dt²). Together they give the measured 1 pm; the bound
+leaves 80x for legitimate changes (table size, iteration scheme) and still catches a 1
+% error in the friction (0.95 nm) or in the squeeze term (8 nm), let alone a factor 2
+(82 nm, 540 nm) or Petrov x2 (9.5 µm).
 
-``SWITCH_TOL = 2e-4 C_b`` (16 nm) over a window with flank switches. With
-``far_flank = "nearest"`` the load jumps at ``h_drive = h_coast``; a fixed step
-steps over the jump, an O(dt) error in the velocity that then drifts through the
-lightly loaded wide films. Measured at 80 °C: 13.7, 3.2, 1.3, 0.83 nm for dt = 2, 1,
-0.5, 0.25 µs (first order, erratic with where each switch falls inside a step), and
-the deviation appears exactly at the first switch. 5x the measured 3.2 nm; a factor-2
-error gives 170 nm (friction), 4.3 µm (squeeze), 31 µm (Petrov).
+``SWITCH_TOL = 2e-4 C_b`` (16 nm) over a window with flank switches. With ``far_flank
+= "nearest"`` the load jumps at ``h_drive = h_coast``; a fixed step steps over the
+jump, an O(dt) error in the velocity that then drifts through the lightly loaded wide
+films. Measured at 80 °C: 13.7, 3.2, 1.3, 0.83 nm for dt = 2, 1, 0.5, 0.25 µs (first
+order, erratic with where each switch falls inside a step), and the deviation appears
+exactly at the first switch. 5x the measured 3.2 nm; a factor-2 error gives 170 nm
+(friction), 4.3 µm (squeeze), 31 µm (Petrov).
 
-The excitation is pinned here (the values of ``pair.toml`` when this test was
-written): this test checks the equations and the integrator, not the calibration,
-and it needs 20 °C without and 80 °C with flank switches but no chaos over 0.1 s
-(the reference at rtol 1e-8..1e-12 and three methods agrees to < 0.4 nm there).
-Everything else comes from the built-in ``pair`` gearbox.
+The excitation, W5's journal and its inertia are pinned here (the values of
+``pair.toml`` when this test was written, before the v3 calibration): this test checks
+the equations and the integrator, not the calibration, and it needs 20 °C without and
+80 °C with flank switches but no chaos over 0.1 s (the reference at rtol 1e-8..1e-12
+and three methods agrees to < 0.4 nm there). Everything else comes from the built-in
+``pair`` gearbox.
 """
 
 import functools
@@ -54,12 +56,15 @@ from reference_pair import PairReference, sample
 
 from rattle_sweep import solve
 from rattle_sweep.excitation import build_series
-from rattle_sweep.gearbox import read_gearbox_table
+from rattle_sweep.gearbox import deep_merge, read_gearbox_table
 from rattle_sweep.kernels import newmark
 from rattle_sweep.model import pack, resolve_case
 
 PINNED_EXCITATION = {"kind": "orders", "idle_rpm": 800.0, "orders": [1, 2, 4, 6, 8],
                      "accel_rad_s2": [7.2, 48.0, 14.4, 6.0, 3.0]}
+# W5 as MODEL.md §10's table, before the v3 calibration of its journal and inertia.
+PINNED_WHEEL = {"journals": {"W5": {"radius_mm": 20.0, "length_mm": 14.0}},
+                "bodies": {"W5": {"inertia_kg_m2": 1.9e-4}}}
 DT, BLOCK = 1e-6, 20
 WINDOW_S = 0.1
 SMOOTH_TOL = 1e-6  # × C_b, where no flank has switched
@@ -69,7 +74,7 @@ STATIC_TOL = 1e-9  # × C_b
 
 def pair_case(temperature_c):
     table, _ = read_gearbox_table("pair")
-    table = {**table, "excitation": dict(PINNED_EXCITATION)}
+    table = deep_merge(table, {"excitation": dict(PINNED_EXCITATION), **PINNED_WHEEL})
     return resolve_case(table, temperature_c=temperature_c)
 
 

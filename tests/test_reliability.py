@@ -306,14 +306,14 @@ def test_a_stale_lock_file_does_not_block(reference, tmp_path):
 # ------------------------------------------------------ numerical failures
 FAILING_STUDY = """\
 name = "pair-fails-hot"
-description = "two Newmark iterations to 1e-12: enough at 20 and 40 °C, not at 120 °C"
+description = "three Newmark iterations to 1e-12: enough at 20 and 40 °C, not at 120 °C"
 gearbox = "pair"
 [axes]
 temperature_c = [20, 120, 40]
 [solver]
 duration_s = 0.1
 dt_us = 2.0
-max_iterations = 2
+max_iterations = 3
 tolerance = 1e-12
 """
 
@@ -329,7 +329,7 @@ def test_failing_cases_are_rows_and_every_other_case_finishes(tmp_path):
     cases = read(out, "cases").set_index("temperature_c")
     assert list(cases.status.sort_index()) == ["ok", "ok", "no_convergence"]
     bad = cases.loc[120.0]
-    assert "did not converge in 2 iterations" in bad.message
+    assert "did not converge in 3 iterations" in bad.message
     assert 0.0 < bad.fail_time_s < 0.7 and bad.fail_where == "step"
     assert f"no_convergence {bad.case_id}: {bad.message}" in " ".join(result.stdout.split())
     metrics = read(out, "metrics")

@@ -123,7 +123,7 @@ def parallel(tmp_path_factory):
 
 FAILING_STUDY = """\
 name = "pair-fails-hot"
-description = "two Newmark iterations to 1e-12: enough at 20 °C, not at 120 °C"
+description = "three Newmark iterations to 1e-12: enough at 20 °C, not at 120 °C"
 gearbox = "pair"
 [axes]
 temperature_c = [20, 120]
@@ -131,7 +131,7 @@ temperature_c = [20, 120]
 duration_s = 0.1
 settle_s = 0.6
 dt_us = 1.0
-max_iterations = 2
+max_iterations = 3
 tolerance = 1e-12
 """
 
@@ -387,7 +387,7 @@ def test_failing_case_is_a_status_row_and_the_others_finish(failing):
     assert sorted(cases.index) == [20.0, 120.0]
     bad, good = cases.loc[120.0], cases.loc[20.0]
     assert bad.status == "no_convergence"
-    assert "did not converge in 2 iterations" in bad.message
+    assert "did not converge in 3 iterations" in bad.message
     assert math.isfinite(bad.fail_time_s) and 0.0 < bad.fail_time_s < 0.7
     assert bad.fail_where == "step"
     assert good.status == "ok" and good.message == "" and math.isnan(good.fail_time_s)

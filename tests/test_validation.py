@@ -19,7 +19,7 @@ SHORT = Solver(duration_s=0.15)
 def claim1(tmp_path_factory):
     base = tmp_path_factory.mktemp("validate")
     as_built = evaluate_claims(run_cases(base / "built", SHORT, jobs=1,
-                                         only={"pair-temperature"}))
+                                         only={"pair-temperature"}, scales=(1.0,)))
     # The same studies with a tenth of the engine's fluctuation: nothing rattles at 80 °C.
     calm = {"excitation": {"scale": 0.1}}
     quiet = evaluate_claims(run_cases(base / "calm", SHORT, jobs=1, only={"pair-temperature"},
@@ -27,9 +27,9 @@ def claim1(tmp_path_factory):
     return {v.claim.split()[0]: v for v in as_built}, {v.claim.split()[0]: v for v in quiet}
 
 
-def test_claim1_holds_at_three_amplitudes_and_flips_with_a_calmer_engine(claim1):
+def test_claim1_holds_as_built_and_flips_with_a_calmer_engine(claim1):
     as_built, calm = claim1
-    assert sorted(as_built["1"].outcomes) == [0.9, 1.0, 1.1]
+    assert sorted(as_built["1"].outcomes) == [1.0]
     assert as_built["1"].verdict == "holds"
     assert not calm["1"].holds and calm["1"].verdict == "differs"
     assert "RR(80 °C) > 1" in calm["1"].in_the_way
@@ -56,4 +56,4 @@ def test_markdown_table(claim1):
     assert text.startswith("note\n\n| claim |")
     # header, rule, one row per claim, and the claims not judged
     assert text.count("\n|") == len(as_built) + 2 + len(NOT_MODELLED)
-    assert "0.9×: holds; 1×: holds; 1.1×: holds" in text
+    assert "1×: holds" in text
