@@ -17,13 +17,13 @@ simulation        ``simulate()``: one case end to end, as DataFrames
 metrics           per-wheel and per-shaft metrics from the raw kernel output
 spectra           anti-alias decimation and amplitude spectra
 modes             linearised natural frequencies about the static state
-peaks             spectral peaks labelled by source; the impact band
+peaks             spectral peaks labelled by source; the resonance band
 ranges            the ``start:stop:step`` range grammar
 sweep             sweep planning and parallel execution (joblib / Dask)
 worker            what a sweep worker runs (no pandas, no pyarrow in workers)
 study             study TOML files: a named sweep with overrides
 storage           atomic Parquet writes, resume, ``load()``
-reporting         ``rattle-sweep report``: summary tables, impact bands, markdown
+reporting         ``rattle-sweep report``: summary tables, resonance bands, markdown
 plots             the report's figures (matplotlib, imported only when drawing)
 report            rich terminal tables (cases, geometry, modes, sweeps, verdicts)
 validation        the paper's claims (MODEL.md §11) as computed verdicts

@@ -178,7 +178,7 @@ def report(
     fmax_hz: float = typer.Option(1500.0, help="Top of the waterfall and Campbell plots [Hz]."),
     debug: bool = DebugOpt,
 ):
-    """Summary table of a sweep (RR max and impact band per wheel); figures, markdown."""
+    """Summary table of a sweep (RR max and resonance band per wheel); figures, markdown."""
     DEBUG["on"] = debug
 
     def body():

@@ -5,7 +5,7 @@ file (in DIR/figures/)    what it shows
 ========================= ==============================================================
 rr_max.png                each wheel's RR max against the swept parameter, RR = 1 line
 waterfall_<wheel>.png     swept parameter against frequency, amplitude (dB) as colour;
-                          mesh harmonics, engine orders and the impact band overlaid
+                          mesh harmonics, orders, resonance band and film mode overlaid
 history_<case_id>.png     film thicknesses, RR and input acceleration (paper figs. 6-8)
 rattle_map_<wheel>.png    RR max over two swept axes with the RR = 1 contour
 campbell.png              linearised natural frequencies against oil temperature,

@@ -209,7 +209,7 @@ def collect(directory):
             if case is not None:
                 resolved[row.case_id] = case
         if len(resolved) < len(cases):
-            notes.append(f"gearbox {gearbox!r} could not be re-read: no impact band, lines "
+            notes.append(f"gearbox {gearbox!r} could not be re-read: no mesh lines, orders "
                          "or modes for some cases")
     cases = cases.sort_values([*axes, "case_id"], kind="stable").reset_index(drop=True)
     ids = list(cases.case_id)

@@ -87,7 +87,7 @@ class Verdict:
     @property
     def amplitudes(self):
         """The criterion at each amplitude, e.g. ``0.9×: holds; 1.1×: fails``."""
-        return "; ".join(f"{s:g}×: {'holds' if o.holds else 'fails'}"
+        return "; ".join(f"{s:.1f}×: {'holds' if o.holds else 'fails'}"
                          for s, o in sorted(self.outcomes.items()))
 
     @property
@@ -98,7 +98,7 @@ class Verdict:
         parts = []
         for s, o in sorted(self.outcomes.items()):
             if not o.holds:
-                text = f"{s:g}×: " + "; ".join(o.failed)
+                text = f"{s:.1f}×: " + "; ".join(o.failed)
                 if s != NOMINAL:
                     text += f" ({o.ours})"
                 parts.append(text)

@@ -14,6 +14,7 @@ a rerun is instant).
 import argparse
 from pathlib import Path
 
+from rattle_sweep import __version__
 from rattle_sweep.model import Solver
 from rattle_sweep.storage import load
 from rattle_sweep.sweep import SweepSpec, execute
@@ -28,7 +29,7 @@ def scan(factors, claim8=False, cov=0.0, seed=0, out=Path("results/calibration-s
         exc = {"accel_rad_s2": [round(a * f, 6) for a in SHAPE]}
         if cov:
             exc |= {"cycle_cov": cov, "seed": seed}
-        tag = f"f{f:g}-cov{cov:g}-s{seed}"
+        tag = f"f{f:g}-cov{cov:g}-s{seed}-v{__version__}"  # one code version per folder
         temps = [24.2] if claim8 else [39.4]
         tx = SweepSpec("tx", "transaxle", {"temperature_c": temps}, Solver(),
                        gearbox_overrides={"excitation": exc})

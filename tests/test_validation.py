@@ -56,4 +56,4 @@ def test_markdown_table(claim1):
     assert text.startswith("note\n\n| claim |")
     # header, rule, one row per claim, and the claims not judged
     assert text.count("\n|") == len(as_built) + 2 + len(NOT_MODELLED)
-    assert "1×: holds" in text
+    assert "1.0×: holds" in text
