@@ -26,8 +26,9 @@ from baseline import integrate_direct, lines_of  # noqa: E402
 from scipy_compare import compare  # noqa: E402
 
 from rattle_sweep.kernels import newmark  # noqa: E402
-from rattle_sweep.model import pack, resolve_case  # noqa: E402
-from rattle_sweep.solve import static_state  # noqa: E402
+from rattle_sweep.kernels.layout import INFO_EVALUATIONS  # noqa: E402
+from rattle_sweep.model import Solver, pack, resolve_case  # noqa: E402
+from rattle_sweep.solve import allocate, static_state, step_settings  # noqa: E402
 
 DT = 2e-6
 
@@ -47,15 +48,12 @@ def kernel_speed(gearbox, n_steps):
     case = resolve_case(gearbox, temperature_c=39.4)
     p = pack(case)
     x0, _ = static_state(p)
-    nw, ns2 = p.inertia.size, 2 * p.mass.size
     block = 10
 
     def production(n=n_steps):
-        out = (np.zeros((n // block, nw, len(newmark.WHEEL_CHANNELS))),
-               np.zeros((n // block, ns2, len(newmark.SHAFT_CHANNELS))),
-               np.zeros((nw, len(newmark.TRACKERS))), np.zeros(4))
-        newmark.integrate(p, x0, DT, n, 0, block, 1 / 6, 0.5, 1e-6, 20, *out)
-        return out[3][2]
+        out = allocate(p, n // block)
+        newmark.integrate(p, x0, step_settings(Solver(), DT, n, 0, block), out)
+        return out.info[INFO_EVALUATIONS]
 
     lines = lines_of(case)
 

@@ -17,9 +17,10 @@ from numba import njit
 from scipy.integrate import solve_ivp
 
 from rattle_sweep.kernels import newmark
+from rattle_sweep.kernels.layout import TR_MAX_ABS_ACCEL, W_ABS_ACCEL, W_H_DRIVE
 from rattle_sweep.kernels.newmark import forces, make_work
-from rattle_sweep.model import pack, resolve_case
-from rattle_sweep.solve import static_state
+from rattle_sweep.model import Solver, pack, resolve_case
+from rattle_sweep.solve import allocate, static_state, step_settings
 from rattle_sweep.spectra import amplitude_spectrum
 
 TARGET = 0.01  # relative accuracy asked of every quantity
@@ -67,15 +68,13 @@ def newmark_run(p, x0, dt):
     block = max(1, round(SAMPLE_S / dt))
     n_steps = int(round(SPAN_S / dt))
     n_window = int(round(WINDOW_S / dt))
-    wheel = np.zeros((n_steps // block, 1, len(newmark.WHEEL_CHANNELS)))
-    shaft = np.zeros((n_steps // block, 0, len(newmark.SHAFT_CHANNELS)))
-    trackers = np.zeros((1, len(newmark.TRACKERS)))
+    out = allocate(p, n_steps // block)
+    settings = step_settings(Solver(), dt, n_steps, n_steps - n_window, block)
     start = time.perf_counter()
-    newmark.integrate(p, x0, dt, n_steps, n_steps - n_window, block, 1 / 6, 0.5, 1e-6, 20,
-                      wheel, shaft, trackers, np.zeros(4))
+    newmark.integrate(p, x0, settings, out)
     wall = time.perf_counter() - start
-    w = wheel[-(n_window // block):, 0, :]
-    return quantities(w[:, 0], w[:, 4], trackers[0, 0]), wall
+    w = out.wheel[-(n_window // block):, 0, :]
+    return quantities(w[:, W_H_DRIVE], w[:, W_ABS_ACCEL], out.trackers[0, TR_MAX_ABS_ACCEL]), wall
 
 
 def ivp_run(p, x0, method, rtol):

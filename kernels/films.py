@@ -58,7 +58,8 @@ def flank_loads(eta, h, hdot, omega_p, omega_w, s_rp, s_rw, s_r32):
     -------
     w_roll, w_sq : float [N]
     """
-    w_roll = 2.0 * eta / h * (omega_p * s_rp + omega_w * s_rw)
+    # ROLL_COEFF η u r_eq / h with u = (ω_p ρ_p + ω_w ρ_w) / 2 under the integral.
+    w_roll = 0.5 * ROLL_COEFF * eta / h * (omega_p * s_rp + omega_w * s_rw)
     closing = -hdot if hdot < 0.0 else 0.0
     w_sq = SQUEEZE_COEFF * eta * closing * s_r32 / (h * math.sqrt(h))
     return w_roll, w_sq
@@ -90,16 +91,10 @@ def flank_friction_torques(eta, h, omega_p, omega_w, a_lo, b_lo, c_lo, a_hi, b_h
 
 
 @kernel
-def petrov_torque(eta, omega_w, radius, length, clearance):
+def petrov_drag(eta, omega_w, coefficient):
     """Petrov journal drag torque, eq. (5), opposing the wheel's rotation [N m].
 
-    ``F_p = π η v l r_s / C`` with ``v = ω r_s``; torque ``F_p r_s``.
+    ``F_p = π η v l r_s / C`` with ``v = ω r_s``; torque ``F_p r_s = π η ω r_s³ l / C``.
+    ``coefficient`` is the journal's ``r_s³ l / C`` [m³] (``Params.petrov``).
     """
-    return -math.pi * eta * omega_w * radius**3 * length / clearance
-
-
-@kernel
-def extra_drag_torque(omega_w, t0, c1):
-    """Optional synchroniser/churning drag ``T_0 + c_1 ω`` opposing rotation [N m]."""
-    sense = 1.0 if omega_w >= 0.0 else -1.0
-    return -(t0 * sense + c1 * omega_w)
+    return -math.pi * eta * omega_w * coefficient

@@ -14,20 +14,51 @@ import numpy as np
 
 from .bearings import bearing_force
 from .excitation import input_motion
-from .films import flank_friction_torques, flank_loads, petrov_torque
+from .films import flank_friction_torques, flank_loads, petrov_drag
 from .jit import kernel
-
-OK, FILM_COLLAPSE, NO_CONVERGENCE, NON_FINITE = 0, 1, 2, 3
-STATUS_NAMES = ("ok", "film_collapse", "no_convergence", "non_finite")
-
-# Per-wheel stored channels (block means), in this order.
-WHEEL_CHANNELS = ("h_drive", "h_coast", "hdot_drive", "hdot_coast", "accel", "abs_accel",
-                  "sr", "abs_driver_accel")
-# Per lateral DOF stored channels.
-SHAFT_CHANNELS = ("disp", "accel", "bearing_force")
-# Per-wheel trackers over the analysis window (every step).
-TRACKERS = ("max_abs_accel", "max_abs_driver_accel", "max_sr", "min_h", "drag_sum",
-            "max_pressure", "petrov_sum", "friction_sum", "extra_sum", "passed_sum")
+from .layout import (
+    COAST,
+    DRIVE,
+    FILM_COLLAPSE,
+    INFO_EVALUATIONS,
+    INFO_FAIL_INDEX,
+    INFO_FAIL_ITER,
+    INFO_FAIL_STEP,
+    NO_CONVERGENCE,
+    NON_FINITE,
+    OK,
+    S_ACCEL,
+    S_BEARING_FORCE,
+    S_DISP,
+    T_A_HI,
+    T_A_LO,
+    T_B_HI,
+    T_B_LO,
+    T_C_HI,
+    T_C_LO,
+    T_LENGTH,
+    T_S_R32,
+    T_S_RP,
+    T_S_RW,
+    TR_DRAG_SUM,
+    TR_EXTRA_SUM,
+    TR_FRICTION_SUM,
+    TR_MAX_ABS_ACCEL,
+    TR_MAX_ABS_DRIVER_ACCEL,
+    TR_MAX_PRESSURE,
+    TR_MAX_SR,
+    TR_MIN_H,
+    TR_PASSED_SUM,
+    TR_PETROV_SUM,
+    W_ABS_ACCEL,
+    W_ABS_DRIVER_ACCEL,
+    W_ACCEL,
+    W_H_COAST,
+    W_H_DRIVE,
+    W_HDOT_COAST,
+    W_HDOT_DRIVE,
+    W_SR,
+)
 
 
 class Params(NamedTuple):
@@ -49,7 +80,7 @@ class Params(NamedTuple):
     base_pitch: np.ndarray
     phase: np.ndarray
     coast_shift: np.ndarray  # ψ_c − b tan β_b [m]
-    table: np.ndarray  # (nm, N, 10) line integrals over one base pitch
+    table: np.ndarray  # (nm, N, len(TABLE_COLUMNS)) line integrals over one base pitch
     n_drive: np.ndarray  # (nm, 2) global LOA unit vectors, force on the driven wheel
     n_coast: np.ndarray
     driver_dof: np.ndarray  # first lateral DOF of the driver's shaft, -1 if none
@@ -74,6 +105,28 @@ class Params(NamedTuple):
     signed_friction: bool
     driver_reaction: bool
     pv_coeff: float  # pressure-viscosity coefficient [1/Pa]
+
+
+class StepSettings(NamedTuple):
+    """How the time loop steps (MODEL.md §7)."""
+
+    dt: float  # [s]
+    n_steps: int  # total steps
+    n_settle: int  # steps before the analysis window
+    block: int  # steps per stored sample (block means)
+    beta: float  # Newmark β
+    gamma: float  # Newmark γ
+    tol: float  # relative convergence tolerance of the step iteration
+    max_iter: int
+
+
+class Outputs(NamedTuple):
+    """Caller-allocated outputs of the time loop (layouts: ``layout``)."""
+
+    wheel: np.ndarray  # (n_steps // block, nw, len(WHEEL_CHANNELS)) block means
+    shaft: np.ndarray  # (n_steps // block, 2 ns, len(SHAFT_CHANNELS)) block means
+    trackers: np.ndarray  # (nw, len(TRACKERS)) over the window, every step
+    info: np.ndarray  # (INFO_SIZE,) fail step, fail index, force evaluations, fail iteration
 
 
 class Work(NamedTuple):
@@ -151,26 +204,36 @@ def films(t, x, v, p, h, hdot):
         nd0, nd1 = p.n_drive[m, 0], p.n_drive[m, 1]
         nc0, nc1 = p.n_coast[m, 0], p.n_coast[m, 1]
         cb = p.cos_bb[m]
-        h[m, 0] = p.half_backlash[m] - (tors + dux * nd0 + duy * nd1) * cb
-        h[m, 1] = p.half_backlash[m] - (-tors + dux * nc0 + duy * nc1) * cb
-        hdot[m, 0] = -(tors_d + dvx * nd0 + dvy * nd1) * cb
-        hdot[m, 1] = -(-tors_d + dvx * nc0 + dvy * nc1) * cb
+        h[m, DRIVE] = p.half_backlash[m] - (tors + dux * nd0 + duy * nd1) * cb
+        h[m, COAST] = p.half_backlash[m] - (-tors + dux * nc0 + duy * nc1) * cb
+        hdot[m, DRIVE] = -(tors_d + dvx * nd0 + dvy * nd1) * cb
+        hdot[m, COAST] = -(-tors_d + dvx * nc0 + dvy * nc1) * cb
 
 
 @kernel
-def forces(t, x, v, p, wk):
-    """Evaluate every force at ``(t, x, v)``; accelerations of the DOFs into ``wk.acc``.
+def loaded_flanks(h_drive, h_coast, both_flanks):
+    """Which films carry load (MODEL.md §5, eq. 3): ``(drive, coast)`` booleans.
 
-    Wheel DOFs get ``q̈_i = T_i / I_i − κ_i φ̈_in`` (eqs. 1, 6, 7); shaft DOFs
-    ``ü = F / M`` (eqs. 8, 9). Returns the input's ``(φ, φ̇, φ̈)``.
+    The paper's far-flank choice (``far_flank = "nearest"``): only the thinner
+    film acts; with ``far_flank = "both"`` both act at all times.
+    """
+    return both_flanks or h_drive <= h_coast, both_flanks or h_coast < h_drive
+
+
+@kernel
+def mesh_loads(x, v, p, wk, phi_in, w_in):
+    """Film loads and friction of every mesh, and their generalised forces.
+
+    Per flank: rolling and squeeze load from the tabulated line integrals
+    (eq. 2, MODEL.md §3, §5), friction torques (eq. 4); on the wheels the net
+    LOA load times ``r_b cos β_b`` plus friction (eqs. 1, 6, 7), on the lateral
+    shafts the film force along each flank's line of action (eqs. 8, 9).
+    Fills ``wk.w_roll, wk.w_sq, wk.t_fric, wk.t_passed, wk.length`` and adds to
+    ``wk.force``.
     """
     nw = p.inertia.size
-    phi_in, w_in, a_in = input_motion(t, p.mean_speed, p.exc_omega, p.exc_accel,
-                                      p.exc_phase, p.exc_offset)
-    films(t, x, v, p, wk.h, wk.hdot)
-    wk.force[:] = 0.0
-    wk.t_passed[:] = 0.0
     eta = p.eta
+    tab = p.table
     for m in range(p.driver.size):
         d = p.driver[m]
         w = p.driven[m]
@@ -184,34 +247,34 @@ def forces(t, x, v, p, wk):
         pitch = p.base_pitch[m]
         off_d = (p.r_bp[m] * phi_p + p.phase[m]) % pitch
         off_c = (p.coast_shift[m] - off_d) % pitch
-        h_d, h_c = wk.h[m, 0], wk.h[m, 1]
-        load_d = p.both_flanks or h_d <= h_c
-        load_c = p.both_flanks or h_c < h_d
+        load_d, load_c = loaded_flanks(wk.h[m, DRIVE], wk.h[m, COAST], p.both_flanks)
         t_w = 0.0
         t_p = 0.0
-        tab = p.table
         for f in range(2):
             wk.w_roll[m, f] = 0.0
             wk.w_sq[m, f] = 0.0
         for f in range(2):
-            if (f == 0 and not load_d) or (f == 1 and not load_c):
+            if (f == DRIVE and not load_d) or (f == COAST and not load_c):
                 continue
             hf = wk.h[m, f]
-            i0, i1, fr = _interp(tab, m, off_d if f == 0 else off_c, pitch)
-            wr, ws = flank_loads(eta, hf, wk.hdot[m, f], om_p, om_w, _col(tab, m, i0, i1, fr, 1),
-                                 _col(tab, m, i0, i1, fr, 2), _col(tab, m, i0, i1, fr, 3))
+            i0, i1, fr = _interp(tab, m, off_d if f == DRIVE else off_c, pitch)
+            wr, ws = flank_loads(eta, hf, wk.hdot[m, f], om_p, om_w,
+                                 _col(tab, m, i0, i1, fr, T_S_RP),
+                                 _col(tab, m, i0, i1, fr, T_S_RW),
+                                 _col(tab, m, i0, i1, fr, T_S_R32))
             wk.w_roll[m, f] = wr
             wk.w_sq[m, f] = ws
             tw, tp = flank_friction_torques(
-                eta, hf, om_p, om_w, _col(tab, m, i0, i1, fr, 4), _col(tab, m, i0, i1, fr, 5),
-                _col(tab, m, i0, i1, fr, 6), _col(tab, m, i0, i1, fr, 7),
-                _col(tab, m, i0, i1, fr, 8), _col(tab, m, i0, i1, fr, 9), p.signed_friction)
+                eta, hf, om_p, om_w, _col(tab, m, i0, i1, fr, T_A_LO),
+                _col(tab, m, i0, i1, fr, T_B_LO), _col(tab, m, i0, i1, fr, T_C_LO),
+                _col(tab, m, i0, i1, fr, T_A_HI), _col(tab, m, i0, i1, fr, T_B_HI),
+                _col(tab, m, i0, i1, fr, T_C_HI), p.signed_friction)
             t_w += tw
             t_p += tp
             if wr + ws >= wk.w_roll[m, 1 - f] + wk.w_sq[m, 1 - f]:  # the flank carrying most
-                wk.length[m] = _col(tab, m, i0, i1, fr, 0)
-        wd = wk.w_roll[m, 0] + wk.w_sq[m, 0]
-        wc = wk.w_roll[m, 1] + wk.w_sq[m, 1]
+                wk.length[m] = _col(tab, m, i0, i1, fr, T_LENGTH)
+        wd = wk.w_roll[m, DRIVE] + wk.w_sq[m, DRIVE]
+        wc = wk.w_roll[m, COAST] + wk.w_sq[m, COAST]
         cb = p.cos_bb[m]
         wk.t_fric[m] = t_w
         wk.force[w] += p.r_bw[m] * cb * (wd - wc) + t_w
@@ -227,9 +290,20 @@ def forces(t, x, v, p, wk):
                 k = (dof - nw) // 2
                 wk.force[dof] += sign * (p.frame[k, 0, 0] * fx + p.frame[k, 0, 1] * fy)
                 wk.force[dof + 1] += sign * (p.frame[k, 1, 0] * fx + p.frame[k, 1, 1] * fy)
-    for i in range(nw):
+
+
+@kernel
+def wheel_drag(v, p, wk, w_in, a_in):
+    """Journal drag and the wheels' accelerations.
+
+    Petrov drag (eq. 5) with its coefficient ``r_s³ l / C``, the optional
+    constant and viscous drag ``T_0 sgn ω + c_1 ω``, then
+    ``q̈_i = T_i / I_i − κ_i φ̈_in`` (eqs. 1, 6, 7). Fills ``wk.t_petrov,
+    wk.t_extra, wk.acc[:nw], wk.wheel_acc_abs``.
+    """
+    for i in range(p.inertia.size):
         om = p.kin_ratio[i] * w_in + v[i]
-        tp = petrov_torque(eta, om, 1.0, 1.0, 1.0) * p.petrov[i]
+        tp = petrov_drag(p.eta, om, p.petrov[i])
         sense = 1.0 if om >= 0.0 else -1.0
         te = -(p.extra_t0[i] * sense + p.extra_c1[i] * om)
         wk.t_petrov[i] = tp
@@ -237,6 +311,12 @@ def forces(t, x, v, p, wk):
         wk.force[i] += tp + te
         wk.acc[i] = wk.force[i] / p.inertia[i] - p.kin_ratio[i] * a_in
         wk.wheel_acc_abs[i] = wk.force[i] / p.inertia[i]
+
+
+@kernel
+def shaft_forces(x, v, p, wk):
+    """Bearing reactions (eqs. 10-15) and the lateral shafts' accelerations (eqs. 8, 9)."""
+    nw = p.inertia.size
     wk.bearing[:] = 0.0
     for b in range(p.bearing_dof.size):
         dof = p.bearing_dof[b]
@@ -249,6 +329,23 @@ def forces(t, x, v, p, wk):
         for j in range(2):
             dof = nw + 2 * s + j
             wk.acc[dof] = wk.force[dof] / p.mass[s]
+
+
+@kernel
+def forces(t, x, v, p, wk):
+    """Evaluate every force at ``(t, x, v)``; accelerations of the DOFs into ``wk.acc``.
+
+    The input's motion (MODEL.md §2), the films (§4), then the mesh loads,
+    the wheels' drag and the shafts' bearings. Returns the input's ``(φ, φ̇, φ̈)``.
+    """
+    phi_in, w_in, a_in = input_motion(t, p.mean_speed, p.exc_omega, p.exc_accel,
+                                      p.exc_phase, p.exc_offset)
+    films(t, x, v, p, wk.h, wk.hdot)
+    wk.force[:] = 0.0
+    wk.t_passed[:] = 0.0
+    mesh_loads(x, v, p, wk, phi_in, w_in)
+    wheel_drag(v, p, wk, w_in, a_in)
+    shaft_forces(x, v, p, wk)
     return phi_in, w_in, a_in
 
 
@@ -276,38 +373,33 @@ def _film_change(h_new, h_old, tol, both_flanks):
     dmax = 0.0
     hmin = 1e300
     for m in range(h_new.shape[0]):
-        thinner = 0 if h_new[m, 0] <= h_new[m, 1] else 1
+        loaded = loaded_flanks(h_new[m, DRIVE], h_new[m, COAST], both_flanks)
         for f in range(2):
-            if f == thinner or both_flanks:
+            if loaded[f]:
                 dmax = max(dmax, abs(h_new[m, f] - h_old[m, f]))
                 hmin = min(hmin, h_new[m, f])
     return dmax <= tol * hmin
 
 
 @kernel
-def integrate(p, x0, dt, n_steps, n_settle, block, beta, gamma, tol, max_iter,
-              wheel_out, shaft_out, trackers, info):
-    """Run ``n_steps`` Newmark steps from the static state ``x0`` at ``t = 0``.
+def integrate(p, x0, settings, out):
+    """Run ``settings.n_steps`` Newmark steps from the static state ``x0`` at ``t = 0``.
 
     Parameters
     ----------
     p : Params
     x0 : ndarray (ndof,) initial deviations [rad | m]; velocities start at zero
-    dt : float [s]
-    n_steps, n_settle, block : int
-        Total steps, steps before the analysis window, steps per stored sample.
-    beta, gamma, tol : float
-        Newmark parameters and the relative convergence tolerance (MODEL.md §7).
-    max_iter : int
-    wheel_out : ndarray (n_steps // block, nw, len(WHEEL_CHANNELS))  block means
-    shaft_out : ndarray (n_steps // block, 2 ns, len(SHAFT_CHANNELS)) block means
-    trackers : ndarray (nw, len(TRACKERS)) over the window, every step
-    info : ndarray (4,) float: [fail_step, fail_index, force_evaluations, fail_iter]
+    settings : StepSettings
+    out : Outputs
+        Written in place: block means, trackers and ``info``.
 
     Returns
     -------
-    int status: OK, FILM_COLLAPSE, NO_CONVERGENCE or NON_FINITE
+    int status: OK, FILM_COLLAPSE, NO_CONVERGENCE or NON_FINITE (``layout``)
     """
+    dt, n_steps, max_iter, tol = settings.dt, settings.n_steps, settings.max_iter, settings.tol
+    beta, gamma = settings.beta, settings.gamma
+    info = out.info
     nw = p.inertia.size
     nm = p.driver.size
     ndof = x0.size
@@ -321,10 +413,10 @@ def integrate(p, x0, dt, n_steps, n_settle, block, beta, gamma, tol, max_iter,
     v_new = np.empty(ndof)
     a_new = np.empty(ndof)
     h_old = np.empty((nm, 2))
-    acc_block_w = np.zeros((nw, wheel_out.shape[2]))
-    acc_block_s = np.zeros((2 * p.mass.size, shaft_out.shape[2]))
-    trackers[:, :] = 0.0
-    trackers[:, 3] = 1e300
+    acc_block_w = np.zeros((nw, out.wheel.shape[2]))
+    acc_block_s = np.zeros((2 * p.mass.size, out.shaft.shape[2]))
+    out.trackers[:, :] = 0.0
+    out.trackers[:, TR_MIN_H] = 1e300
     mesh_of = np.empty(nw, dtype=np.int64)
     for m in range(nm):
         mesh_of[p.driven[m]] = m
@@ -361,28 +453,28 @@ def integrate(p, x0, dt, n_steps, n_settle, block, beta, gamma, tol, max_iter,
             x[i] = x_new[i]
             v[i] = v_new[i]
         for m in range(nm):
-            if not (wk.h[m, 0] > 0.0 and wk.h[m, 1] > 0.0):
-                if math.isnan(wk.h[m, 0]) or math.isnan(wk.h[m, 1]):
-                    info[0], info[1], info[2] = n + 1, m, evaluations
+            if not (wk.h[m, DRIVE] > 0.0 and wk.h[m, COAST] > 0.0):
+                info[INFO_FAIL_STEP], info[INFO_FAIL_INDEX] = n + 1, m
+                info[INFO_EVALUATIONS] = evaluations
+                if math.isnan(wk.h[m, DRIVE]) or math.isnan(wk.h[m, COAST]):
                     return NON_FINITE
-                info[0], info[1], info[2] = n + 1, m, evaluations
                 return FILM_COLLAPSE
         for i in range(ndof):
             if not math.isfinite(x[i]) or not math.isfinite(a[i]):
-                info[0], info[1], info[2] = n + 1, i, evaluations
+                info[INFO_FAIL_STEP], info[INFO_FAIL_INDEX] = n + 1, i
+                info[INFO_EVALUATIONS] = evaluations
                 return NON_FINITE
         if not converged:
-            info[0], info[1], info[2], info[3] = n + 1, -1, evaluations, max_iter
+            info[INFO_FAIL_STEP], info[INFO_FAIL_INDEX] = n + 1, -1
+            info[INFO_EVALUATIONS], info[INFO_FAIL_ITER] = evaluations, max_iter
             return NO_CONVERGENCE
-        _record(n, n_settle, block, p, wk, a, mesh_of, acc_block_w, acc_block_s,
-                wheel_out, shaft_out, trackers, x)
-    info[2] = evaluations
+        _record(n, settings, p, wk, a, mesh_of, acc_block_w, acc_block_s, out, x)
+    info[INFO_EVALUATIONS] = evaluations
     return OK
 
 
 @kernel
-def _record(n, n_settle, block, p, wk, a, mesh_of, acc_w, acc_s, wheel_out, shaft_out,
-            trackers, x):
+def _record(n, settings, p, wk, a, mesh_of, acc_w, acc_s, out, x):
     """Accumulate block means and, inside the window, the per-step trackers.
 
     The stored state is the last force evaluation's (``wk``), one fixed-point
@@ -395,50 +487,54 @@ def _record(n, n_settle, block, p, wk, a, mesh_of, acc_w, acc_s, wheel_out, shaf
         d = p.driver[m]
         drv_acc = abs(wk.wheel_acc_abs[d]) if d >= 0 else abs(
             wk.wheel_acc_abs[i] - a[i]) / p.kin_ratio[i]
-        # Squeeze-to-roll on the flank carrying the larger load.
-        f = 0 if wk.w_roll[m, 0] + wk.w_sq[m, 0] >= wk.w_roll[m, 1] + wk.w_sq[m, 1] else 1
+        load_d = wk.w_roll[m, DRIVE] + wk.w_sq[m, DRIVE]
+        load_c = wk.w_roll[m, COAST] + wk.w_sq[m, COAST]
+        # Squeeze-to-roll on the flank carrying the larger load (eq. 16).
+        f = DRIVE if load_d >= load_c else COAST
         sr = wk.w_sq[m, f] / wk.w_roll[m, f] if wk.w_roll[m, f] > 0.0 else 0.0
-        acc_w[i, 0] += wk.h[m, 0]
-        acc_w[i, 1] += wk.h[m, 1]
-        acc_w[i, 2] += wk.hdot[m, 0]
-        acc_w[i, 3] += wk.hdot[m, 1]
-        acc_w[i, 4] += acc_abs
-        acc_w[i, 5] += abs(acc_abs)
-        acc_w[i, 6] += sr
-        acc_w[i, 7] += drv_acc
-        if n >= n_settle:
-            tr = trackers[i]
-            tr[0] = max(tr[0], abs(acc_abs))
-            tr[1] = max(tr[1], drv_acc)
-            tr[2] = max(tr[2], sr)
-            tr[3] = min(tr[3], min(wk.h[m, 0], wk.h[m, 1]))
+        acc_w[i, W_H_DRIVE] += wk.h[m, DRIVE]
+        acc_w[i, W_H_COAST] += wk.h[m, COAST]
+        acc_w[i, W_HDOT_DRIVE] += wk.hdot[m, DRIVE]
+        acc_w[i, W_HDOT_COAST] += wk.hdot[m, COAST]
+        acc_w[i, W_ACCEL] += acc_abs
+        acc_w[i, W_ABS_ACCEL] += abs(acc_abs)
+        acc_w[i, W_SR] += sr
+        acc_w[i, W_ABS_DRIVER_ACCEL] += drv_acc
+        if n >= settings.n_settle:
+            tr = out.trackers[i]
+            tr[TR_MAX_ABS_ACCEL] = max(tr[TR_MAX_ABS_ACCEL], abs(acc_abs))
+            tr[TR_MAX_ABS_DRIVER_ACCEL] = max(tr[TR_MAX_ABS_DRIVER_ACCEL], drv_acc)
+            tr[TR_MAX_SR] = max(tr[TR_MAX_SR], sr)
+            tr[TR_MIN_H] = min(tr[TR_MIN_H], min(wk.h[m, DRIVE], wk.h[m, COAST]))
             passed = wk.t_passed[i]
-            tr[4] += abs(wk.t_petrov[i]) + abs(wk.t_fric[m]) + abs(wk.t_extra[i]) + passed
-            wmax = max(wk.w_roll[m, 0] + wk.w_sq[m, 0], wk.w_roll[m, 1] + wk.w_sq[m, 1])
-            hmin = min(wk.h[m, 0], wk.h[m, 1])
+            tr[TR_DRAG_SUM] += (abs(wk.t_petrov[i]) + abs(wk.t_fric[m]) + abs(wk.t_extra[i])
+                                + passed)
+            wmax = max(load_d, load_c)
+            hmin = min(wk.h[m, DRIVE], wk.h[m, COAST])
             pressure = 0.46 * wmax / wk.length[m] / math.sqrt(p.r_eq_pitch[m] * hmin)
-            tr[5] = max(tr[5], pressure * p.pv_coeff)
-            tr[6] += abs(wk.t_petrov[i])
-            tr[7] += abs(wk.t_fric[m])
-            tr[8] += abs(wk.t_extra[i])
-            tr[9] += passed
+            tr[TR_MAX_PRESSURE] = max(tr[TR_MAX_PRESSURE], pressure * p.pv_coeff)
+            tr[TR_PETROV_SUM] += abs(wk.t_petrov[i])
+            tr[TR_FRICTION_SUM] += abs(wk.t_fric[m])
+            tr[TR_EXTRA_SUM] += abs(wk.t_extra[i])
+            tr[TR_PASSED_SUM] += passed
     ns2 = acc_s.shape[0]
     for j in range(ns2):
         dof = nw + j
-        acc_s[j, 0] += x[dof]
-        acc_s[j, 1] += a[dof]
-        acc_s[j, 2] += wk.bearing[dof]
+        acc_s[j, S_DISP] += x[dof]
+        acc_s[j, S_ACCEL] += a[dof]
+        acc_s[j, S_BEARING_FORCE] += wk.bearing[dof]
+    block = settings.block
     if (n + 1) % block == 0:
         k = (n + 1) // block - 1
-        if k < wheel_out.shape[0]:
+        if k < out.wheel.shape[0]:
             inv = 1.0 / block
             for i in range(nw):
                 for c in range(acc_w.shape[1]):
-                    wheel_out[k, i, c] = acc_w[i, c] * inv
+                    out.wheel[k, i, c] = acc_w[i, c] * inv
                     acc_w[i, c] = 0.0
             for j in range(ns2):
                 for c in range(acc_s.shape[1]):
-                    shaft_out[k, j, c] = acc_s[j, c] * inv
+                    out.shaft[k, j, c] = acc_s[j, c] * inv
                     acc_s[j, c] = 0.0
 
 

@@ -13,14 +13,16 @@ from functools import cached_property
 
 import numpy as np
 
+from .kernels.layout import TABLE_COLUMNS
+
 GAUSS_POINTS = 8
 # Nodes per base pitch. Linear interpolation errs by ~1e-8 of a column's range on
 # smooth parts and up to ~5e-5 in the few cells holding a kink (a line end
 # crossing a corner of the active zone or the pitch point), where it is first order.
 TABLE_SIZE = 8192
 
-# Column layout of a mesh table, shared with kernels/newmark.py.
-COLUMNS = ("length", "s_rp", "s_rw", "s_r32", "a_lo", "b_lo", "c_lo", "a_hi", "b_hi", "c_hi")
+# Column layout of a mesh table: one definition, read by the kernel too.
+COLUMNS = TABLE_COLUMNS
 N_COLUMNS = len(COLUMNS)
 
 
@@ -278,12 +280,8 @@ class MeshGeometry:
 
         Returns
         -------
-        ndarray (size, 10)
+        ndarray (size, N_COLUMNS)
             Row ``k`` is at offset ``k p_bt / size``; the kernel interpolates it
             periodically.
         """
         return self.line_integrals(np.arange(size) * (self.base_pitch / size))
-
-    def mesh_frequency_hz(self, driver_speed_rpm):
-        """Meshing frequency ``z_p n / 60`` [Hz] for a driver speed [rpm]."""
-        return self.teeth_driver * driver_speed_rpm / 60.0

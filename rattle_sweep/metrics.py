@@ -6,12 +6,9 @@ columns with units in their names.
 
 import numpy as np
 
-from .kernels.newmark import SHAFT_CHANNELS, TRACKERS, WHEEL_CHANNELS
+from .kernels import layout as L
 from .spectra import amplitude_spectrum, decimate
 
-W = {name: k for k, name in enumerate(WHEEL_CHANNELS)}
-T = {name: k for k, name in enumerate(TRACKERS)}
-S = {name: k for k, name in enumerate(SHAFT_CHANNELS)}
 SEPARATION_FACTOR = 2.0  # a flank is in free flight once its film exceeds this × static
 
 
@@ -60,27 +57,27 @@ def wheel_metrics(case, raw):
         g = mesh.geometry
         ch = raw.wheel[w0:, i, :]
         tr = raw.trackers[i]
-        drag = tr[T["drag_sum"]] / n_win
+        drag = tr[L.TR_DRAG_SUM] / n_win
         ratio = g.base_radius_driver / g.base_radius_driven
-        rr = wheel.inertia * ch[:, W["abs_accel"]] / drag
-        rr_kin = wheel.inertia * ch[:, W["abs_driver_accel"]] * ratio / drag
-        sr = ch[:, W["sr"]]
-        hd, hc = ch[:, W["h_drive"]], ch[:, W["h_coast"]]
-        i_d, v_d = impacts(hd, ch[:, W["hdot_drive"]], h_static)
-        i_c, v_c = impacts(hc, ch[:, W["hdot_coast"]], h_static)
+        rr = wheel.inertia * ch[:, L.W_ABS_ACCEL] / drag
+        rr_kin = wheel.inertia * ch[:, L.W_ABS_DRIVER_ACCEL] * ratio / drag
+        sr = ch[:, L.W_SR]
+        hd, hc = ch[:, L.W_H_DRIVE], ch[:, L.W_H_COAST]
+        i_d, v_d = impacts(hd, ch[:, L.W_HDOT_DRIVE], h_static)
+        i_c, v_c = impacts(hc, ch[:, L.W_HDOT_COAST], h_static)
         v_all = np.concatenate([v_d, v_c])
-        accel = ch[:, W["accel"]]
+        accel = ch[:, L.W_ACCEL]
         row = {
             "wheel": wheel.name,
             "mesh": mesh.name,
-            "rr_max": wheel.inertia * tr[T["max_abs_accel"]] / drag,
+            "rr_max": wheel.inertia * tr[L.TR_MAX_ABS_ACCEL] / drag,
             "rr_p99": float(np.percentile(rr, 99)),
             "rr_frac_above_1": _exceedance(rr, 1.0),
-            "rr_kin_max": wheel.inertia * tr[T["max_abs_driver_accel"]] * ratio / drag,
+            "rr_kin_max": wheel.inertia * tr[L.TR_MAX_ABS_DRIVER_ACCEL] * ratio / drag,
             "rr_kin_p99": float(np.percentile(rr_kin, 99)),
             "rr_kin_frac_above_1": _exceedance(rr_kin, 1.0),
-            "rattles": bool(wheel.inertia * tr[T["max_abs_accel"]] / drag > 1.0),
-            "sr_max": tr[T["max_sr"]],
+            "rattles": bool(wheel.inertia * tr[L.TR_MAX_ABS_ACCEL] / drag > 1.0),
+            "sr_max": tr[L.TR_MAX_SR],
             "sr_p99": float(np.percentile(sr, 99)),
             "sr_frac_above_1": _exceedance(sr, 1.0),
             "h_drive_min_um": hd.min() * 1e6,
@@ -90,10 +87,10 @@ def wheel_metrics(case, raw):
             "h_coast_min_um": hc.min() * 1e6,
             "h_coast_max_um": hc.max() * 1e6,
             "h_coast_pp_um": (hc.max() - hc.min()) * 1e6,
-            "h_min_um": tr[T["min_h"]] * 1e6,
+            "h_min_um": tr[L.TR_MIN_H] * 1e6,
             "h_static_um": h_static * 1e6,
             "frac_h_below_3sigma": float(np.mean(np.minimum(hd, hc) < sigma3)),
-            "pressure_viscosity_max": tr[T["max_pressure"]],
+            "pressure_viscosity_max": tr[L.TR_MAX_PRESSURE],
             "accel_rms_rad_s2": float(np.sqrt(np.mean(accel**2))),
             "accel_tangential_rms_m_s2": float(np.sqrt(np.mean(accel**2))) * g.pitch_radius_driven,
             "impacts_drive": int(i_d.size),
@@ -104,10 +101,10 @@ def wheel_metrics(case, raw):
             "impact_velocity_mean_mm_s": float(v_all.mean() * 1e3) if v_all.size else 0.0,
             "impact_velocity_max_mm_s": float(v_all.max() * 1e3) if v_all.size else 0.0,
             "drag_torque_n_m": drag,
-            "petrov_torque_n_m": tr[T["petrov_sum"]] / n_win,
-            "friction_torque_n_m": tr[T["friction_sum"]] / n_win,
-            "extra_torque_n_m": tr[T["extra_sum"]] / n_win,
-            "passed_torque_n_m": tr[T["passed_sum"]] / n_win,
+            "petrov_torque_n_m": tr[L.TR_PETROV_SUM] / n_win,
+            "friction_torque_n_m": tr[L.TR_FRICTION_SUM] / n_win,
+            "extra_torque_n_m": tr[L.TR_EXTRA_SUM] / n_win,
+            "passed_torque_n_m": tr[L.TR_PASSED_SUM] / n_win,
             "mesh_frequency_hz": mesh_frequency_hz(case, mesh),
         }
         for key, value in row.items():
@@ -134,14 +131,14 @@ def shaft_metrics(case, raw):
             "disp_max_nm": [], "bearing_force_max_n": [], "bearing_force_mean_n": []}
     for j, (name, axis) in enumerate(shaft_rows(case)):
         ch = raw.shaft[raw.window:, j, :]
-        acc = ch[:, S["accel"]]
+        acc = ch[:, L.S_ACCEL]
         rows["shaft"].append(name)
         rows["direction"].append(axis)
         rows["accel_rms_m_s2"].append(float(np.sqrt(np.mean((acc - acc.mean()) ** 2))))
-        rows["disp_rms_nm"].append(float(np.sqrt(np.mean(ch[:, S["disp"]] ** 2))) * 1e9)
-        rows["disp_max_nm"].append(float(np.abs(ch[:, S["disp"]]).max()) * 1e9)
-        rows["bearing_force_max_n"].append(float(np.abs(ch[:, S["bearing_force"]]).max()))
-        rows["bearing_force_mean_n"].append(float(ch[:, S["bearing_force"]].mean()))
+        rows["disp_rms_nm"].append(float(np.sqrt(np.mean(ch[:, L.S_DISP] ** 2))) * 1e9)
+        rows["disp_max_nm"].append(float(np.abs(ch[:, L.S_DISP]).max()) * 1e9)
+        rows["bearing_force_max_n"].append(float(np.abs(ch[:, L.S_BEARING_FORCE]).max()))
+        rows["bearing_force_mean_n"].append(float(ch[:, L.S_BEARING_FORCE].mean()))
     rows["shaft"] = np.array(rows["shaft"], dtype=object)  # strings, even with no row
     rows["direction"] = np.array(rows["direction"], dtype=object)
     return rows
@@ -152,7 +149,7 @@ def spectra(case, raw):
     rate = 1.0 / raw.store_dt_s
     channels, units, series = [], [], []
     for i, wheel in enumerate(case.gearbox.wheels):
-        acc = raw.wheel[:, i, W["accel"]]
+        acc = raw.wheel[:, i, L.W_ACCEL]
         r_w = case.gearbox.mesh_driving(wheel.name).geometry.pitch_radius_driven
         channels += [f"{wheel.name}.accel", f"{wheel.name}.accel_tangential"]
         units += ["rad/s^2", "m/s^2"]
@@ -160,7 +157,7 @@ def spectra(case, raw):
     for j, (name, axis) in enumerate(shaft_rows(case)):
         channels.append(f"{name}.{axis}.accel")
         units.append("m/s^2")
-        series.append(raw.shaft[:, j, S["accel"]])
+        series.append(raw.shaft[:, j, L.S_ACCEL])
     if not series:
         return {"channel": [], "freq_hz": [], "amplitude": [], "unit": []}
     # Decimate the whole record (settling included) so the filter's edge effects
@@ -188,14 +185,14 @@ def timeseries(case, raw):
             "rr": [], "sr": []}
     for i, wheel in enumerate(case.gearbox.wheels):
         ch = raw.wheel[w0:, i, :]
-        drag = raw.trackers[i, T["drag_sum"]] / raw.n_window_steps
+        drag = raw.trackers[i, L.TR_DRAG_SUM] / raw.n_window_steps
         cols["time_s"].append(t)
         cols["wheel"].append(np.full(n, wheel.name, dtype=object))
-        cols["h_drive_um"].append(ch[:, W["h_drive"]] * 1e6)
-        cols["h_coast_um"].append(ch[:, W["h_coast"]] * 1e6)
-        cols["accel_rad_s2"].append(ch[:, W["accel"]])
-        cols["rr"].append(wheel.inertia * ch[:, W["abs_accel"]] / drag)
-        cols["sr"].append(ch[:, W["sr"]])
+        cols["h_drive_um"].append(ch[:, L.W_H_DRIVE] * 1e6)
+        cols["h_coast_um"].append(ch[:, L.W_H_COAST] * 1e6)
+        cols["accel_rad_s2"].append(ch[:, L.W_ACCEL])
+        cols["rr"].append(wheel.inertia * ch[:, L.W_ABS_ACCEL] / drag)
+        cols["sr"].append(ch[:, L.W_SR])
     return {k: np.concatenate(v) for k, v in cols.items()}
 
 

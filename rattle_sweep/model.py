@@ -64,10 +64,6 @@ class Solver:
         return self
 
 
-OVERRIDES = ("temperature_c", "viscosity_pa_s", "journal_clearance_um", "backlash_um",
-             "idle_rpm")
-
-
 @dataclass(frozen=True)
 class Case:
     """A fully resolved case."""

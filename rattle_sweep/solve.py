@@ -10,11 +10,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .kernels import newmark
+from .kernels import layout, newmark
 from .model import MIN_STORE_RATE_HZ, Case, pack
+from .status import NAME_OF_CODE
 
 STORE_INTERVAL_S = 20e-6
-STATUS_NAMES = newmark.STATUS_NAMES + ("not_settled", "static_failed")
 
 
 @dataclass
@@ -22,8 +22,8 @@ class Raw:
     """Raw kernel output of one case (SI). Block means at ``store_dt_s``.
 
     ``wheel`` (n, nw, len(WHEEL_CHANNELS)), ``shaft`` (n, 2 ns, len(SHAFT_CHANNELS)),
-    ``trackers`` (nw, len(TRACKERS)). ``window`` is the first stored sample of the
-    analysis window.
+    ``trackers`` (nw, len(TRACKERS)), layouts in :mod:`rattle_sweep.kernels.layout`.
+    ``window`` is the first stored sample of the analysis window.
     """
 
     status: str
@@ -112,6 +112,21 @@ def static_state(p, max_iter=60):
     return x, ok
 
 
+def allocate(p, n_store):
+    """Zeroed :class:`~rattle_sweep.kernels.newmark.Outputs` for ``n_store`` stored samples."""
+    nw, ns2 = p.inertia.size, 2 * p.mass.size
+    return newmark.Outputs(np.zeros((n_store, nw, len(layout.WHEEL_CHANNELS))),
+                           np.zeros((n_store, ns2, len(layout.SHAFT_CHANNELS))),
+                           np.zeros((nw, len(layout.TRACKERS))), np.zeros(layout.INFO_SIZE))
+
+
+def step_settings(solver, dt, n_steps, n_settle, block):
+    """The kernel's :class:`~rattle_sweep.kernels.newmark.StepSettings` of a solver."""
+    return newmark.StepSettings(float(dt), int(n_steps), int(n_settle), int(block),
+                                float(solver.beta), float(solver.gamma),
+                                float(solver.tolerance), int(solver.max_iterations))
+
+
 def steps_of(case):
     """``(dt, n_settle, n_window, block)`` in steps for a case (window = whole revs)."""
     s = case.solver
@@ -148,7 +163,7 @@ def settled(case, wheel, n_settle_samples, store_dt):
     cycle = int(round(2.0 * 60.0 / case.idle_rpm / store_dt))  # engine cycle: two revs
     if n_settle_samples < 2 * cycle:
         return True, ""
-    h_drive = wheel[:, :, 0]
+    h_drive = wheel[:, :, layout.W_H_DRIVE]
     last_two = _cycle_means(h_drive, n_settle_samples - 2 * cycle, n_settle_samples, cycle)
     window = _cycle_means(h_drive, n_settle_samples, h_drive.shape[0], cycle)
     half_gap = np.array([case.gearbox.mesh_driving(w.name).geometry.backlash / 2
@@ -172,12 +187,8 @@ def run(case: Case):
     p = pack(case)
     dt, n_settle, n_window, block = steps_of(case)
     n_steps = n_settle + n_window
-    nw, ns2 = p.inertia.size, 2 * p.mass.size
-    n_store = n_steps // block
-    wheel = np.zeros((n_store, nw, len(newmark.WHEEL_CHANNELS)))
-    shaft = np.zeros((n_store, ns2, len(newmark.SHAFT_CHANNELS)))
-    trackers = np.zeros((nw, len(newmark.TRACKERS)))
-    info = np.zeros(4)
+    out = allocate(p, n_steps // block)
+    info = out.info
     x0, ok = static_state(p)
     h_static = evaluate(p, x0)[1]
     fail_time, where, message = math.nan, "", ""
@@ -192,19 +203,20 @@ def run(case: Case):
         evals = 0.0
     else:
         s = case.solver
-        code = newmark.integrate(p, x0, dt, n_steps, n_settle, block, s.beta, s.gamma,
-                                 s.tolerance, s.max_iterations, wheel, shaft, trackers, info)
-        status = newmark.STATUS_NAMES[code]
-        evals = info[2] / max(1.0, info[0] if code else n_steps)
-        if code != newmark.OK:
-            fail_time = float(info[0] * dt)
-            index = int(info[1])
-            if code == newmark.FILM_COLLAPSE:
+        code = newmark.integrate(p, x0, step_settings(s, dt, n_steps, n_settle, block), out)
+        status = NAME_OF_CODE[code]
+        failed = code != layout.OK
+        evals = info[layout.INFO_EVALUATIONS] / max(
+            1.0, info[layout.INFO_FAIL_STEP] if failed else n_steps)
+        if failed:
+            fail_time = float(info[layout.INFO_FAIL_STEP] * dt)
+            index = int(info[layout.INFO_FAIL_INDEX])
+            if code == layout.FILM_COLLAPSE:
                 where = f"mesh {meshes[index]}"
                 message = (f"film closed (h <= 0) in mesh {meshes[index]} at t = "
                            f"{fail_time:.6f} s: the time step is too large; reduce dt_us "
                            f"(now {s.dt_us:g})")
-            elif code == newmark.NO_CONVERGENCE:
+            elif code == layout.NO_CONVERGENCE:
                 where = "step"
                 message = (f"Newmark iteration did not converge in {s.max_iterations} "
                            f"iterations at t = {fail_time:.6f} s; reduce dt_us")
@@ -215,12 +227,13 @@ def run(case: Case):
                          else (dofs[index] if 0 <= index < len(dofs) else ""))
                 message = f"non-finite state at t = {fail_time:.6f} s ({where})"
         else:
-            good, worst = settled(case, wheel, n_settle // block, dt * block)
+            good, worst = settled(case, out.wheel, n_settle // block, dt * block)
             if not good:
                 status = "not_settled"
                 where = f"wheel {worst}"
                 message = (f"cycle-mean h_drive of {worst} still drifted at the end of settling "
                            f"(by more than 1 % of half the backlash, and away from its "
                            f"stationary cycle means); raise settle_s")
+    wheel, shaft, trackers = out.wheel, out.shaft, out.trackers
     return Raw(status, message, fail_time, where, wheel, shaft, trackers, x0, h_static, dt * block,
                n_settle // block, n_window, float(evals), time.perf_counter() - start)

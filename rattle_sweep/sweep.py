@@ -92,19 +92,13 @@ def plan(spec: SweepSpec):
 
 def warm_up(case):
     """Compile (or load from the on-disk cache) every kernel once, in the parent."""
-    import numpy as np
-
     from .kernels import newmark
     from .model import pack
-    from .solve import static_state
+    from .solve import allocate, static_state, step_settings
 
     p = pack(case)
     x0, _ = static_state(p, max_iter=1)
-    nw, ns2 = p.inertia.size, 2 * p.mass.size
-    newmark.integrate(p, x0, 1e-6, 2, 0, 1, 1 / 6, 0.5, 1e-6, 20,
-                      np.zeros((2, nw, len(newmark.WHEEL_CHANNELS))),
-                      np.zeros((2, ns2, len(newmark.SHAFT_CHANNELS))),
-                      np.zeros((nw, len(newmark.TRACKERS))), np.zeros(4))
+    newmark.integrate(p, x0, step_settings(case.solver, 1e-6, 2, 0, 1), allocate(p, 2))
 
 
 @dataclass

@@ -3,8 +3,9 @@
 import numpy as np
 
 from rattle_sweep.kernels import newmark
+from rattle_sweep.kernels.layout import OK, W_H_DRIVE
 from rattle_sweep.model import Solver, pack, resolve_case
-from rattle_sweep.solve import static_state
+from rattle_sweep.solve import allocate, static_state, step_settings
 
 
 def test_static_state_has_zero_residual_torque():
@@ -24,14 +25,10 @@ def _run_steps(case, n_steps, block=20):
     p = pack(case)
     x0, ok = static_state(p)
     assert ok
-    wheel = np.zeros((n_steps // block, 1, len(newmark.WHEEL_CHANNELS)))
-    shaft = np.zeros((n_steps // block, 0, len(newmark.SHAFT_CHANNELS)))
-    trackers = np.zeros((1, len(newmark.TRACKERS)))
-    info = np.zeros(4)
-    code = newmark.integrate(p, x0, 1e-6, n_steps, 0, block, 1 / 6, 0.5, 1e-6, 20, wheel,
-                             shaft, trackers, info)
-    assert code == newmark.OK
-    return wheel[:, 0, 0], x0, p
+    out = allocate(p, n_steps // block)
+    code = newmark.integrate(p, x0, step_settings(Solver(), 1e-6, n_steps, 0, block), out)
+    assert code == OK
+    return out.wheel[:, 0, W_H_DRIVE], x0, p
 
 
 def test_static_start_has_no_transient_without_excitation():

@@ -58,7 +58,8 @@ from rattle_sweep import solve
 from rattle_sweep.excitation import build_series
 from rattle_sweep.gearbox import deep_merge, read_gearbox_table
 from rattle_sweep.kernels import newmark
-from rattle_sweep.model import pack, resolve_case
+from rattle_sweep.model import Solver, pack, resolve_case
+from rattle_sweep.status import NAME_OF_CODE
 
 PINNED_EXCITATION = {"kind": "orders", "idle_rpm": 800.0, "orders": [1, 2, 4, 6, 8],
                      "accel_rad_s2": [7.2, 48.0, 14.4, 6.0, 3.0]}
@@ -83,14 +84,10 @@ def reference_of(case, **scales):
 
 
 def run_kernel(p, x0, n_steps):
-    wheel = np.zeros((n_steps // BLOCK, 1, len(newmark.WHEEL_CHANNELS)))
-    shaft = np.zeros((n_steps // BLOCK, 0, len(newmark.SHAFT_CHANNELS)))
-    trackers = np.zeros((1, len(newmark.TRACKERS)))
-    info = np.zeros(4)
-    code = newmark.integrate(p, x0, DT, n_steps, 0, BLOCK, 1.0 / 6.0, 0.5, 1e-6, 20,
-                             wheel, shaft, trackers, info)
-    assert newmark.STATUS_NAMES[code] == "ok", (newmark.STATUS_NAMES[code], info)
-    return wheel[:, 0, :]
+    out = solve.allocate(p, n_steps // BLOCK)
+    code = newmark.integrate(p, x0, solve.step_settings(Solver(), DT, n_steps, 0, BLOCK), out)
+    assert NAME_OF_CODE[code] == "ok", (NAME_OF_CODE[code], out.info)
+    return out.wheel[:, 0, :]
 
 
 def reference_h_drive(ref, e0, n_steps):

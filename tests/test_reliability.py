@@ -27,6 +27,7 @@ try:
 except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
 
+from rattle_sweep import worker
 from rattle_sweep.cli import app
 from rattle_sweep.errors import InputError
 from rattle_sweep.model import Solver
@@ -191,11 +192,19 @@ def test_a_dask_worker_that_dies_costs_only_its_case(reference, tmp_path):
 
 
 def test_the_kill_hook_only_fires_for_its_case(monkeypatch):
+    kills = []  # os.kill stubbed out: record what the hook would send, to which pid
+    monkeypatch.setattr(worker.os, "kill", lambda pid, sig: kills.append((pid, sig)))
     monkeypatch.delenv(TEST_KILL_ENV, raising=False)
     _test_kill_hook("abc")  # unset: nothing
+    assert kills == []
     monkeypatch.setenv(TEST_KILL_ENV, "other,abcd")
     _test_kill_hook("abc")  # not named (a prefix is not a match)
+    _test_kill_hook("abcde")  # nor is a longer id
     _test_kill_hook("")
+    assert kills == []
+    _test_kill_hook("abcd")  # named: SIGKILL to this very process
+    _test_kill_hook("other")  # any of the listed ids
+    assert kills == [(os.getpid(), signal.SIGKILL)] * 2
 
 
 # ------------------------------------------------------------- interruption

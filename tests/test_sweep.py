@@ -253,8 +253,15 @@ def test_killed_sweep_leaves_only_complete_files_and_resumes(serial, tmp_path):
     done = finished_cases(out)
     assert 1 <= len(done) < 4, "the kill did not land part-way"
     assert set(done.values()) == {"ok"}
-    for path in parquet_files(out):  # every visible file is complete
-        assert pq.read_table(path).num_rows >= 0
+    visible = parquet_files(out)
+    assert len(list((out / "cases").glob("*.parquet"))) == len(done)
+    for path in visible:  # every visible file is complete: as in the uninterrupted sweep
+        table = pq.read_table(path)
+        expected = pq.read_metadata(serial[0] / path.relative_to(out)).num_rows
+        assert table.num_rows == expected, path
+        assert set(table.column("case_id").to_pylist()) <= {path.stem}, path  # shafts: 0 rows
+        if path.parent.name == "cases":
+            assert table.num_rows == 1, path
     assert tomllib.loads((out / "sweep.toml").read_text())["name"] == "pair-temperature"
     for name in DATASETS:  # leftover temp files (if any) are not read
         files = list((out / name).glob("*.parquet"))

@@ -10,9 +10,10 @@ import pytest
 from rattle_sweep.gearbox import builtin_text
 from rattle_sweep.kernels import newmark
 from rattle_sweep.kernels.bearings import bearing_force
-from rattle_sweep.model import kinematic_ratios, loa_vectors, pack, resolve_case
+from rattle_sweep.kernels.layout import OK
+from rattle_sweep.model import Solver, kinematic_ratios, loa_vectors, pack, resolve_case
 from rattle_sweep.modes import matrices, natural_modes
-from rattle_sweep.solve import evaluate, static_state
+from rattle_sweep.solve import allocate, evaluate, static_state, step_settings
 
 TRANSAXLE = tomllib.loads(builtin_text("transaxle"))
 QUIET = {"excitation": {"accel_rad_s2": [0.0] * 5}}
@@ -44,14 +45,10 @@ def run_steps(case, n_steps, block=20, x0=None):
     if x0 is None:
         x0, ok = static_state(p)
         assert ok
-    nw, ns2 = p.inertia.size, 2 * p.mass.size
-    wheel = np.zeros((n_steps // block, nw, len(newmark.WHEEL_CHANNELS)))
-    shaft = np.zeros((n_steps // block, ns2, len(newmark.SHAFT_CHANNELS)))
-    trackers = np.zeros((nw, len(newmark.TRACKERS)))
-    code = newmark.integrate(p, x0, 2e-6, n_steps, 0, block, 1 / 6, 0.5, 1e-6, 20, wheel,
-                             shaft, trackers, np.zeros(4))
-    assert code == newmark.OK
-    return wheel, shaft
+    out = allocate(p, n_steps // block)
+    code = newmark.integrate(p, x0, step_settings(Solver(), 2e-6, n_steps, 0, block), out)
+    assert code == OK
+    return out.wheel, out.shaft
 
 
 # ---------------------------------------------------------------- superposition

@@ -1,0 +1,53 @@
+"""Named layouts shared by the kernels, the packer and the analysis.
+
+One place for every index that crosses a module boundary: the columns of a
+mesh table (built by ``rattle_sweep.geometry``, MODEL.md §3), the channels the
+time loop stores and the trackers it keeps (read by ``rattle_sweep.metrics``,
+MODEL.md §8), the flank order, the ``info`` slots and the status codes
+(explained by ``rattle_sweep.status``). Numba folds these module-level
+integers into the compiled code as constants.
+"""
+
+# Flanks of a mesh: index of the drive and the coast film in ``h[m, flank]``.
+DRIVE, COAST = 0, 1
+
+# Columns of a mesh table: the line integrals over one base pitch (MODEL.md §3).
+TABLE_COLUMNS = ("length", "s_rp", "s_rw", "s_r32", "a_lo", "b_lo", "c_lo", "a_hi", "b_hi",
+                 "c_hi")
+(T_LENGTH,  # total contact-line length [m]
+ T_S_RP,  # Σ∫ r_eq ρ_p dl [m^3]
+ T_S_RW,  # Σ∫ r_eq ρ_w dl [m^3]
+ T_S_R32,  # Σ∫ r_eq^{3/2} dl [m^2.5]
+ T_A_LO, T_B_LO, T_C_LO,  # friction integrals below the pitch point [m^2.5]
+ T_A_HI, T_B_HI, T_C_HI,  # and above it
+ ) = range(len(TABLE_COLUMNS))
+
+# Per-wheel stored channels (block means over ``block`` steps), in this order.
+WHEEL_CHANNELS = ("h_drive", "h_coast", "hdot_drive", "hdot_coast", "accel", "abs_accel",
+                  "sr", "abs_driver_accel")
+(W_H_DRIVE, W_H_COAST, W_HDOT_DRIVE, W_HDOT_COAST,
+ W_ACCEL,  # relative angular acceleration q̈ [rad/s^2]
+ W_ABS_ACCEL,  # |φ̈| absolute [rad/s^2]
+ W_SR,  # squeeze-to-roll ratio of the flank carrying the larger load
+ W_ABS_DRIVER_ACCEL,  # |φ̈| of the driver [rad/s^2]
+ ) = range(len(WHEEL_CHANNELS))
+
+# Per lateral shaft DOF stored channels.
+SHAFT_CHANNELS = ("disp", "accel", "bearing_force")
+S_DISP, S_ACCEL, S_BEARING_FORCE = range(len(SHAFT_CHANNELS))
+
+# Per-wheel trackers over the analysis window, updated at every step.
+TRACKERS = ("max_abs_accel", "max_abs_driver_accel", "max_sr", "min_h", "drag_sum",
+            "max_pressure", "petrov_sum", "friction_sum", "extra_sum", "passed_sum")
+(TR_MAX_ABS_ACCEL, TR_MAX_ABS_DRIVER_ACCEL, TR_MAX_SR, TR_MIN_H,
+ TR_DRAG_SUM,  # Σ over steps of |T_petrov| + |T_f| + |T_extra| + passed torque [N m]
+ TR_MAX_PRESSURE,  # peak pressure × pressure-viscosity coefficient [-]
+ TR_PETROV_SUM, TR_FRICTION_SUM, TR_EXTRA_SUM, TR_PASSED_SUM,
+ ) = range(len(TRACKERS))
+
+# Slots of the ``info`` output of the time loop.
+INFO_SIZE = 4
+INFO_FAIL_STEP, INFO_FAIL_INDEX, INFO_EVALUATIONS, INFO_FAIL_ITER = range(INFO_SIZE)
+
+# Status codes returned by the time loop (names and messages: rattle_sweep.status).
+OK, FILM_COLLAPSE, NO_CONVERGENCE, NON_FINITE = range(4)
