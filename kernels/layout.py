@@ -46,8 +46,13 @@ TRACKERS = ("max_abs_accel", "max_abs_driver_accel", "max_sr", "min_h", "drag_su
  ) = range(len(TRACKERS))
 
 # Slots of the ``info`` output of the time loop.
-INFO_SIZE = 4
-INFO_FAIL_STEP, INFO_FAIL_INDEX, INFO_EVALUATIONS, INFO_FAIL_ITER = range(INFO_SIZE)
+INFO_SIZE = 5
+(INFO_FAIL_STEP,  # the step that failed (1-based)
+ INFO_FAIL_INDEX,  # where: a mesh index if INFO_FAIL_ON_MESH, else a DOF index
+ INFO_EVALUATIONS,  # force evaluations so far
+ INFO_FAIL_ITER,  # iterations spent on a step that did not converge
+ INFO_FAIL_ON_MESH,  # 1.0 when INFO_FAIL_INDEX is a mesh (a film), 0.0 for a DOF
+ ) = range(INFO_SIZE)
 
 # Status codes returned by the time loop (names and messages: rattle_sweep.status).
 OK, FILM_COLLAPSE, NO_CONVERGENCE, NON_FINITE = range(4)

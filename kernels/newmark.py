@@ -23,6 +23,7 @@ from .layout import (
     INFO_EVALUATIONS,
     INFO_FAIL_INDEX,
     INFO_FAIL_ITER,
+    INFO_FAIL_ON_MESH,
     INFO_FAIL_STEP,
     NO_CONVERGENCE,
     NON_FINITE,
@@ -126,7 +127,7 @@ class Outputs(NamedTuple):
     wheel: np.ndarray  # (n_steps // block, nw, len(WHEEL_CHANNELS)) block means
     shaft: np.ndarray  # (n_steps // block, 2 ns, len(SHAFT_CHANNELS)) block means
     trackers: np.ndarray  # (nw, len(TRACKERS)) over the window, every step
-    info: np.ndarray  # (INFO_SIZE,) fail step, fail index, force evaluations, fail iteration
+    info: np.ndarray  # (INFO_SIZE,) fail step and index, evaluations, fail iteration, on mesh
 
 
 class Work(NamedTuple):
@@ -455,7 +456,7 @@ def integrate(p, x0, settings, out):
         for m in range(nm):
             if not (wk.h[m, DRIVE] > 0.0 and wk.h[m, COAST] > 0.0):
                 info[INFO_FAIL_STEP], info[INFO_FAIL_INDEX] = n + 1, m
-                info[INFO_EVALUATIONS] = evaluations
+                info[INFO_EVALUATIONS], info[INFO_FAIL_ON_MESH] = evaluations, 1.0
                 if math.isnan(wk.h[m, DRIVE]) or math.isnan(wk.h[m, COAST]):
                     return NON_FINITE
                 return FILM_COLLAPSE

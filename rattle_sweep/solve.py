@@ -181,6 +181,28 @@ def settled(case, wheel, n_settle_samples, store_dt):
     return False, case.gearbox.wheels[worst].name
 
 
+def describe_failure(case, code, info, dt):
+    """``(fail_time_s, where, message)`` of a kernel failure, from its ``info`` slots."""
+    s = case.solver
+    fail_time = float(info[layout.INFO_FAIL_STEP] * dt)
+    index = int(info[layout.INFO_FAIL_INDEX])
+    meshes = [m.name for m in case.gearbox.meshes]
+    dofs = [w.name for w in case.gearbox.wheels] + [
+        f"{sh.name}.{ax}" for sh in case.gearbox.shafts if sh.lateral for ax in "xy"]
+    if code == layout.FILM_COLLAPSE:
+        return fail_time, f"mesh {meshes[index]}", (
+            f"film closed (h <= 0) in mesh {meshes[index]} at t = {fail_time:.6f} s: the time "
+            f"step is too large; reduce dt_us (now {s.dt_us:g})")
+    if code == layout.NO_CONVERGENCE:
+        return fail_time, "step", (f"Newmark iteration did not converge in {s.max_iterations} "
+                                   f"iterations at t = {fail_time:.6f} s; reduce dt_us")
+    if info[layout.INFO_FAIL_ON_MESH] > 0.0:  # a NaN film: the index is the mesh's
+        where = f"mesh {meshes[index]}"
+    else:
+        where = dofs[index] if 0 <= index < len(dofs) else ""
+    return fail_time, where, f"non-finite state at t = {fail_time:.6f} s ({where})"
+
+
 def run(case: Case):
     """Integrate one case; never raises for a numerical failure (status in ``Raw``)."""
     start = time.perf_counter()
@@ -192,8 +214,6 @@ def run(case: Case):
     x0, ok = static_state(p)
     h_static = evaluate(p, x0)[1]
     fail_time, where, message = math.nan, "", ""
-    wheels = [w.name for w in case.gearbox.wheels]
-    meshes = [m.name for m in case.gearbox.meshes]
     if not ok:
         status = "static_failed"
         fail_time = 0.0
@@ -209,23 +229,7 @@ def run(case: Case):
         evals = info[layout.INFO_EVALUATIONS] / max(
             1.0, info[layout.INFO_FAIL_STEP] if failed else n_steps)
         if failed:
-            fail_time = float(info[layout.INFO_FAIL_STEP] * dt)
-            index = int(info[layout.INFO_FAIL_INDEX])
-            if code == layout.FILM_COLLAPSE:
-                where = f"mesh {meshes[index]}"
-                message = (f"film closed (h <= 0) in mesh {meshes[index]} at t = "
-                           f"{fail_time:.6f} s: the time step is too large; reduce dt_us "
-                           f"(now {s.dt_us:g})")
-            elif code == layout.NO_CONVERGENCE:
-                where = "step"
-                message = (f"Newmark iteration did not converge in {s.max_iterations} "
-                           f"iterations at t = {fail_time:.6f} s; reduce dt_us")
-            else:
-                dofs = wheels + [f"{sh.name}.{ax}" for sh in case.gearbox.shafts if sh.lateral
-                                 for ax in "xy"]
-                where = (f"mesh {meshes[index]}" if index < len(meshes) and "film" in status
-                         else (dofs[index] if 0 <= index < len(dofs) else ""))
-                message = f"non-finite state at t = {fail_time:.6f} s ({where})"
+            fail_time, where, message = describe_failure(case, code, info, dt)
         else:
             good, worst = settled(case, out.wheel, n_settle // block, dt * block)
             if not good:
