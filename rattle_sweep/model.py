@@ -9,17 +9,18 @@ holds). ``pack`` builds the kernel's :class:`~rattle_sweep.kernels.newmark.Param
 import hashlib
 import json
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from .errors import InputError
-from .excitation import build_series
+from .excitation import HarmonicSeries, build_series
 from .gearbox import INPUT, Gearbox, deep_merge, load_gearbox, parse_gearbox, read_gearbox_table
 from .kernels.newmark import Params
 
 MODEL_VERSION = 1  # bump when the physics changes: it is part of every case id
 MIN_STORE_RATE_HZ = 48_000.0
+STORE_INTERVAL_S = 20e-6  # stored samples every 20 µs (50 kHz) whatever the step
 MAX_DT_US = 20.0  # validity bound of the fixed step (docs/numerics.md)
 
 
@@ -64,6 +65,21 @@ class Solver:
         return self
 
 
+def steps_for(solver, idle_rpm):
+    """``(dt, n_settle, n_window, block)`` in steps (the window: whole revolutions)."""
+    dt = solver.dt_us * 1e-6
+    # Samples every STORE_INTERVAL_S whatever the step, so runs at different dt
+    # line up; never slower than MIN_STORE_RATE_HZ.
+    block = max(1, round(STORE_INTERVAL_S / dt))
+    if block * dt > 1.0 / MIN_STORE_RATE_HZ:
+        block = max(1, int(math.floor(1.0 / (MIN_STORE_RATE_HZ * dt))))
+    rev = 60.0 / idle_rpm
+    revs = max(1, round(solver.duration_s / rev))
+    n_settle = int(math.ceil(solver.settle_s / dt / block)) * block
+    n_window = int(round(revs * rev / dt / block)) * block
+    return dt, n_settle, n_window, block
+
+
 @dataclass(frozen=True)
 class Case:
     """A fully resolved case."""
@@ -75,6 +91,13 @@ class Case:
     solver: Solver
     parameters: dict  # canonical description, hashed into case_id
     swept: dict  # the overridden values, with units in the names
+    series: HarmonicSeries = field(repr=False, compare=False)  # the input motion, built once
+
+    @property
+    def span_s(self):
+        """Settling plus analysis window, as the kernel steps them [s]."""
+        dt, n_settle, n_window, _ = steps_for(self.solver, self.idle_rpm)
+        return (n_settle + n_window) * dt
 
     @property
     def case_id(self):
@@ -151,8 +174,13 @@ def resolve_case(gearbox="pair", *, temperature_c=None, viscosity_pa_s=None,
         eta = gb.lubricant.viscosity_pa_s(temp)
     else:
         swept["viscosity_pa_s"] = eta
-    series = build_series({**gb.excitation, "cycle_cov": 0.0}, None)  # only its mean speed
+    # The periodic series first: its mean speed sets the window, which the
+    # cycle-to-cycle variability's period must cover.
+    series = build_series({**gb.excitation, "cycle_cov": 0.0}, None)
     rpm_eff = series.mean_speed * 60.0 / (2.0 * math.pi)
+    if gb.excitation.get("cycle_cov", 0.0) > 0.0:
+        dt, n_settle, n_window, _ = steps_for(solver, rpm_eff)
+        series = build_series(gb.excitation, None, (n_settle + n_window) * dt)
     parameters = {
         "gearbox": gb.source,
         "temperature_c": round(temp, 9),
@@ -161,7 +189,7 @@ def resolve_case(gearbox="pair", *, temperature_c=None, viscosity_pa_s=None,
     }
     if gb.excitation["kind"] == "measured":
         parameters["excitation_file_sha256"] = _file_hash(gb.excitation["file"])
-    return Case(gb, temp, eta, rpm_eff, solver, parameters, swept)
+    return Case(gb, temp, eta, rpm_eff, solver, parameters, swept, series)
 
 
 def _file_hash(path):
@@ -198,18 +226,10 @@ def lateral_dofs(gb):
     return {s.name: nw + 2 * k for k, s in enumerate(lateral)}, lateral
 
 
-def simulated_span_s(case):
-    """Settling plus analysis window, as the kernel steps them [s]."""
-    from .solve import steps_of
-
-    dt, n_settle, n_window, _ = steps_of(case)
-    return (n_settle + n_window) * dt
-
-
-def pack(case, series=None):
+def pack(case):
     """Build the kernel :class:`Params` of a case (all SI float64)."""
     gb = case.gearbox
-    series = series or build_series(gb.excitation, None, simulated_span_s(case))
+    series = case.series
     wheel_index = {w.name: i for i, w in enumerate(gb.wheels)}
     kappa, sense = kinematic_ratios(gb)
     dofs, lateral = lateral_dofs(gb)

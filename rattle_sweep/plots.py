@@ -209,8 +209,6 @@ def waterfall_figure(results, wheel, out_dir, fmax_hz=FMAX_HZ):
 # -------------------------------------------------------------------- time histories
 def history_figure(results, case_id, wheel, out_dir, span_s=HISTORY_SPAN_S):
     """Film thickness, RR and input acceleration of one case (paper figs. 6-8)."""
-    from .excitation import build_series
-    from .model import simulated_span_s
     from .storage import load
 
     if not any((results.directory / "timeseries").glob(f"{case_id}.parquet")):
@@ -237,8 +235,7 @@ def history_figure(results, case_id, wheel, out_dir, span_s=HISTORY_SPAN_S):
     axes[1].set_ylabel("rattle ratio RR [-]")
     axes[1].legend(loc="upper right", fontsize="small")
     if case is not None:
-        _, _, accel = build_series(case.gearbox.excitation, None,
-                                   simulated_span_s(case)).evaluate(t)
+        _, _, accel = case.series.evaluate(t)
         axes[2].plot(t, accel, lw=0.9, color="C2", label="input (pinion), prescribed")
         axes[2].set_ylabel("input acceleration [rad/s²]")
         axes[2].legend(loc="upper right", fontsize="small")

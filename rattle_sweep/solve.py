@@ -11,10 +11,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .kernels import layout, newmark
-from .model import MIN_STORE_RATE_HZ, Case, pack
+from .model import Case, pack, steps_for
 from .status import NAME_OF_CODE
-
-STORE_INTERVAL_S = 20e-6
 
 
 @dataclass
@@ -129,18 +127,7 @@ def step_settings(solver, dt, n_steps, n_settle, block):
 
 def steps_of(case):
     """``(dt, n_settle, n_window, block)`` in steps for a case (window = whole revs)."""
-    s = case.solver
-    dt = s.dt_us * 1e-6
-    # 20 µs samples (50 kHz) whatever the step, so runs at different dt line up;
-    # never slower than MIN_STORE_RATE_HZ.
-    block = max(1, round(STORE_INTERVAL_S / dt))
-    if block * dt > 1.0 / MIN_STORE_RATE_HZ:
-        block = max(1, int(math.floor(1.0 / (MIN_STORE_RATE_HZ * dt))))
-    rev = 60.0 / case.idle_rpm
-    revs = max(1, round(s.duration_s / rev))
-    n_settle = int(math.ceil(s.settle_s / dt / block)) * block
-    n_window = int(round(revs * rev / dt / block)) * block
-    return dt, n_settle, n_window, block
+    return steps_for(case.solver, case.idle_rpm)
 
 
 def _cycle_means(h_drive, start, stop, cycle):

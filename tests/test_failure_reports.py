@@ -2,6 +2,7 @@
 
 import numpy as np
 
+from rattle_sweep.gearbox import read_gearbox_table
 from rattle_sweep.kernels import layout, newmark
 from rattle_sweep.model import Solver, pack, resolve_case
 from rattle_sweep.solve import allocate, describe_failure, static_state, step_settings
@@ -45,3 +46,20 @@ def test_failed_result_has_every_dataset_key():
     for name in (*RESULT_DATASETS, "timeseries"):
         assert name in result and result[name] is None, name
     assert result["case"]["status"] == "error" and result["case"]["message"] == "boom"
+
+
+def test_a_measured_record_is_read_once_in_the_parent(tmp_path):
+    """The case carries its input series: packing it (in a worker) reads no file."""
+    import pandas as pd
+
+    t = np.arange(0.0, 0.6, 1e-4)
+    speed = 800.0 + 3.0 * np.sin(2 * np.pi * 26.6667 * t)
+    record = tmp_path / "idle.csv"
+    pd.DataFrame({"time_s": t, "speed_rpm": speed}).to_csv(record, index=False)
+    table, _ = read_gearbox_table("pair")
+    table["excitation"] = {"kind": "measured", "file": str(record)}
+    case = resolve_case(table, temperature_c=39.4, solver=Solver(duration_s=0.05))
+    record.unlink()  # a worker on another machine has no such file
+    p = pack(case)
+    assert p.exc_omega.size == case.series.omega.size > 0
+    assert abs(p.mean_speed * 60 / (2 * np.pi) - 800.0) < 0.01
