@@ -6,6 +6,7 @@ shows tracebacks instead. Exit code 1 means a case failed numerically.
 """
 
 import sys
+from contextlib import contextmanager
 from pathlib import Path
 
 import typer
@@ -19,7 +20,6 @@ app.add_typer(gearbox_app, name="gearbox")
 
 EXIT_INPUT = 2
 EXIT_FAILED = 1
-DEBUG = {"on": False}
 
 
 def fail_input(err: InputError):
@@ -29,12 +29,13 @@ def fail_input(err: InputError):
     raise typer.Exit(EXIT_INPUT)
 
 
-def guarded(func):
-    """Run ``func`` turning InputError into a clean exit unless --debug."""
+@contextmanager
+def input_errors(debug):
+    """Turn an InputError inside the block into a clean exit 2, unless ``--debug``."""
     try:
-        return func()
+        yield
     except InputError as err:
-        if DEBUG["on"]:
+        if debug:
             raise
         fail_input(err)
 
@@ -81,28 +82,24 @@ def run(
     debug: bool = DebugOpt,
 ):
     """Simulate one case, print a summary and write its Parquet datasets."""
-    DEBUG["on"] = debug
-
-    def body():
-        from .compute import compute
+    with input_errors(debug):
         from .model import resolve_case
-        from .storage import prepare_dir, write_case
+        from .simulation import simulate
+        from .storage import prepare_dir
 
         solver = solver_from(duration_s, settle_s, dt_us)
         case = resolve_case(gearbox, temperature_c=temperature_c, viscosity_pa_s=viscosity_pa_s,
                             journal_clearance_um=journal_clearance_um, journal=journal,
                             backlash_um=backlash_um, mesh=mesh, idle_rpm=idle_rpm, solver=solver)
         out_dir = out or Path("results") / f"{case.gearbox.name}-run"
-        prepare_dir(out_dir)
-        result = compute(case, with_timeseries=timeseries)
-        write_case(out_dir, result, case.parameters)
+        prepare_dir(out_dir)  # before the computation: a bad --out costs nothing
+        result = simulate(case, timeseries=timeseries)
+        result.write(out_dir)
         from .report import print_case
 
-        print_case(case, result, out_dir)
-        if result["case"]["status"] != "ok":
+        print_case(case, result.output, out_dir)
+        if result.status != "ok":
             raise typer.Exit(EXIT_FAILED)
-
-    guarded(body)
 
 
 @app.command()
@@ -116,9 +113,7 @@ def modes(
     debug: bool = DebugOpt,
 ):
     """Linearised natural frequencies about the static state (undamped and damped)."""
-    DEBUG["on"] = debug
-
-    def body():
+    with input_errors(debug):
         from .model import resolve_case
         from .modes import natural_modes
         from .report import print_modes
@@ -127,8 +122,6 @@ def modes(
                             journal_clearance_um=journal_clearance_um, backlash_um=backlash_um,
                             idle_rpm=idle_rpm)
         print_modes(case, natural_modes(case))
-
-    guarded(body)
 
 
 @app.command()
@@ -140,9 +133,7 @@ def validate(
     debug: bool = DebugOpt,
 ):
     """Run the studies behind MODEL.md §11 and print each claim's verdict."""
-    DEBUG["on"] = debug
-
-    def body():
+    with input_errors(debug):
         from .report import print_verdicts, sweep_progress
         from .validation import CLAIM9_WINDOW_S, SCALES, evaluate_claims, run_cases
         from .validation import markdown as to_markdown
@@ -158,8 +149,6 @@ def validate(
         print_verdicts(verdicts, note)
         if markdown:
             markdown.write_text(to_markdown(verdicts, note))
-
-    guarded(body)
 
 
 @app.command()
@@ -179,9 +168,7 @@ def report(
     debug: bool = DebugOpt,
 ):
     """Summary table of a sweep (RR max and resonance band per wheel); figures, markdown."""
-    DEBUG["on"] = debug
-
-    def body():
+    with input_errors(debug):
         from .reporting import (
             check_channel,
             choose_cases,
@@ -224,8 +211,6 @@ def report(
             atomic_text(to_markdown(results, figures, markdown.parent, notes), markdown)
             typer.echo(f"wrote {markdown}")
 
-    guarded(body)
-
 
 @gearbox_app.command("list")
 def gearbox_list():
@@ -254,16 +239,12 @@ def gearbox_check(
     debug: bool = DebugOpt,
 ):
     """Validate a gearbox file and print its derived geometry."""
-    DEBUG["on"] = debug
-
-    def body():
+    with input_errors(debug):
         from .model import resolve_case
         from .report import print_geometry
 
         case = resolve_case(file, idle_rpm=idle_rpm)
         print_geometry(case)
-
-    guarded(body)
 
 
 def _sweep(spec, out, jobs, fresh, retry_failed, scheduler, dask_local, yes):
@@ -308,9 +289,7 @@ def _axis_command(axis, unit, what):
         yes: bool = YesOpt,
         debug: bool = DebugOpt,
     ):
-        DEBUG["on"] = debug
-
-        def body():
+        with input_errors(debug):
             from .ranges import parse_range
             from .sweep import AXES, SweepSpec
 
@@ -323,8 +302,6 @@ def _axis_command(axis, unit, what):
                              timeseries=timeseries, journal=journal, mesh=mesh)
             _sweep(spec, out or Path("results") / spec.name, jobs, fresh, retry_failed,
                    scheduler, dask_local, yes)
-
-        guarded(body)
 
     command.__doc__ = f"Sweep the {what} over RANGE [{unit}]."
     app.command(axis)(command)
@@ -356,9 +333,7 @@ def grid(
     debug: bool = DebugOpt,
 ):
     """Sweep the cartesian product of several axes."""
-    DEBUG["on"] = debug
-
-    def body():
+    with input_errors(debug):
         from .ranges import parse_range
         from .sweep import AXES, SweepSpec
 
@@ -377,8 +352,6 @@ def grid(
         _sweep(spec, out or Path("results") / spec.name, jobs, fresh, retry_failed, scheduler,
                dask_local, yes)
 
-    guarded(body)
-
 
 @app.command()
 def study(
@@ -393,16 +366,12 @@ def study(
     debug: bool = DebugOpt,
 ):
     """Run a study file: gearbox, axes, solver settings, outputs and gearbox overrides."""
-    DEBUG["on"] = debug
-
-    def body():
+    with input_errors(debug):
         from .study import read_study
 
         spec = read_study(file)
         _sweep(spec, out or Path("results") / spec.name, jobs, fresh, retry_failed, scheduler,
                dask_local, yes)
-
-    guarded(body)
 
 
 def main():

@@ -5,6 +5,7 @@ The serial path, the joblib workers and the Dask workers all call
 """
 
 import math
+from dataclasses import dataclass, replace
 
 from . import __version__
 from .metrics import peaks, shaft_metrics, spectra, timeseries, wheel_metrics
@@ -12,6 +13,40 @@ from .model import Case
 from .modes import natural_modes
 from .ranges import canonical
 from .solve import run
+from .status import ANALYSED
+
+
+@dataclass(frozen=True)
+class CaseResult:
+    """One computed case, as plain columns (picklable; no pandas).
+
+    Attributes
+    ----------
+    case_id : str
+    case : dict  the ``cases`` row: status, message, where and when it failed, swept
+        values with units, wall time
+    metrics, shafts, spectra, peaks, timeseries : dict of columns, or None
+        The datasets' columns; None for a case that produced none (or no time series).
+    raw : solve.Raw or None  the kernel's arrays, kept only in the computing process
+    """
+
+    case_id: str
+    case: dict
+    metrics: dict | None = None
+    shafts: dict | None = None
+    spectra: dict | None = None
+    peaks: dict | None = None
+    timeseries: dict | None = None
+    raw: object = None
+
+    @property
+    def status(self):
+        """The case's status name (:mod:`rattle_sweep.status`)."""
+        return self.case["status"]
+
+    def dataset(self, name):
+        """Columns of dataset ``name`` (``metrics``, ``shafts``, ...), or None."""
+        return getattr(self, name)
 
 
 def case_row(case: Case, raw):
@@ -48,32 +83,24 @@ def compute(case: Case, with_timeseries=False):
 
     Returns
     -------
-    dict
-        ``case`` (one row), and column dicts ``metrics``, ``shafts``, ``spectra``
-        and (if asked) ``timeseries``; empty for a failed case.
+    CaseResult
+        With the raw arrays; :func:`strip_raw` before sending it to another process.
     """
     raw = run(case)
-    out = {"case_id": case.case_id, "case": case_row(case, raw), "raw": None}
-    if raw.status == "ok" or raw.status == "not_settled":
-        out["metrics"] = wheel_metrics(case, raw)
-        out["shafts"] = shaft_metrics(case, raw)
-        out["spectra"] = spectra(case, raw)
-        modes = natural_modes(case, x0=raw.x0)
-        out["peaks"], bands = peaks(case, out["spectra"], modes)
-        out["metrics"].update(bands)
-        out["timeseries"] = timeseries(case, raw) if with_timeseries else None
-    else:
-        out["metrics"] = out["shafts"] = out["spectra"] = out["peaks"] = None
-        out["timeseries"] = None
-    out["raw"] = raw
-    return out
+    row = case_row(case, raw)
+    if raw.status not in ANALYSED:
+        return CaseResult(case.case_id, row, raw=raw)
+    metrics = wheel_metrics(case, raw)
+    spectra_cols = spectra(case, raw)
+    peak_cols, bands = peaks(case, spectra_cols, natural_modes(case, x0=raw.x0))
+    metrics.update(bands)
+    return CaseResult(case.case_id, row, metrics, shaft_metrics(case, raw), spectra_cols,
+                      peak_cols, timeseries(case, raw) if with_timeseries else None, raw)
 
 
-def strip_raw(out):
+def strip_raw(result):
     """Drop the raw arrays (kept only for in-process use) before sending results back."""
-    out = dict(out)
-    out["raw"] = None
-    return out
+    return replace(result, raw=None)
 
 
-__all__ = ["compute", "case_row", "strip_raw"]
+__all__ = ["CaseResult", "compute", "case_row", "strip_raw"]

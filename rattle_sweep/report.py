@@ -37,7 +37,7 @@ def print_geometry(case):
 
 def print_case(case, result, out_dir):
     """Status line and a per-wheel table of one simulated case."""
-    row = result["case"]
+    row = result.case
     status = row["status"]
     colour = "green" if status == "ok" else "red"
     console.print(f"case {row['case_id']}  {case.gearbox.name}  T = {case.temperature_c:g} °C  "
@@ -46,7 +46,7 @@ def print_case(case, result, out_dir):
                   f"evaluations/step)")
     if row["message"]:
         console.print(f"  {row['message']}")
-    metrics = result.get("metrics")
+    metrics = result.metrics
     if metrics:
         table = Table()
         for col in ("wheel", "rattles", "RR max", "RR_kin max", "SR max", "h_drive min µm",

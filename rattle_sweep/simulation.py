@@ -4,7 +4,7 @@ from dataclasses import dataclass
 
 import pandas as pd
 
-from .compute import compute
+from .compute import compute, strip_raw
 from .model import Case, Solver, resolve_case
 from .storage import prepare_dir, write_case
 
@@ -23,6 +23,7 @@ class Result:
     peaks : DataFrame  strongest peaks of each wheel spectrum, labelled by source
     timeseries : DataFrame or None  block means over the analysis window
     raw : solve.Raw  the kernel's arrays (SI)
+    output : compute.CaseResult  the same results as plain columns (what is written)
     """
 
     case: Case
@@ -33,7 +34,7 @@ class Result:
     peaks: pd.DataFrame
     timeseries: pd.DataFrame | None
     raw: object
-    _output: dict
+    output: object
 
     @property
     def ok(self):
@@ -48,7 +49,7 @@ class Result:
     def write(self, out_dir):
         """Write the case's datasets into ``out_dir``."""
         out = prepare_dir(out_dir)
-        write_case(out, self._output, self.case.parameters)
+        write_case(out, self.output, self.case.parameters)
         return out
 
 
@@ -66,8 +67,9 @@ def simulate(gearbox="pair", *, timeseries=True, duration_s=None, settle_s=None,
 
     Parameters
     ----------
-    gearbox : str or dict
-        Built-in name (``"pair"``, ``"transaxle"``), TOML path, or a table.
+    gearbox : str, dict or Case
+        Built-in name (``"pair"``, ``"transaxle"``), TOML path, a table, or a
+        resolved :class:`~rattle_sweep.model.Case` (then no overrides).
     timeseries : bool
         Keep the stored time series (block means over the window).
     duration_s, settle_s, dt_us : float, optional
@@ -80,13 +82,14 @@ def simulate(gearbox="pair", *, timeseries=True, duration_s=None, settle_s=None,
     -------
     Result
     """
-    solver = (solver or Solver()).replaced(duration_s=duration_s, settle_s=settle_s,
-                                           dt_us=dt_us)
-    case = resolve_case(gearbox, solver=solver, **overrides)
+    if isinstance(gearbox, Case):
+        case = gearbox
+    else:
+        solver = (solver or Solver()).replaced(duration_s=duration_s, settle_s=settle_s,
+                                               dt_us=dt_us)
+        case = resolve_case(gearbox, solver=solver, **overrides)
     out = compute(case, with_timeseries=timeseries)
     cid = case.case_id
-    return Result(case, pd.DataFrame([out["case"]]), _frame(out["metrics"], cid),
-                  _frame(out["shafts"], cid), _frame(out["spectra"], cid),
-                  _frame(out["peaks"], cid),
-                  _frame(out["timeseries"], cid) if timeseries else None, out["raw"],
-                  {k: v for k, v in out.items() if k != "raw"})
+    return Result(case, pd.DataFrame([out.case]), _frame(out.metrics, cid),
+                  _frame(out.shafts, cid), _frame(out.spectra, cid), _frame(out.peaks, cid),
+                  _frame(out.timeseries, cid) if timeseries else None, out.raw, strip_raw(out))

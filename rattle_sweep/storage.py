@@ -27,6 +27,7 @@ import pyarrow.parquet as pq
 from . import __version__
 from .errors import InputError
 from .model import MODEL_VERSION
+from .status import ANALYSED
 
 try:
     import fcntl
@@ -186,17 +187,17 @@ def check_unlocked(out_dir):
 
 
 def write_case(out_dir, result, parameters):
-    """Write one computed case (output of :func:`rattle_sweep.compute.compute`)."""
+    """Write one computed case (a :class:`rattle_sweep.compute.CaseResult`)."""
     out = Path(out_dir)
-    case_id = result["case_id"]
+    case_id = result.case_id
     for name in DATASETS:
-        cols = result.get(name)
+        cols = result.dataset(name)
         target = out / name / f"{case_id}.parquet"
         if cols is not None:
             atomic_write(_table(cols, case_id, parameters), target)
         else:  # a rerun that now fails (or runs without time series) leaves nothing stale
             target.unlink(missing_ok=True)
-    row = {k: [v] for k, v in result["case"].items()}
+    row = {k: [v] for k, v in result.case.items()}
     atomic_write(_table(row, case_id, parameters), out / "cases" / f"{case_id}.parquet")
     _fsync(out / "cases")  # the directory entry too: the case row survives a crash
 
@@ -217,7 +218,7 @@ def finished_cases(out_dir, timeseries=False):
     for path in folder.glob("*.parquet"):
         try:
             status = pq.read_table(path, columns=["status"]).column("status")[0].as_py()
-            if status in ("ok", "not_settled"):
+            if status in ANALYSED:
                 for name in needs:
                     pq.read_schema(out / name / path.name)
         except (OSError, pa.ArrowException, IndexError):

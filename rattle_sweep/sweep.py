@@ -207,8 +207,8 @@ def _execute_locked(spec, cases, out, jobs, fresh, retry_failed, client, progres
     try:
         warm_up(todo[0])
         for result in results:
-            write_case(out, result, params[result["case_id"]])
-            statuses[result["case_id"]] = result["case"]["status"]
+            write_case(out, result, params[result.case_id])
+            statuses[result.case_id] = result.status
             outcome.computed += 1
             if progress:
                 progress(outcome.computed, len(todo), result)
@@ -252,7 +252,7 @@ def _results(cases, with_ts, jobs, client):
         try:
             with closing(_batch(list(todo.values()), with_ts, n_jobs, sent)) as batch:
                 for result in batch:
-                    del todo[result["case_id"]]
+                    del todo[result.case_id]
                     yield result
         except TerminatedWorkerError:
             suspects = [cid for cid in dict.fromkeys(sent) if cid in todo]

@@ -23,13 +23,12 @@ def run_one(case, with_timeseries):
 
 def _failed_result(case, status, message, wall_s=0.0):
     """The result of a case that produced nothing but its ``cases`` row."""
-    from .compute import case_row
+    from .compute import CaseResult, case_row
     from .solve import Raw
 
     raw = Raw(status, message, float("nan"), "", None, None, None, None, None, 0.0, 0, 0, 0.0,
               wall_s)
-    return {"case_id": case.case_id, "case": case_row(case, raw), "metrics": None,
-            "shafts": None, "spectra": None, "peaks": None, "timeseries": None, "raw": None}
+    return CaseResult(case.case_id, case_row(case, raw))
 
 
 def _test_kill_hook(case_id):

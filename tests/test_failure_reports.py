@@ -44,8 +44,8 @@ def test_failed_result_has_every_dataset_key():
     case = resolve_case("pair", temperature_c=39.4)
     result = _failed_result(case, "error", "boom")
     for name in (*RESULT_DATASETS, "timeseries"):
-        assert name in result and result[name] is None, name
-    assert result["case"]["status"] == "error" and result["case"]["message"] == "boom"
+        assert result.dataset(name) is None, name
+    assert result.status == "error" and result.case["message"] == "boom"
 
 
 def test_a_measured_record_is_read_once_in_the_parent(tmp_path):
