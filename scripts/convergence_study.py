@@ -28,6 +28,7 @@ def band_amplitude(spectra, wheel, f0, width_hz=2.0):
 
 
 def main():
+    """Run the study and print its table."""
     parser = argparse.ArgumentParser()
     parser.add_argument("--duration-s", type=float, default=1.2)
     parser.add_argument("--gearbox", default="pair")
