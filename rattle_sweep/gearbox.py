@@ -162,6 +162,24 @@ class Bearing:
 
 
 @dataclass(frozen=True)
+class ModelOptions:
+    """The ``[model]`` options (docs/gearbox-format.md), checked."""
+
+    far_flank: str  # "nearest" (the paper's eq. 3) or "both"
+    friction: str  # "paper" (always resisting) or "signed"
+    driver_friction_reaction: bool  # friction reaction on a driving loose wheel
+    roughness_um: float  # composite RMS roughness σ [µm], for the h < 3σ monitor
+    pressure_viscosity_per_pa: float  # α [1/Pa], for the iso-viscous monitor
+
+    @classmethod
+    def from_table(cls, checked):
+        """From a table checked against ``MODEL_FIELDS``."""
+        return cls(checked["far_flank"], checked["friction"],
+                   bool(checked["driver_friction_reaction"]), float(checked["roughness_um"]),
+                   float(checked["pressure_viscosity_per_pa"]))
+
+
+@dataclass(frozen=True)
 class Gearbox:
     """A validated gearbox. ``wheels`` and ``meshes`` are in driver-first order."""
 
@@ -174,7 +192,7 @@ class Gearbox:
     bearings: tuple
     lubricant: Lubricant
     excitation: dict
-    model: dict
+    model: ModelOptions
     source: dict = field(repr=False, compare=False)  # the raw table, for overrides/hashing
     base_dir: Path | None = field(default=None, compare=False)
 
@@ -298,7 +316,7 @@ def parse_gearbox(table, base_dir=None):
         bearings=tuple(bearings.values()),
         lubricant=lubricant,
         excitation=excitation,
-        model=model,
+        model=ModelOptions.from_table(model),
         source=copy.deepcopy(table),
         base_dir=base_dir,
     )

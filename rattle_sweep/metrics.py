@@ -49,7 +49,7 @@ def wheel_metrics(case, raw):
     w0 = raw.window
     n_win = raw.n_window_steps
     duration = raw.wheel[w0:].shape[0] * raw.store_dt_s
-    sigma3 = 3.0 * gb.model["roughness_um"] * 1e-6
+    sigma3 = 3.0 * gb.model.roughness_um * 1e-6
     rows = {}
     for i, wheel in enumerate(gb.wheels):
         mesh = gb.mesh_driving(wheel.name)

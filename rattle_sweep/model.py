@@ -277,10 +277,10 @@ def pack(case):
         exc_phase=np.asarray(series.phase, float),
         exc_offset=series.phi_offset,
         eta=float(case.viscosity_pa_s),
-        both_flanks=gb.model["far_flank"] == "both",
-        signed_friction=gb.model["friction"] == "signed",
-        driver_reaction=bool(gb.model["driver_friction_reaction"]),
-        pv_coeff=float(gb.model["pressure_viscosity_per_pa"]),
+        both_flanks=gb.model.far_flank == "both",
+        signed_friction=gb.model.friction == "signed",
+        driver_reaction=gb.model.driver_friction_reaction,
+        pv_coeff=gb.model.pressure_viscosity_per_pa,
     )
 
 

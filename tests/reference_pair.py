@@ -76,7 +76,7 @@ class PairReference:
         """Primary data of ``case`` (built-in ``pair``) and its excitation ``series``."""
         gb = case.gearbox
         assert len(gb.meshes) == 1 and len(gb.wheels) == 1, "the pair gearbox only"
-        assert gb.model["far_flank"] == "nearest" and gb.model["friction"] == "paper"
+        assert gb.model.far_flank == "nearest" and gb.model.friction == "paper"
         g = gb.meshes[0].geometry
         wheel = gb.wheels[0]
         j = gb.journals[wheel.name]
