@@ -20,7 +20,6 @@ state, and written atomically (temp file, then ``os.replace``).
 """
 
 import math
-import os
 from pathlib import Path
 
 import numpy as np
@@ -55,16 +54,10 @@ def _figure(width=8.0, height=5.0, rows=1, sharex=False):
 
 
 def _save(fig, path):
-    """Write a PNG through a temp file beside it: the figure exists whole or not at all."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        fig.savefig(tmp, format="png")
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    return path
+    """Write a PNG atomically: the figure exists whole or not at all."""
+    from .storage import atomic_file
+
+    return atomic_file(path, lambda tmp: fig.savefig(tmp, format="png"))
 
 
 def case_text(results, case_id):

@@ -63,19 +63,31 @@ def _public(path):
     os.chmod(path, 0o666 & ~umask)
 
 
-def atomic_write(table, path):
-    """Write ``table`` to ``path`` through a temp file in the same directory."""
+def atomic_file(path, write, durable=False):
+    """Create ``path`` whole or not at all: the one atomic writer of the package.
+
+    ``write(tmp)`` fills a hidden temp file beside ``path`` (``.<stem>.<random>.tmp``),
+    which then replaces ``path``; on any error the temp file is removed.
+    ``durable`` fsyncs the data before the name points at it (result files).
+    """
     path = Path(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".tmp", dir=path.parent)
     os.close(fd)
     try:
-        pq.write_table(table, tmp)
+        write(tmp)
         _public(tmp)
-        _fsync(tmp)  # the data is on disk before the name points at it
+        if durable:
+            _fsync(tmp)
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+    return path
+
+
+def atomic_write(table, path):
+    """Write a Parquet ``table`` to ``path`` atomically and durably."""
+    return atomic_file(path, lambda tmp: pq.write_table(table, tmp), durable=True)
 
 
 def _fsync(path):
@@ -87,17 +99,8 @@ def _fsync(path):
 
 
 def atomic_text(text, path):
-    """Write a text file through a temp file in the same directory."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-        _public(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    """Write a text file atomically."""
+    return atomic_file(path, lambda tmp: Path(tmp).write_text(text))
 
 
 def prepare_dir(out_dir):
