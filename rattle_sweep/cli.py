@@ -187,7 +187,7 @@ def report(
         case_ids = choose_cases(results, cases)
         spectrum = overlay = None
         if measured is not None:
-            from .plots import read_measured
+            from .readers import read_measured
 
             overlay = check_channel(results, channel, chosen_wheel)
             spectrum = read_measured(measured)

@@ -17,7 +17,6 @@ from .errors import InputError
 from .schema import Field, check_table, positive
 
 ENGINE_CYCLE_REVS = 2.0  # a four-stroke engine cycle is two crank revolutions
-RECORD_COLUMNS = ("accel_rad_s2", "speed_rpm", "speed_rad_s")
 
 # Shared by both kinds (MODEL.md §2 v3): an amplitude factor on the fluctuating
 # part, and seeded cycle-to-cycle variability (coefficient of variation σ).
@@ -125,39 +124,10 @@ def series_from_orders(table, idle_rpm=None):
     return HarmonicSeries(mean, omega, accel, np.asarray(phase, dtype=float))
 
 
-def read_record(file, field="excitation.file"):
-    """Read a measured record into ``(time_s, column, values)``; InputError if unusable."""
-    import pandas as pd
-
-    path = Path(file)
-    if not path.is_file():
-        raise InputError((field, f"{file}: no such file; expected a CSV or Parquet file with "
-                          "time_s and one of " + ", ".join(RECORD_COLUMNS)))
-    try:
-        frame = pd.read_parquet(path) if path.suffix == ".parquet" else pd.read_csv(path)
-    except Exception as err:  # any parser error is the user's file, said in one line
-        raise InputError((field, f"{file}: unreadable ({type(err).__name__}: "
-                          f"{str(err).splitlines()[0] if str(err) else ''})")) from None
-    found = [c for c in RECORD_COLUMNS if c in frame.columns]
-    if "time_s" not in frame.columns or len(found) != 1:
-        raise InputError((field, f"{file}: columns {list(frame.columns)}; expected time_s and "
-                          "exactly one of " + ", ".join(RECORD_COLUMNS)))
-    try:
-        t = frame["time_s"].to_numpy(dtype=float)
-        v = frame[found[0]].to_numpy(dtype=float)
-    except (TypeError, ValueError):
-        raise InputError((field, f"{file}: non-numeric samples")) from None
-    if t.size < 16:
-        raise InputError((field, f"{file}: {t.size} samples; expected at least 16"))
-    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(v))):
-        raise InputError((field, f"{file}: NaN or infinite samples"))
-    if not np.all(np.diff(t) > 0):
-        raise InputError((field, f"{file}: time_s must increase strictly"))
-    return t, found[0], v
-
-
 def series_from_record(table, idle_rpm=None, field="excitation.file"):
     """Fourier series (to ``max_frequency_hz``) of a measured record, cut to whole cycles."""
+    from .readers import read_record
+
     t, column, v = read_record(table["file"], field)
     if column == "accel_rad_s2":
         rpm = idle_rpm if idle_rpm is not None else table.get("idle_rpm")

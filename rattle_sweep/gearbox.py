@@ -21,6 +21,7 @@ import numpy as np
 from .errors import InputError
 from .geometry import MeshGeometry
 from .lubricant import Lubricant, lubricant_from_table
+from .readers import read_toml
 from .schema import NAME_RULE, Field, check_table, plain_name, positive
 
 # Harris' roller-bearing constant [N/mm^1.11 per mm^(8/9)]: 0.2453 * 7.86e4 / 2^1.11.
@@ -233,11 +234,7 @@ def read_gearbox_table(name_or_path):
     if not path.is_file():
         raise InputError(("gearbox", f"{name_or_path!r} is neither a built-in ("
                           + ", ".join(builtin_names()) + ") nor a readable TOML file"))
-    try:
-        table = tomllib.loads(path.read_text())
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
-        raise InputError(("gearbox", f"{path}: not valid TOML ({err})")) from None
-    return table, path.resolve().parent
+    return read_toml(path, "gearbox"), path.resolve().parent
 
 
 def load_gearbox(name_or_path, overrides=None):

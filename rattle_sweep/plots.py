@@ -390,40 +390,6 @@ def campbell_figure(results, out_dir, fmax_hz=FMAX_HZ):
 
 
 # ---------------------------------------------------------------- measured overlay
-def read_measured(path):
-    """A measured spectrum CSV (``freq_hz, amplitude``): ``(freq, amp)``; InputError if bad."""
-    import pandas as pd
-
-    path = Path(path)
-    field = "measured"
-    if not path.is_file():
-        raise InputError((field, f"{path}: no such file; expected a CSV with columns "
-                          "freq_hz, amplitude"))
-    try:
-        frame = pd.read_csv(path, skipinitialspace=True)
-    except Exception as err:  # any parser error is the user's file, said in one line
-        first = str(err).splitlines()[0] if str(err) else ""
-        raise InputError((field, f"{path}: unreadable CSV ({type(err).__name__}: "
-                          f"{first})")) from None
-    frame.columns = [str(c).strip() for c in frame.columns]
-    if not {"freq_hz", "amplitude"} <= set(frame.columns):
-        raise InputError((field, f"{path}: columns {list(frame.columns)}; expected freq_hz, "
-                          "amplitude"))
-    try:
-        freq = frame["freq_hz"].to_numpy(dtype=float)
-        amp = frame["amplitude"].to_numpy(dtype=float)
-    except (TypeError, ValueError):
-        raise InputError((field, f"{path}: non-numeric values")) from None
-    if freq.size < 2:
-        raise InputError((field, f"{path}: {freq.size} rows; expected at least 2"))
-    if not (np.all(np.isfinite(freq)) and np.all(np.isfinite(amp))):
-        raise InputError((field, f"{path}: NaN or infinite values"))
-    if np.any(freq < 0) or np.any(amp < 0):
-        raise InputError((field, f"{path}: negative frequencies or amplitudes"))
-    order = np.argsort(freq, kind="stable")
-    return freq[order], amp[order]
-
-
 def measured_figure(results, measured, channel, case_ids, out_dir, name="measured",
                     fmax_hz=FMAX_HZ):
     """A measured spectrum over the simulated ``channel`` of ``case_ids``."""

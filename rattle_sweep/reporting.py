@@ -12,7 +12,6 @@ figures are asked for).
 
 import math
 import os
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -118,10 +117,9 @@ def _read_sweep_toml(directory):
     path = Path(directory) / "sweep.toml"
     if not path.is_file():
         return {}
-    try:
-        return tomllib.loads(path.read_text())
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
-        raise InputError(("dir", f"{path}: not valid TOML ({err})")) from None
+    from .readers import read_toml
+
+    return read_toml(path, "dir")
 
 
 def _spec_from_table(table):

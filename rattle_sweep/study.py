@@ -19,12 +19,12 @@
     excitation.accel_rad_s2 = [7.2, 48.0, 14.4, 6.0, 3.0]
 """
 
-import tomllib
 from pathlib import Path
 
 from .errors import InputError
 from .model import Solver
 from .ranges import parse_range
+from .readers import read_toml
 from .schema import NAME_RULE, Field, check_table, plain_name
 from .sweep import KEYWORDS, SweepSpec
 
@@ -42,10 +42,7 @@ def read_study(path):
     path = Path(path)
     if not path.is_file():
         raise InputError(("study", f"{path}: no such file"))
-    try:
-        table = tomllib.loads(path.read_text())
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
-        raise InputError(("study", f"{path}: not valid TOML ({err})")) from None
+    table = read_toml(path, "study")
     problems = []
     overrides = None
     gearbox_section = table.get("gearbox", "transaxle")
