@@ -355,7 +355,8 @@ def grid(
 
 @app.command()
 def study(
-    file: Path = typer.Argument(..., help="Study TOML file (see studies/)."),
+    file: Path = typer.Argument(..., help="Study TOML file, or a built-in study's name "
+                                "(fig06-07 ... fig18-19, see studies/)."),
     out: Path = typer.Option(None, help="Output directory (results/<study name>)."),
     jobs: int = JobsOpt,
     fresh: bool = FreshOpt,

@@ -37,11 +37,29 @@ SOLVER_FIELDS = {
 OUTPUT_FIELDS = {"timeseries": Field(bool, False)}
 
 
+def builtin_study(name):
+    """Path of the built-in study ``name`` (``fig16``), shipped as package data."""
+    from importlib import resources
+
+    return Path(str(resources.files("rattle_sweep.studies").joinpath(f"{name}.toml")))
+
+
+def builtin_study_names():
+    """Names of the built-in studies."""
+    from importlib import resources
+
+    return sorted(p.name[:-5] for p in resources.files("rattle_sweep.studies").iterdir()
+                  if p.name.endswith(".toml"))
+
+
 def read_study(path):
-    """Parse and check a study file into a :class:`SweepSpec` (InputError if bad)."""
+    """Parse and check a study file (a path, or a built-in study's name) into a SweepSpec."""
     path = Path(path)
+    if not path.is_file() and str(path) in builtin_study_names():
+        path = builtin_study(str(path))
     if not path.is_file():
-        raise InputError(("study", f"{path}: no such file"))
+        raise InputError(("study", f"{path}: no such file; expected a study TOML file or a "
+                          "built-in study: " + ", ".join(builtin_study_names())))
     table = read_toml(path, "study")
     problems = []
     overrides = None

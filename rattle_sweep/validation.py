@@ -17,10 +17,9 @@ from pathlib import Path
 import numpy as np
 
 from .peaks import labelled_peaks, line_tolerance_hz
-from .study import read_study
+from .study import builtin_study, read_study
 from .sweep import SweepSpec, execute
 
-STUDIES_DIR = Path(__file__).resolve().parent.parent / "studies"
 PAIR_TEMPS = (20.0, 30.0, 39.4, 40.0, 50.0, 60.0, 70.0, 80.0)
 SCALES = (0.9, 1.0, 1.1)  # excitation amplitude factors of a robust verdict
 NOMINAL = 1.0
@@ -109,7 +108,7 @@ def _specs(solver, scale):
     from .model import Solver
 
     solver = solver or Solver()
-    fig16 = read_study(STUDIES_DIR / "fig16.toml")
+    fig16 = read_study(builtin_study("fig16"))
     long = solver.replaced(duration_s=max(solver.duration_s, CLAIM9_WINDOW_S))
     specs = {
         "pair-temperature": SweepSpec("pair-temperature", "pair",
