@@ -95,7 +95,7 @@ def run(
         prepare_dir(out_dir)  # before the computation: a bad --out costs nothing
         result = simulate(case, timeseries=timeseries)
         result.write(out_dir)
-        from .report import print_case
+        from .report.console import print_case
 
         print_case(case, result.output, out_dir)
         if result.status != "ok":
@@ -116,7 +116,7 @@ def modes(
     with input_errors(debug):
         from .model import resolve_case
         from .modes import natural_modes
-        from .report import print_modes
+        from .report.console import print_modes
 
         case = resolve_case(gearbox, temperature_c=temperature_c, viscosity_pa_s=viscosity_pa_s,
                             journal_clearance_um=journal_clearance_um, backlash_um=backlash_um,
@@ -134,7 +134,7 @@ def validate(
 ):
     """Run the studies behind MODEL.md §11 and print each claim's verdict."""
     with input_errors(debug):
-        from .report import print_verdicts, sweep_progress
+        from .report.console import print_verdicts, sweep_progress
         from .validation import CLAIM9_WINDOW_S, SCALES, evaluate_claims, run_cases
         from .validation import markdown as to_markdown
 
@@ -169,14 +169,9 @@ def report(
 ):
     """Summary table of a sweep (RR max and resonance band per wheel); figures, markdown."""
     with input_errors(debug):
-        from .reporting import (
-            check_channel,
-            choose_cases,
-            choose_wheel,
-            collect,
-            print_report,
-        )
-        from .reporting import markdown as to_markdown
+        from .report.results import check_channel, choose_cases, choose_wheel, collect
+        from .report.tables import markdown as to_markdown
+        from .report.tables import print_report
         from .storage import atomic_text
 
         if not fmax_hz > 0:
@@ -196,7 +191,7 @@ def report(
         print_report(results)
         figures, notes = [], []
         if plots or spectrum is not None:
-            from .plots import write_figures
+            from .report.plots import write_figures
 
             figures, notes = write_figures(
                 results, results.directory / "figures", wheel=chosen_wheel, case_ids=case_ids,
@@ -241,7 +236,7 @@ def gearbox_check(
     """Validate a gearbox file and print its derived geometry."""
     with input_errors(debug):
         from .model import resolve_case
-        from .report import print_geometry
+        from .report.console import print_geometry
 
         case = resolve_case(file, idle_rpm=idle_rpm)
         print_geometry(case)
@@ -249,7 +244,7 @@ def gearbox_check(
 
 def _sweep(spec, out, jobs, fresh, retry_failed, scheduler, dask_local, yes):
     """Run a sweep with a progress bar, then print the summary; exit code by outcome."""
-    from .report import print_sweep, sweep_progress
+    from .report.console import print_sweep, sweep_progress
     from .sweep import execute, prepare
 
     cases = prepare(spec, jobs, yes, out_dir=out)  # every input error before any output

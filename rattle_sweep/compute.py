@@ -8,9 +8,9 @@ import math
 from dataclasses import dataclass, replace
 
 from . import __version__
-from .metrics import peaks, shaft_metrics, spectra, timeseries, wheel_metrics
+from .metrics import expected_lines, peaks, shaft_metrics, spectra, timeseries, wheel_metrics
 from .model import Case
-from .modes import natural_modes
+from .modes import modes_columns, natural_modes
 from .ranges import canonical
 from .solve import run
 from .status import ANALYSED
@@ -25,8 +25,10 @@ class CaseResult:
     case_id : str
     case : dict  the ``cases`` row: status, message, where and when it failed, swept
         values with units, wall time
-    metrics, shafts, spectra, peaks, timeseries : dict of columns, or None
+    metrics, shafts, spectra, peaks, modes, lines, timeseries : dict of columns, or None
         The datasets' columns; None for a case that produced none (or no time series).
+        ``modes``: the linearised modes; ``lines``: each wheel's expected lines
+        (what the report, the Campbell plot and claim 9 read).
     raw : solve.Raw or None  the kernel's arrays, kept only in the computing process
     """
 
@@ -37,6 +39,8 @@ class CaseResult:
     spectra: dict | None = None
     peaks: dict | None = None
     timeseries: dict | None = None
+    modes: dict | None = None
+    lines: dict | None = None
     raw: object = None
 
     @property
@@ -92,10 +96,12 @@ def compute(case: Case, with_timeseries=False):
         return CaseResult(case.case_id, row, raw=raw)
     metrics = wheel_metrics(case, raw)
     spectra_cols = spectra(case, raw)
-    peak_cols, bands = peaks(case, spectra_cols, natural_modes(case, x0=raw.x0))
+    modes = natural_modes(case, x0=raw.x0)
+    peak_cols, bands = peaks(case, spectra_cols, modes)
     metrics.update(bands)
     return CaseResult(case.case_id, row, metrics, shaft_metrics(case, raw), spectra_cols,
-                      peak_cols, timeseries(case, raw) if with_timeseries else None, raw)
+                      peak_cols, timeseries(case, raw) if with_timeseries else None,
+                      modes_columns(modes), expected_lines(case), raw)
 
 
 def strip_raw(result):

@@ -27,8 +27,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import InputError
+from .schema import Field, check_table
 
-__all__ = ["Lubricant", "lubricant_from_table", "DEFAULT_LUBRICANT_TABLE", "LAWS"]
+__all__ = ["Lubricant", "lubricant_from_table", "DEFAULT_LUBRICANT_TABLE", "LUBRICANT_FIELDS",
+           "LAWS"]
 
 LAWS = ("walther", "vogel", "exponential", "constant")
 
@@ -45,41 +47,48 @@ _CST = 1.0e6  # cSt per m^2/s
 #: Relative mismatch allowed when checking that a fit passes through its points.
 _FIT_RTOL = 1e-9
 
+_TEMPERATURE = {"low": -_KELVIN, "open_low": True, "unit": "°C"}  # above absolute zero
+_POSITIVE = {"low": 0.0, "open_low": True}
+
+LUBRICANT_FIELDS: dict[str, Field] = {
+    "law": Field(str, "walther", choices=LAWS),
+    # Needed or refused depending on the law (lubricant_from_table checks which): no default.
+    "temperatures_c": Field(list, None, per_item=True, **_TEMPERATURE),
+    "viscosities_pa_s": Field(list, None, per_item=True, unit="Pa s", **_POSITIVE),
+    "kinematic_viscosities_cst": Field(list, None, per_item=True, unit="cSt", **_POSITIVE),
+    "viscosity_pa_s": Field(float, None, unit="Pa s", **_POSITIVE),
+    # The density law and validity range: the paper's fluid unless the table says otherwise.
+    "density_kg_m3": Field(float, 870.0, unit="kg/m^3", **_POSITIVE),
+    "density_reference_c": Field(float, 15.0, **_TEMPERATURE),
+    "expansion_per_k": Field(float, 6.5e-4, low=0.0, unit="1/K"),
+    "min_temperature_c": Field(float, -40.0, **_TEMPERATURE),
+    "max_temperature_c": Field(float, 150.0, **_TEMPERATURE),
+}
+"""The keys of a ``[lubricant]`` table (:mod:`rattle_sweep.schema` fields): types, bounds,
+units and defaults. The defaults written here are the only ones; a key whose default is
+None is required or refused depending on the law."""
+
 DEFAULT_LUBRICANT_TABLE: dict = {
-    "law": "walther",
+    "law": LUBRICANT_FIELDS["law"].default,
     "temperatures_c": [39.4, 24.2],
     "viscosities_pa_s": [0.0512, 0.0951],
-    "density_kg_m3": 870.0,
-    "density_reference_c": 15.0,
-    "expansion_per_k": 6.5e-4,
-    "min_temperature_c": -40.0,
-    "max_temperature_c": 150.0,
+    **{key: field.default for key, field in LUBRICANT_FIELDS.items()
+       if key != "law" and field.default is not None},
 }
 """The default fluid as a TOML-style ``[lubricant]`` table.
 
 A Walther fit through the paper's two points, eta = 0.0512 Pa s at 39.4 degC and
-0.0951 Pa s at 24.2 degC, with rho(T) = 870 [1 - 6.5e-4 (T - 15)] kg/m^3, valid from
--40 degC to 150 degC. It gives KV40 = 58.5 cSt, KV100 = 11.7 cSt. Copy before editing:
-this dict is shared.
+0.0951 Pa s at 24.2 degC, with the density law and validity range of the
+:data:`LUBRICANT_FIELDS` defaults, rho(T) = 870 [1 - 6.5e-4 (T - 15)] kg/m^3 from -40 degC
+to 150 degC. It gives KV40 = 58.5 cSt, KV100 = 11.7 cSt. Copy before editing: this dict
+is shared.
 """
 
-_KEYS = (
-    "law",
-    "temperatures_c",
-    "viscosities_pa_s",
-    "kinematic_viscosities_cst",
-    "viscosity_pa_s",
-    "density_kg_m3",
-    "density_reference_c",
-    "expansion_per_k",
-    "min_temperature_c",
-    "max_temperature_c",
-)
-
-
-def _is_real(value) -> bool:
-    # bool is an int subclass; True as a viscosity is a typo, not a number.
-    return isinstance(value, numbers.Real) and not isinstance(value, bool)
+#: The keys each kind of law refuses (given, they are reported instead of checked).
+_UNUSED = {
+    "constant": ("temperatures_c", "viscosities_pa_s", "kinematic_viscosities_cst"),
+    "fitted": ("viscosity_pa_s",),
+}
 
 
 def _fmt(value: float) -> str:
@@ -160,7 +169,8 @@ class Lubricant:
             outside ``[min_temperature_c, max_temperature_c]``.
         """
         lo, hi = self.min_temperature_c, self.max_temperature_c
-        if not _is_real(temperature_c):
+        # Any real number (a numpy scalar from a sweep too), but not a bool.
+        if not isinstance(temperature_c, numbers.Real) or isinstance(temperature_c, bool):
             raise InputError((field, f"must be a temperature in °C, a number in "
                                      f"[{_fmt(lo)}, {_fmt(hi)}] (got {temperature_c!r})"))
         t = float(temperature_c)
@@ -254,79 +264,24 @@ def _walther_eval(a: float, b: float, t: float) -> float:
 # ---------------------------------------------------------------------------------------
 
 
-class _Reader:
-    """Read typed values from a table, collecting every problem instead of stopping."""
-
-    def __init__(self, table: Mapping, path: str):
-        self.table = table
-        self.path = path
-        self.problems: list[tuple[str, str]] = []
-
-    def field(self, key: str) -> str:
-        return f"{self.path}.{key}"
-
-    def add(self, key: str, msg: str) -> None:
-        self.problems.append((self.field(key), msg))
-
-    def real(self, key: str, default, what: str, *, positive: bool = False,
-             above: float | None = None):
-        """Return a finite float (or ``default`` if absent), or None after a problem."""
-        if key not in self.table:
-            return default
-        value = self.table[key]
-        return self._check_real(value, key, what, positive=positive, above=above)
-
-    def _check_real(self, value, key: str, what: str, *, positive: bool = False,
-                    above: float | None = None):
-        if not _is_real(value):
-            self.add(key, f"must be {what} (got {type(value).__name__} {value!r})")
-            return None
-        v = float(value)
-        if not math.isfinite(v):
-            self.add(key, f"must be finite, {what} (got {v})")
-            return None
-        if positive and v <= 0.0:
-            self.add(key, f"must be > 0, {what} (got {_fmt(v)})")
-            return None
-        if above is not None and v <= above:
-            self.add(key, f"must be > {_fmt(above)}, {what} (got {_fmt(v)})")
-            return None
-        return v
-
-    def real_list(self, key: str, what: str, *, positive: bool = False,
-                  above: float | None = None):
-        """Return the (present) list as finite floats, or None after a problem."""
-        value = self.table[key]
-        if not isinstance(value, (list, tuple)) or not value:
-            self.add(key, f"must be a non-empty list, each {what} "
-                          f"(got {type(value).__name__} {value!r})")
-            return None
-        out = []
-        for i, item in enumerate(value):
-            out.append(self._check_real(item, f"{key}[{i}]", what, positive=positive,
-                                        above=above))
-        return None if any(v is None for v in out) else out
-
-
 def lubricant_from_table(table: dict, path: str = "lubricant") -> Lubricant:
     """Validate a TOML-style ``[lubricant]`` table and fit its viscosity law.
 
     Parameters
     ----------
     table : dict
-        Keys (all optional unless the law needs them):
+        The keys of :data:`LUBRICANT_FIELDS` (types, bounds and defaults are there):
 
-        - ``law`` (str, default ``"walther"``): walther, vogel, exponential or constant.
+        - ``law`` (str): walther, vogel, exponential or constant.
         - ``temperatures_c`` (list of float, degC) with exactly one of
           ``viscosities_pa_s`` (dynamic, Pa s) or ``kinematic_viscosities_cst`` (cSt), of
           the same length: 2 points for walther and exponential, 3 for vogel. Walther is
           fitted on kinematic viscosity, vogel and exponential on dynamic viscosity; the
           density law converts between the two.
         - ``viscosity_pa_s`` (float, Pa s): for law ``"constant"`` only.
-        - ``density_kg_m3`` (float, kg/m^3, default 870.0) at ``density_reference_c``
-          (degC, default 15.0), ``expansion_per_k`` (1/K, default 6.5e-4).
-        - ``min_temperature_c``, ``max_temperature_c`` (degC, defaults -40.0 and 150.0):
-          validity range of the law.
+        - ``density_kg_m3`` (float, kg/m^3) at ``density_reference_c`` (degC),
+          ``expansion_per_k`` (1/K).
+        - ``min_temperature_c``, ``max_temperature_c`` (degC): validity range of the law.
     path : str, optional
         Dotted path of the table, used to name fields in errors.
 
@@ -338,36 +293,38 @@ def lubricant_from_table(table: dict, path: str = "lubricant") -> Lubricant:
     Raises
     ------
     InputError
-        Listing every problem found, each with its dotted path (``<path>.<key>``).
+        Listing every problem found, each with its dotted path (``<path>.<key>`` or
+        ``<path>.<key>[i]``).
     """
-    if not isinstance(table, Mapping):
-        raise InputError((path, f"must be a table of lubricant properties "
-                                f"(got {type(table).__name__})"))
-    r = _Reader(table, path)
-    for key in table:
-        if key not in _KEYS:
-            r.add(str(key), f"unknown key; accepted keys are {', '.join(_KEYS)}")
+    if isinstance(table, Mapping):
+        table = dict(table)
+    problems: list[tuple[str, str]] = []
+    values = check_table(table, LUBRICANT_FIELDS, path, problems)
+    if not isinstance(table, dict):
+        raise InputError(problems)
 
-    law = table.get("law", "walther")
-    if not isinstance(law, str) or law not in LAWS:
-        r.add("law", f"must be one of {', '.join(LAWS)} (got {law!r})")
-        law = None
+    def note(key: str, msg: str) -> None:
+        problems.append((f"{path}.{key}", msg))
 
-    rho_ref = r.real("density_kg_m3", 870.0, "a density in kg/m^3", positive=True)
-    t_ref = r.real("density_reference_c", 15.0, "a temperature in °C", above=-_KELVIN)
-    alpha = r.real("expansion_per_k", 6.5e-4, "an expansion coefficient >= 0 in 1/K")
-    if alpha is not None and alpha < 0.0:
-        r.add("expansion_per_k", f"must be >= 0, an expansion coefficient in 1/K "
-                                 f"(got {_fmt(alpha)})")
-        alpha = None
-    t_min = r.real("min_temperature_c", -40.0, "a temperature in °C", above=-_KELVIN)
-    t_max = r.real("max_temperature_c", 150.0, "a temperature in °C", above=-_KELVIN)
+    law = values["law"]
+    # A key the law does not use is reported as such, not also checked as a value.
+    unused = [key for key in _UNUSED["constant" if law == "constant" else "fitted"]
+              if key in table]
+    if unused:
+        def own(field: str, key: str) -> bool:
+            return field == f"{path}.{key}" or field.startswith(f"{path}.{key}[")
+
+        problems[:] = [p for p in problems if not any(own(p[0], key) for key in unused)]
+
+    rho_ref, t_ref, alpha, t_min, t_max = (values[key] for key in (
+        "density_kg_m3", "density_reference_c", "expansion_per_k", "min_temperature_c",
+        "max_temperature_c"))
     if t_min is not None and t_max is not None and t_min >= t_max:
-        r.add("min_temperature_c", f"must be < max_temperature_c "
-                                   f"(got {_fmt(t_min)} >= {_fmt(t_max)})")
+        note("min_temperature_c", f"must be < max_temperature_c "
+                                  f"(got {_fmt(t_min)} >= {_fmt(t_max)})")
         t_min = t_max = None
 
-    points = _read_points(r, law)
+    points = _read_points(table, values, law, note)
 
     density_ok = None not in (rho_ref, t_ref, alpha, t_min, t_max)
     if density_ok:
@@ -375,9 +332,9 @@ def lubricant_from_table(table: dict, path: str = "lubricant") -> Lubricant:
         # over the whole range, so it must stay positive everywhere it is used.
         hottest = max([t_max] + (list(points[0] or []) if points else []))
         if _density(rho_ref, t_ref, alpha, hottest) <= 0.0:
-            r.add("expansion_per_k", f"gives a non-positive density at {_fmt(hottest)} °C; "
-                                     f"need expansion_per_k < 1 / ({_fmt(hottest)} - "
-                                     f"density_reference_c)")
+            note("expansion_per_k", f"gives a non-positive density at {_fmt(hottest)} °C; "
+                                    f"need expansion_per_k < 1 / ({_fmt(hottest)} - "
+                                    f"density_reference_c)")
             density_ok = False
 
     coefficients = None
@@ -386,17 +343,20 @@ def lubricant_from_table(table: dict, path: str = "lubricant") -> Lubricant:
         def rho(t):
             return _density(rho_ref, t_ref, alpha, t)
 
-        coefficients = _fit(r, law, points, rho, t_min)
+        coefficients = _fit(note, law, points, rho, t_min)
 
-    if r.problems:
-        raise InputError(r.problems)
+    if problems:
+        raise InputError(problems)
     return Lubricant(law=law, coefficients=coefficients, density_kg_m3=rho_ref,
                      density_reference_c=t_ref, expansion_per_k=alpha,
                      min_temperature_c=t_min, max_temperature_c=t_max)
 
 
-def _read_points(r: _Reader, law: str | None):
-    """Read the viscosity data the law needs.
+def _read_points(table: dict, values: dict, law: str | None, note):
+    """Check that the table gives the viscosity data the law needs, and only that.
+
+    ``values`` are the table's values after :func:`~rattle_sweep.schema.check_table`
+    (None where absent or already reported); ``note(key, msg)`` records a problem.
 
     Returns
     -------
@@ -404,68 +364,64 @@ def _read_points(r: _Reader, law: str | None):
         ``(temperatures_c, values, key)`` for fitted laws, ``(None, eta, key)`` for the
         constant law, or None if a problem was recorded (or the law is unknown).
     """
-    table = r.table
     given = [k for k in ("viscosities_pa_s", "kinematic_viscosities_cst") if k in table]
     if law == "constant":
-        for key in ("temperatures_c", *given):
+        for key in _UNUSED["constant"]:
             if key in table:
-                r.add(key, "not used with law 'constant'; give viscosity_pa_s instead")
+                note(key, "not used with law 'constant'; give viscosity_pa_s instead")
         if "viscosity_pa_s" not in table:
-            r.add("viscosity_pa_s", "required with law 'constant': a viscosity > 0 in Pa s")
+            note("viscosity_pa_s", "required with law 'constant': "
+                                   + LUBRICANT_FIELDS["viscosity_pa_s"].accepted())
             return None
-        eta = r.real("viscosity_pa_s", None, "a viscosity in Pa s", positive=True)
+        eta = values["viscosity_pa_s"]
         return None if eta is None else (None, eta, "viscosity_pa_s")
 
     if "viscosity_pa_s" in table:
-        r.add("viscosity_pa_s", "only used with law 'constant'; give temperatures_c with "
-                                "viscosities_pa_s or kinematic_viscosities_cst")
+        note("viscosity_pa_s", "only used with law 'constant'; give temperatures_c with "
+                               "viscosities_pa_s or kinematic_viscosities_cst")
     if law is None:
         return None
     n = _POINTS_NEEDED[law]
-    ok = True
+    temps = values["temperatures_c"]
     if "temperatures_c" not in table:
-        r.add("temperatures_c", f"required with law {law!r}: a list of {n} temperatures in °C")
-        ok = False
-        temps = None
-    else:
-        temps = r.real_list("temperatures_c", "a temperature in °C", above=-_KELVIN)
-        if temps is not None:
-            if len(temps) != n:
-                r.add("temperatures_c", f"law {law!r} needs exactly {n} points "
-                                        f"(got {len(temps)})")
-                temps = None
-            elif len(set(temps)) != len(temps):
-                r.add("temperatures_c", f"repeated temperature; need {n} distinct "
-                                        f"temperatures (got {temps})")
-                temps = None
-        ok = ok and temps is not None
+        note("temperatures_c", f"required with law {law!r} ({n} points): "
+                               + LUBRICANT_FIELDS["temperatures_c"].accepted())
+    elif temps is not None:
+        if len(temps) != n:
+            note("temperatures_c", f"law {law!r} needs exactly {n} points (got {len(temps)})")
+            temps = None
+        elif len(set(temps)) != len(temps):
+            note("temperatures_c", f"repeated temperature; need {n} distinct "
+                                   f"temperatures (got {temps})")
+            temps = None
 
     if len(given) != 1:
         msg = ("give exactly one of viscosities_pa_s (Pa s) or kinematic_viscosities_cst "
                f"(cSt), a list of {n} values")
-        r.add(given[1] if given else "viscosities_pa_s", msg)
+        note(given[1] if given else "viscosities_pa_s", msg)
         return None
     key = given[0]
-    unit = "Pa s" if key == "viscosities_pa_s" else "cSt"
-    values = r.real_list(key, f"a viscosity in {unit}", positive=True)
-    if values is None or not ok:
+    points = values[key]
+    if points is None or temps is None:
         return None
-    if len(values) != len(temps):
-        r.add(key, f"must have one value per temperature in temperatures_c "
-                   f"({len(temps)}, got {len(values)})")
+    if len(points) != len(temps):
+        note(key, f"must have one value per temperature in temperatures_c "
+                  f"({len(temps)}, got {len(points)})")
         return None
     order = np.argsort(temps)
     ts = [temps[i] for i in order]
-    vs = [values[i] for i in order]
+    vs = [points[i] for i in order]
     if not all(v1 > v2 for v1, v2 in zip(vs[:-1], vs[1:], strict=True)):
-        r.add(key, "viscosity must decrease strictly as temperature rises "
-                   f"(got {values} at {temps} °C)")
+        note(key, "viscosity must decrease strictly as temperature rises "
+                  f"(got {points} at {temps} °C)")
         return None
     return ts, vs, key
 
 
-def _fit(r: _Reader, law: str, points, rho, t_min: float):
+def _fit(note, law: str, points, rho, t_min: float):
     """Fit the law's coefficients through the points (sorted by temperature).
+
+    ``note(key, msg)`` records a problem.
 
     Returns
     -------
@@ -485,13 +441,13 @@ def _fit(r: _Reader, law: str, points, rho, t_min: float):
     if law == "walther":
         (t1, t2), (n1, n2) = temps, nu
         if not n1 > n2:
-            r.add(key, "kinematic viscosity (after dividing by the density law) must "
+            note(key, "kinematic viscosity (after dividing by the density law) must "
                        f"decrease as temperature rises (got {n1:.6g} cSt at {_fmt(t1)} °C and "
                        f"{n2:.6g} cSt at {_fmt(t2)} °C)")
             return None
         if n2 <= 1.0 - _WALTHER_SHIFT:
             # log10(nu + 0.7) must be > 0 for the outer logarithm.
-            r.add(key, f"Walther needs kinematic viscosities > 0.3 cSt (got {n2:.6g} cSt)")
+            note(key, f"Walther needs kinematic viscosities > 0.3 cSt (got {n2:.6g} cSt)")
             return None
         x1, x2 = math.log10(t1 + _KELVIN), math.log10(t2 + _KELVIN)
         y1 = math.log10(math.log10(n1 + _WALTHER_SHIFT))
@@ -512,18 +468,18 @@ def _fit(r: _Reader, law: str, points, rho, t_min: float):
     denom = ratio * (t3 - t2) - (t2 - t1)
     # denom -> 0 means c -> +-infinity: the points are exponential to round-off.
     if abs(denom) <= _FIT_RTOL * (t3 - t1):
-        r.add(key, "the points lie on an exponential law (ln eta linear in T), which Vogel "
+        note(key, "the points lie on an exponential law (ln eta linear in T), which Vogel "
                    "cannot fit; use law = 'exponential'")
         return None
     c = ((t2 - t1) * t3 - ratio * (t3 - t2) * t1) / denom
     if t1 + c <= 0.0:
         # ln eta is convex in T for a Vogel law with b > 0; concave data gives T + c <= 0.
-        r.add(key, f"no Vogel law eta = a exp(b / (T + c)) passes through these points with "
+        note(key, f"no Vogel law eta = a exp(b / (T + c)) passes through these points with "
                    f"T + c > 0 (the fit gives c = {c:.6g} °C); the points must have ln eta "
                    "convex in temperature")
         return None
     if t_min + c <= 0.0:
-        r.add("min_temperature_c", f"the Vogel fit has c = {c:.6g} °C, so the law is "
+        note("min_temperature_c", f"the Vogel fit has c = {c:.6g} °C, so the law is "
                                    f"singular at T = {_fmt(-c)} °C; need min_temperature_c > "
                                    f"{_fmt(-c)}")
         return None
@@ -534,7 +490,7 @@ def _fit(r: _Reader, law: str, points, rho, t_min: float):
                   for f, e in zip(fitted, eta, strict=True))
     if not (0.0 < a < math.inf and through):
         # Nearly exponential data sends c to infinity and a out of floating-point range.
-        r.add(key, "the points are (nearly) on an exponential law, which Vogel cannot fit "
+        note(key, "the points are (nearly) on an exponential law, which Vogel cannot fit "
                    "accurately; use law = 'exponential'")
         return None
     return (a, b, c)

@@ -244,6 +244,43 @@ def peaks(case, spectra_cols, modes=()):
     return cols, bands
 
 
+def expected_lines(case):
+    """Each wheel's expected spectral lines (the ``lines`` dataset, one row per line).
+
+    Columns: ``wheel``; ``kind``: ``mesh`` (the fundamental of the mesh driving the
+    wheel, ``label`` its name), ``driven_mesh`` (of each mesh the wheel drives, as
+    W1 drives the reverse mesh), ``crank`` (order 1), ``excitation_order`` (each
+    engine order of the excitation; none for a measured record) and
+    ``max_order`` (the highest order labelled, inside the analysis band);
+    ``order`` (in crank orders) and ``freq_hz``.
+    """
+    from .peaks import max_order
+
+    crank = case.idle_rpm / 60.0
+    exc = case.gearbox.excitation
+    orders = [float(k) for k in exc["orders"]] if exc["kind"] == "orders" else []
+    cols = {"wheel": [], "kind": [], "label": [], "order": [], "freq_hz": []}
+
+    def add(wheel, kind, label, order, freq):
+        for key, value in zip(cols, (wheel, kind, label, order, freq)):
+            cols[key].append(value)
+
+    top = max_order(crank)
+    for wheel in case.gearbox.wheels:
+        for m in case.gearbox.meshes:
+            if wheel.name in (m.driven, m.driver):
+                f = mesh_frequency_hz(case, m)
+                add(wheel.name, "mesh" if m.driven == wheel.name else "driven_mesh", m.name,
+                    f / crank, f)
+        add(wheel.name, "crank", "order 1", 1.0, crank)
+        for k in orders:
+            add(wheel.name, "excitation_order", f"order {k:g}", k, k * crank)
+        add(wheel.name, "max_order", f"order {top}", float(top), top * crank)
+    for key in ("wheel", "kind", "label"):
+        cols[key] = np.array(cols[key], dtype=object)
+    return cols
+
+
 def wheel_mesh_frequencies_hz(case, wheel_name):
     """Mesh frequencies [Hz] of a wheel's own meshes: the one driving it and those it drives."""
     return [mesh_frequency_hz(case, m) for m in case.gearbox.meshes

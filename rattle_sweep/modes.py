@@ -135,3 +135,14 @@ def natural_modes(case, x0=None):
             damped = float("nan")
         modes.append(Mode(w / (2 * math.pi), damped, zeta, names[int(np.argmax(energy))], shape))
     return modes
+
+
+def modes_columns(modes):
+    """The ``modes`` dataset of a case: one row per linearised mode, lowest first."""
+    return {
+        "mode": np.arange(1, len(modes) + 1, dtype=np.int64),
+        "frequency_hz": np.array([m.frequency_hz for m in modes], float),
+        "damped_frequency_hz": np.array([m.damped_frequency_hz for m in modes], float),
+        "damping_ratio": np.array([m.damping_ratio for m in modes], float),
+        "dominant": np.array([m.dominant for m in modes], dtype=object),
+    }

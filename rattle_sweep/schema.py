@@ -6,7 +6,7 @@ so that a gearbox or study file gets one complete report.
 
 import math
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 REQUIRED = object()
 # Names become file and channel names (figures, spectra channels): keep them
@@ -27,7 +27,9 @@ class Field:
 
     ``kind`` is ``float``, ``int``, ``str``, ``bool`` or ``list`` (of floats);
     ``low``/``high`` bound numbers (``open_low`` makes the lower bound strict);
-    ``choices`` restricts strings; ``unit`` is shown in messages.
+    ``choices`` restricts strings; ``unit`` is shown in messages. ``per_item``
+    (lists only) checks each item on its own and reports a bad one as
+    ``path[i]``, one problem per bad item, instead of one for the whole list.
     """
 
     kind: type
@@ -38,6 +40,7 @@ class Field:
     open_high: bool = False
     choices: tuple | None = None
     unit: str = ""
+    per_item: bool = False
 
     def accepted(self):
         """Describe what is accepted, for error messages."""
@@ -85,6 +88,8 @@ def check_value(field, value, path, problems):
             problems.append(bad)
             return None
         return value
+    if field.kind is list and field.per_item:
+        return _check_items(field, value, path, problems)
     if field.kind is list:
         if not isinstance(value, list) or not all(_is_number(v) for v in value):
             problems.append(bad)
@@ -101,6 +106,20 @@ def check_value(field, value, path, problems):
         problems.append(bad)
         return None
     return field.kind(value)
+
+
+def _check_items(field, value, path, problems):
+    """A ``per_item`` list: the list of floats, or ``None`` after its problems.
+
+    A value that is not a list (a tuple is accepted, for Python callers) is one
+    problem at ``path``; otherwise each bad item is one problem at ``path[i]``.
+    """
+    if not isinstance(value, (list, tuple)):
+        problems.append((path, f"got {value!r}; expected {field.accepted()}"))
+        return None
+    item = replace(field, kind=float, default=REQUIRED, per_item=False)
+    values = [check_value(item, v, f"{path}[{i}]", problems) for i, v in enumerate(value)]
+    return None if any(v is None for v in values) else values
 
 
 def check_table(table, fields, path, problems):

@@ -6,8 +6,11 @@ Layout of a result directory::
     metrics/<case_id>.parquet    one row per loose wheel
     shafts/<case_id>.parquet     one row per lateral shaft direction
     spectra/<case_id>.parquet    case_id, channel, freq_hz, amplitude, unit
+    peaks/<case_id>.parquet      strongest peaks of each wheel spectrum, labelled by source
+    modes/<case_id>.parquet      the linearised modes (undamped, damped, damping, body)
+    lines/<case_id>.parquet      each wheel's expected lines: meshes, crank, orders
     timeseries/<case_id>.parquet on request
-    sweep.toml                   the resolved sweep definition
+    sweep.toml                   the resolved sweep definition and its case ids
     .lock                        while a sweep runs: its pid, under an advisory lock
 
 Every file's schema metadata holds the case's full resolved parameters and the
@@ -34,8 +37,9 @@ try:
 except ImportError:  # not POSIX: sweeps run without the directory lock
     fcntl = None
 
-DATASETS = ("metrics", "shafts", "spectra", "peaks", "timeseries")  # cases/ is written last
-RESULT_DATASETS = ("metrics", "shafts", "spectra", "peaks")  # what every finished case has
+# cases/ is written last; a case is finished only with all its result datasets.
+RESULT_DATASETS = ("metrics", "shafts", "spectra", "peaks", "modes", "lines")
+DATASETS = (*RESULT_DATASETS, "timeseries")
 META_KEY = b"rattle_sweep"
 LOCK_NAME = ".lock"
 

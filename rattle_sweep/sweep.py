@@ -192,8 +192,10 @@ def _execute(spec, cases, out_dir, jobs, fresh, retry_failed, client, progress):
 def _execute_locked(spec, cases, out, jobs, fresh, retry_failed, client, progress):
     import tomli_w
 
-    atomic_text(tomli_w.dumps(spec.as_table()), out / "sweep.toml")
     ids = [c.case_id for c in cases]
+    # The case ids tell the report which files are this sweep's, without re-planning it.
+    atomic_text(tomli_w.dumps({**spec.as_table(), "case_ids": list(dict.fromkeys(ids))}),
+                out / "sweep.toml")
     done = finished_cases(out, timeseries=spec.timeseries)
     keep = set() if fresh else {cid for cid, st in done.items()
                                 if st == "ok" or not retry_failed}

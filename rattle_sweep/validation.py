@@ -178,12 +178,20 @@ def _spectrum(directory, case_filter, channel):
     return s.freq_hz.to_numpy(), s.amplitude.to_numpy()
 
 
-def _pair_lines():
-    from .metrics import wheel_mesh_frequencies_hz
-    from .model import resolve_case
+def _pair_lines(directory):
+    """W5's mesh fundamental(s) and the crank frequency [Hz], from the stored ``lines``."""
+    from .storage import load
 
-    case = resolve_case("pair")
-    return wheel_mesh_frequencies_hz(case, "W5"), case.idle_rpm / 60.0
+    lines = load(directory, "lines", filters=[("wheel", "==", "W5")])
+    first = lines[lines.case_id == lines.case_id.iloc[0]]
+    meshes = first.freq_hz[first.kind.isin(("mesh", "driven_mesh"))]
+    return list(meshes), float(first.freq_hz[first.kind == "crank"].iloc[0])
+
+
+def _stored_lines(directory, kind):
+    from .storage import load
+
+    return load(directory, "lines", filters=[("kind", "==", kind)])
 
 
 def _case_filter(column, value):
@@ -220,11 +228,9 @@ def _claims_1_2(dirs):
 
 
 def _claim3(dirs):
-    from .model import resolve_case
-
     d = dirs["pair-temperature"]
-    mesh, crank = _pair_lines()
-    orders = resolve_case("pair").gearbox.excitation["orders"]
+    mesh, crank = _pair_lines(d)
+    orders = sorted(set(_stored_lines(d, "excitation_order").order))
     f20, a20 = _spectrum(d, _case_filter("temperature_c", 20.0), "W5.accel")
     top20 = labelled_peaks(f20, a20, mesh, crank, count=1, fmin=150.0)[0]
     f39, a39 = _spectrum(d, _case_filter("temperature_c", 39.4), "W5.accel")
@@ -248,7 +254,7 @@ def _claim3(dirs):
 
 def _claim4(dirs):
     d = dirs["pair-temperature"]
-    mesh, crank = _pair_lines()
+    mesh, crank = _pair_lines(d)
     f, a = _spectrum(d, _case_filter("temperature_c", 39.4), "W5.accel")
     floor = np.median(a[(f > 10) & (f < 3000)])
 
@@ -272,7 +278,7 @@ def _claim5(dirs):
 
 def _claim6(dirs):
     d = dirs["pair-clearance"]
-    mesh, _ = _pair_lines()
+    mesh, _ = _pair_lines(d)
     m = _metrics(d).set_index("journal_clearance_um")
     ratio = {}
     for c in (10.0, 60.0):
@@ -317,28 +323,31 @@ def mesh_line_rank(freq_hz, amplitude, mesh_hz, crank_hz, search=50):
     return None
 
 
-def _claim9(dirs):
-    from .metrics import mesh_frequency_hz
-    from .model import resolve_case
-    from .modes import natural_modes
+def _own_modes(directory):
+    """``{body: lowest undamped mode [Hz]}`` from a study's stored ``modes`` dataset."""
     from .storage import load
 
-    case = resolve_case("transaxle", temperature_c=39.4)
+    out = {}
+    for m in load(directory, "modes").sort_values("mode").itertuples():
+        out.setdefault(m.dominant, m.frequency_hz)
+    return out
+
+
+def _claim9(dirs):
+    from .storage import load
+
     spectra = load(dirs["transaxle-39.4-long"], "spectra")
-    crank = case.idle_rpm / 60.0
+    lines = load(dirs["transaxle-39.4-long"], "lines")
     ranks = {}
-    for wheel in case.gearbox.wheels:
-        s = spectra[spectra.channel == f"{wheel.name}.accel"].sort_values("freq_hz")
-        fm = mesh_frequency_hz(case, case.gearbox.mesh_driving(wheel.name))
-        ranks[wheel.name] = mesh_line_rank(s.freq_hz.to_numpy(), s.amplitude.to_numpy(), fm,
-                                           crank)
+    for wheel in dict.fromkeys(lines.wheel):
+        own = lines[lines.wheel == wheel]
+        crank = float(own.freq_hz[own.kind == "crank"].iloc[0])
+        fm = float(own.freq_hz[own.kind == "mesh"].iloc[0])  # the mesh driving the wheel
+        s = spectra[spectra.channel == f"{wheel}.accel"].sort_values("freq_hz")
+        ranks[wheel] = mesh_line_rank(s.freq_hz.to_numpy(), s.amplitude.to_numpy(), fm, crank)
     missing = [w for w, r in ranks.items() if r is None or r > CLAIM9_TOP]
-    modes39 = {}
-    for m in natural_modes(case):
-        modes39.setdefault(m.dominant, m.frequency_hz)
-    modes24 = {}
-    for m in natural_modes(resolve_case("transaxle", temperature_c=24.2)):
-        modes24.setdefault(m.dominant, m.frequency_hz)
+    modes39 = _own_modes(dirs["transaxle-39.4-long"])
+    modes24 = _own_modes(dirs["transaxle-24.2"])
     lateral = min(f for name, f in modes39.items() if "." in name)
     rank_text = ", ".join(f"{w} {r if r is not None else '> 50'}" for w, r in ranks.items())
     return {"9": Outcome(
@@ -388,7 +397,7 @@ CLAIMS = (
     (("pair-backlash",), _claim5),
     (("pair-clearance",), _claim6),
     (("transaxle-39.4", "transaxle-24.2"), _claims_7_8),
-    (("transaxle-39.4-long",), _claim9),
+    (("transaxle-39.4-long", "transaxle-24.2"), _claim9),
 )
 NOT_MODELLED = (
     ("10 transaxle casing spectra", "engine orders, W4's line, mesh lines and casing modes at "

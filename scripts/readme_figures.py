@@ -16,8 +16,8 @@ from pathlib import Path
 from typer.testing import CliRunner
 
 from rattle_sweep.cli import app
-from rattle_sweep.plots import rr_figure, waterfall_figure
-from rattle_sweep.reporting import collect
+from rattle_sweep.report.plots import rr_figure, waterfall_figure
+from rattle_sweep.report.results import collect
 
 OUT = Path("docs/figures")
 SWEEPS = {"transaxle": Path("results/transaxle-temperature"),

@@ -18,10 +18,10 @@ import pytest
 import tomli_w
 from typer.testing import CliRunner
 
-from rattle_sweep import report
 from rattle_sweep.cli import app
 from rattle_sweep.errors import InputError
 from rattle_sweep.gearbox import parse_gearbox
+from rattle_sweep.report import console as report_console
 
 TABLE_1_HZ = ("173.33", "293.33", "386.67", "506.67", "466.67", "108.33")
 
@@ -38,7 +38,7 @@ TRANSAXLE = builtin("transaxle")
 @pytest.fixture
 def runner(monkeypatch):
     # A wide console, so the geometry table never depends on the terminal running pytest.
-    monkeypatch.setattr(report.console, "width", 200)
+    monkeypatch.setattr(report_console.console, "width", 200)
     return CliRunner()
 
 
@@ -339,12 +339,12 @@ def test_check_a_written_copy_of_a_builtin(tmp_path, runner):
 
 def test_check_prints_frequencies_on_a_narrow_terminal(monkeypatch):
     monkeypatch.setenv("COLUMNS", "80")  # what shutil.get_terminal_size reports first
-    importlib.reload(report)  # the console's width is fixed when the module is imported
+    importlib.reload(report_console)  # the console's width is fixed when the module is imported
     try:
         result = CliRunner().invoke(app, ["gearbox", "check", "transaxle"])
     finally:
         monkeypatch.undo()
-        importlib.reload(report)
+        importlib.reload(report_console)
     assert result.exit_code == 0
     for hz in TABLE_1_HZ:
         assert hz in result.stdout, hz

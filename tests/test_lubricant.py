@@ -6,7 +6,12 @@ import numpy as np
 import pytest
 
 from rattle_sweep.errors import InputError
-from rattle_sweep.lubricant import DEFAULT_LUBRICANT_TABLE, Lubricant, lubricant_from_table
+from rattle_sweep.lubricant import (
+    DEFAULT_LUBRICANT_TABLE,
+    LUBRICANT_FIELDS,
+    Lubricant,
+    lubricant_from_table,
+)
 
 try:
     import tomllib
@@ -343,3 +348,37 @@ def test_custom_path_and_non_table():
         lubricant_from_table(table(law="arrhenius"), path="gearbox.oil")
     with pytest.raises(InputError, match=r"^lubricant: "):
         lubricant_from_table([1, 2, 3])
+
+
+def test_defaults_are_the_declared_fields():
+    # LUBRICANT_FIELDS is the one place for defaults: the default table carries them, and a
+    # table giving only the points gets them.
+    for key, field in LUBRICANT_FIELDS.items():
+        if field.default is not None:
+            assert DEFAULT_LUBRICANT_TABLE[key] == field.default, key
+    points = {k: DEFAULT_LUBRICANT_TABLE[k] for k in ("temperatures_c", "viscosities_pa_s")}
+    assert lubricant_from_table(points) == lubricant_from_table(DEFAULT_LUBRICANT_TABLE)
+
+
+@pytest.mark.parametrize(("bad", "path", "accepted"), [
+    (table(density_kg_m3=-870.0), "lubricant.density_kg_m3", "(0, inf) kg/m^3"),
+    (table(expansion_per_k=-1e-3), "lubricant.expansion_per_k", "[0, inf) 1/K"),
+    (table(min_temperature_c=-300.0), "lubricant.min_temperature_c", "(-273.15, inf) °C"),
+    (table(viscosities_pa_s=[0.0512, -0.0951]), "lubricant.viscosities_pa_s[1]",
+     "(0, inf) Pa s"),
+])
+def test_messages_say_what_is_accepted(bad, path, accepted):
+    with pytest.raises(InputError) as err:
+        lubricant_from_table(bad)
+    messages = dict(err.value.problems)
+    assert accepted in messages[path], messages
+
+
+def test_key_the_law_does_not_use_is_reported_once():
+    for bad, path in [(table(viscosity_pa_s="x"), "lubricant.viscosity_pa_s"),
+                      ({"law": "constant", "viscosity_pa_s": 0.05, "temperatures_c": ["x"]},
+                       "lubricant.temperatures_c")]:
+        with pytest.raises(InputError) as err:
+            lubricant_from_table(bad)
+        assert [f for f, _ in err.value.problems] == [path]
+        assert "law 'constant'" in err.value.problems[0][1]

@@ -184,7 +184,7 @@ def test_bad_choices_exit_2(sweep_dir, args, field):
 
 
 def test_matplotlib_is_not_imported_by_the_package():
-    code = ("import sys, rattle_sweep, rattle_sweep.sweep, rattle_sweep.reporting, "
-            "rattle_sweep.plots, rattle_sweep.cli; "
+    code = ("import sys, rattle_sweep, rattle_sweep.sweep, rattle_sweep.report.results, "
+            "rattle_sweep.report.plots, rattle_sweep.report.tables, rattle_sweep.cli; "
             "assert 'matplotlib' not in sys.modules, 'matplotlib imported'")
     subprocess.run([sys.executable, "-c", code], check=True)

@@ -13,7 +13,7 @@ console = Console(width=max(140, shutil.get_terminal_size((140, 24)).columns))
 
 def print_geometry(case):
     """Derived geometry of every mesh: radii, contact ratios, mesh frequency."""
-    from .metrics import mesh_frequency_hz
+    from ..metrics import mesh_frequency_hz
 
     gb = case.gearbox
     table = Table(title=f"{gb.name}: {gb.description}  (at {case.idle_rpm:g} rpm)")
@@ -99,7 +99,8 @@ class sweep_progress:  # noqa: N801 - used as a context manager like rich's own
 
 def print_sweep(spec, outcome):
     """The summary table: one row per case, swept values, RR max per wheel."""
-    from .storage import load
+    from ..storage import load
+    from .tables import rr_table
 
     out = outcome.out_dir
     try:
@@ -115,23 +116,11 @@ def print_sweep(spec, outcome):
     except Exception:
         metrics = None
     wheels = [] if metrics is None or metrics.empty else list(dict.fromkeys(metrics.wheel))
-    table = Table(title=f"{spec.name}: RR max per wheel (red: rattles, RR > 1)")
-    for col in swept:
-        table.add_column(col, justify="right")
-    for wheel in wheels:
-        table.add_column(wheel, justify="right")
-    table.add_column("status")
     rr = {} if metrics is None else {(r.case_id, r.wheel): r.rr_max
                                      for r in metrics.itertuples()}
-    for row in cases.sort_values(swept).itertuples():
-        cells = [f"{getattr(row, c):g}" for c in swept]
-        for wheel in wheels:
-            value = rr.get((row.case_id, wheel))
-            cells.append("-" if value is None else (f"[bold red]{value:.2f}[/bold red]"
-                                                    if value > 1 else f"{value:.2f}"))
-        status = row.status if row.status == "ok" else f"[red]{row.status}[/red]"
-        table.add_row(*cells, status)
-    console.print(table)
+    table = rr_table(f"{spec.name}: RR max per wheel (bold red: rattles, RR > 1)",
+                     cases.sort_values(swept), swept, wheels, rr, case_column=False)
+    console.print(table.rich())
     failed = len(outcome.failed)
     console.print(f"{len(set(outcome.case_ids))} cases ({outcome.computed} computed, "
                   f"{outcome.skipped} already done, {failed} not ok) in {out}/")
@@ -155,7 +144,7 @@ def print_modes(case, modes):
 
 def print_verdicts(verdicts, note):
     """The paper-validation table: the verdict over 0.9×, 1.0× and 1.1× the amplitudes."""
-    from .validation import NOT_MODELLED
+    from ..validation import NOT_MODELLED
 
     table = Table(title="MODEL.md §11: the paper's results against ours", show_lines=True)
     for col, width in (("claim", 16), ("paper", 26), ("ours (1.0×)", 40), ("criterion", 26),

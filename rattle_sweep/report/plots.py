@@ -24,8 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import InputError
-from .reporting import (
+from .results import (
     AXIS_LABELS,
     axis_label,
     axis_value,
@@ -39,7 +38,6 @@ DYNAMIC_RANGE_DB = 80.0  # colour range of the waterfall below its maximum
 HISTORY_SPAN_S = 0.3  # time histories show the first 0.3 s of the window (4 crank revs)
 DPI = 120
 WATERFALL_ROWS = 400  # at most this many peak-hold bands (at least one crank order wide)
-CAMPBELL_TEMPERATURES_C = tuple(range(20, 81, 10))  # when the sweep does not vary temperature
 CAMPBELL_HARMONIC_MESHES = 2  # more meshes: only their fundamentals, or the lines hide the modes
 
 
@@ -55,7 +53,7 @@ def _figure(width=8.0, height=5.0, rows=1, sharex=False):
 
 def _save(fig, path):
     """Write a PNG atomically: the figure exists whole or not at all."""
-    from .storage import atomic_file
+    from ..storage import atomic_file
 
     return atomic_file(path, lambda tmp: fig.savefig(tmp, format="png"))
 
@@ -124,11 +122,12 @@ def waterfall_figure(results, wheel, out_dir, fmax_hz=FMAX_HZ):
     """Swept parameter against frequency for one wheel, amplitude in dB as colour."""
     from matplotlib.lines import Line2D
 
-    from .spectra import to_db
+    from ..spectra import to_db
 
     x_axis = results.primary
     rows = results.slice_cases({x_axis})
-    rows = rows[rows.case_id.isin(results.resolved)]
+    if len(results.lines):
+        rows = rows[rows.case_id.isin(set(results.lines.case_id))]
     channel = f"{wheel}.accel_tangential"
     spectra = read_spectra(results, [channel], rows.case_id, fmax_hz)
     rows = rows[[(cid, channel) in spectra for cid in rows.case_id]]
@@ -139,7 +138,7 @@ def waterfall_figure(results, wheel, out_dir, fmax_hz=FMAX_HZ):
     first = spectra[(ids[0], channel)][0]
     # A periodic response has a line at every crank order: bands one order wide
     # draw the envelope of those lines, which is where a band shows.
-    crank_hz = max(spectral_lines(results.resolved[cid], wheel)[1] for cid in ids)
+    crank_hz = max(spectral_lines(results, cid, wheel)[1] for cid in ids)
     n_rows = max(1, min(WATERFALL_ROWS, int(np.sum(first <= fmax_hz)) - 1,
                         int(fmax_hz / crank_hz)))
     bins_hz = fmax_hz / n_rows
@@ -158,13 +157,13 @@ def waterfall_figure(results, wheel, out_dir, fmax_hz=FMAX_HZ):
     def per_case(values):
         return np.concatenate([[values[0]], values, [values[-1]]])
 
-    lines = [spectral_lines(results.resolved[cid], wheel) for cid in ids]
+    lines = [spectral_lines(results, cid, wheel) for cid in ids]
     n_mesh = len(lines[0][0])
     for m in range(n_mesh):
         fundamental = np.array([ln[0][m] for ln in lines])
         for n in range(1, int(fmax_hz / fundamental.min()) + 1):
             ax.plot(xs, per_case(n * fundamental), color="cyan", ls="--", lw=0.9, alpha=0.9)
-    orders = excitation_orders(results.resolved[ids[0]])
+    orders = excitation_orders(results, ids[0])
     crank = np.array([ln[1] for ln in lines])
     for k in orders:
         ax.plot(xs, per_case(k * crank), color="white", ls=":", lw=0.9, alpha=0.9)
@@ -202,7 +201,7 @@ def waterfall_figure(results, wheel, out_dir, fmax_hz=FMAX_HZ):
 # -------------------------------------------------------------------- time histories
 def history_figure(results, case_id, wheel, out_dir, span_s=HISTORY_SPAN_S):
     """Film thickness, RR and input acceleration of one case (paper figs. 6-8)."""
-    from .storage import load
+    from ..storage import load
 
     if not any((results.directory / "timeseries").glob(f"{case_id}.parquet")):
         return None, (f"time history of case {case_id} skipped: no timeseries/ file (run the "
@@ -216,7 +215,7 @@ def history_figure(results, case_id, wheel, out_dir, span_s=HISTORY_SPAN_S):
     t0 = ts.time_s.iloc[0]
     ts = ts[ts.time_s <= t0 + span_s]
     t = ts.time_s.to_numpy()
-    case = results.resolved.get(case_id)
+    case = results.case(case_id)
     rows = 3 if case is not None else 2
     fig, axes = _figure(8.5, 2.3 * rows + 0.6, rows=rows, sharex=True)
     axes[0].plot(t, ts.h_drive_um, lw=0.9, label="h_drive (drive flank)")
@@ -304,65 +303,55 @@ def rattle_map_figure(results, wheel, out_dir):
 
 
 # -------------------------------------------------------------------------- Campbell
-def _campbell_base(results):
-    """Gearbox and fixed keywords for the modes: the first case's values, T left free."""
-    rows = results.ok_cases if not results.ok_cases.empty else results.cases
-    first = rows.iloc[0]
-    kwargs = {k: float(first[k]) for k in [*results.axes, *results.fixed]
-              if k != "temperature_c"}
-    sweep = results.sweep
-    return kwargs, {"journal": sweep.get("journal"), "mesh": sweep.get("mesh"),
-                    "gearbox_overrides": sweep.get("gearbox_overrides") or None}
-
-
 def campbell_figure(results, out_dir, fmax_hz=FMAX_HZ):
-    """Undamped natural frequencies against oil temperature, with mesh and order lines."""
+    """Undamped natural frequencies against oil temperature, with mesh and order lines.
+
+    Drawn from the stored ``modes`` and ``lines`` datasets of the cases in the
+    slice of the sweep where every other axis sits at its first value.
+    """
     from matplotlib.lines import Line2D
 
-    from .metrics import mesh_frequency_hz
-    from .model import resolve_case
-    from .modes import natural_modes
-
-    temps = sorted(results.cases.temperature_c.unique())
-    if len(temps) < 2:
-        temps = [float(t) for t in CAMPBELL_TEMPERATURES_C]
-    kwargs, extra = _campbell_base(results)
-    try:
-        cases = [resolve_case(results.gearbox, temperature_c=float(t), **kwargs, **extra)
-                 for t in temps]
-    except InputError as err:
-        return None, "Campbell plot skipped: " + "; ".join(f"{f}: {m}" for f, m in err.problems)
-    modes = [natural_modes(c) for c in cases]
+    rows = results.slice_cases({"temperature_c"})
+    if not len(results.modes) or rows.empty:
+        return None, "Campbell plot skipped: no modes/ dataset for these cases"
+    rows = rows[rows.case_id.isin(set(results.modes.case_id))].sort_values("temperature_c")
+    if rows.empty:
+        return None, "Campbell plot skipped: no modes/ dataset for these cases"
+    temps = rows.temperature_c.to_numpy(float)
+    modes = [results.modes[results.modes.case_id == cid].sort_values("mode")
+             for cid in rows.case_id]
     fig, ax = _figure(8.5, 5.5)
-    bodies = list(dict.fromkeys(m.dominant for ms in modes for m in ms))
+    bodies = list(dict.fromkeys(b for ms in modes for b in ms.dominant))
     colour = {b: f"C{k % 10}" for k, b in enumerate(bodies)}
-    n_modes = len(modes[0])
-    freqs = np.array([[m.frequency_hz for m in ms] for ms in modes])  # (n_temps, n_modes)
+    n_modes = min(len(ms) for ms in modes)
+    freqs = np.array([ms.frequency_hz.to_numpy()[:n_modes] for ms in modes])
     for k in range(n_modes):
         ax.plot(temps, freqs[:, k], color="0.6", lw=0.8, zorder=1)
     hidden = set()
     for t, ms in zip(temps, modes):
-        for m in ms:
+        for m in ms.itertuples():
             if m.frequency_hz > fmax_hz:
                 hidden.add(m.dominant)
                 continue
-            over = math.isnan(m.damped_frequency_hz)
             ax.plot(t, m.frequency_hz, "o", ms=6, zorder=3, mec=colour[m.dominant],
-                    mfc="white" if over else colour[m.dominant])
-    case = cases[0]
-    crank = case.idle_rpm / 60.0
-    meshes = case.gearbox.meshes
-    f_meshes = [mesh_frequency_hz(case, m) for m in meshes]
-    orders = excitation_orders(case)
-    shown = [m.frequency_hz for ms in modes for m in ms if m.frequency_hz <= fmax_hz]
-    top = min(fmax_hz, 1.15 * max(shown + f_meshes + [k * crank for k in orders]))
-    harmonics = len(meshes) <= CAMPBELL_HARMONIC_MESHES
-    for mesh, f_mesh in zip(meshes, f_meshes):
+                    mfc="white" if math.isnan(m.damped_frequency_hz) else colour[m.dominant])
+    first = rows.case_id.iloc[0]
+    lines = results.lines[results.lines.case_id == first] if len(results.lines) else None
+    meshes = lines[lines.kind.isin(("mesh", "driven_mesh"))] if lines is not None else None
+    mesh_lines = {} if meshes is None else dict(zip(meshes.label, meshes.freq_hz))
+    crank = (float(lines.freq_hz[lines.kind == "crank"].iloc[0])
+             if lines is not None and (lines.kind == "crank").any() else float("nan"))
+    orders = excitation_orders(results, first)
+    shown = [f for ms in modes for f in ms.frequency_hz if f <= fmax_hz]
+    top = min(fmax_hz, 1.15 * max(shown + list(mesh_lines.values())
+                                  + [k * crank for k in orders] or [fmax_hz]))
+    harmonics = len(mesh_lines) <= CAMPBELL_HARMONIC_MESHES
+    for name, f_mesh in mesh_lines.items():
         for n in range(1, int(top / f_mesh) + 1 if harmonics else 2):
             if n * f_mesh > top:
                 continue
             ax.axhline(n * f_mesh, color="k", ls="--", lw=0.8, zorder=2)
-            ax.annotate(f"{n}×{mesh.name}" if n > 1 else mesh.name, (1.0, n * f_mesh),
+            ax.annotate(f"{n}×{name}" if n > 1 else name, (1.0, n * f_mesh),
                         xycoords=("axes fraction", "data"), xytext=(3, 0),
                         textcoords="offset points", va="center", fontsize="x-small")
     for k in orders:
@@ -372,12 +361,14 @@ def campbell_figure(results, out_dir, fmax_hz=FMAX_HZ):
     ax.set_xlabel(axis_label("temperature_c"))
     ax.set_ylabel("frequency [Hz]")
     note = f"; modes of {', '.join(sorted(hidden))} above {fmax_hz:g} Hz" if hidden else ""
-    ax.set_title(f"{results.name}: linearised natural frequencies at {case.idle_rpm:g} rpm"
+    rpm = 60.0 * crank
+    ax.set_title(f"{results.name}: linearised natural frequencies at {rpm:g} rpm"
                  f"\n(undamped; hollow: overdamped{note})", fontsize="medium")
     ax.grid(True, alpha=0.3)
     handles = [Line2D([], [], ls="none", marker="o", color=colour[b], label=f"mode of {b}")
                for b in bodies if b not in hidden or any(
-                   m.dominant == b and m.frequency_hz <= fmax_hz for ms in modes for m in ms)]
+                   m.dominant == b and m.frequency_hz <= fmax_hz
+                   for ms in modes for m in ms.itertuples())]
     handles += [Line2D([], [], color="k", ls="--", lw=0.8,
                        label="mesh harmonics" if harmonics else "mesh frequencies"),
                 Line2D([], [], color="C7", ls=":", label="engine orders "
@@ -393,7 +384,7 @@ def campbell_figure(results, out_dir, fmax_hz=FMAX_HZ):
 def measured_figure(results, measured, channel, case_ids, out_dir, name="measured",
                     fmax_hz=FMAX_HZ):
     """A measured spectrum over the simulated ``channel`` of ``case_ids``."""
-    from .storage import load
+    from ..storage import load
 
     freq_m, amp_m = measured
     top = min(fmax_hz * 2, max(float(freq_m.max()), fmax_hz))

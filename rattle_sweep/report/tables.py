@@ -1,0 +1,166 @@
+"""One table model, drawn as rich on the terminal and as markdown in a report.
+
+A :class:`TableModel` holds plain cells and which of them to emphasise (a
+wheel that rattles, a case that did not finish ok); :meth:`TableModel.rich`
+and :meth:`TableModel.markdown` draw it. The RR table of a sweep (printed at
+the end of every sweep and by ``report``), the resonance-band table and the
+markdown report are all built from it.
+"""
+
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .results import SHORT, axis_value
+
+BAND_CAPTION = ("band: centre of the 1/6-octave smoothed spectrum over 150-3000 Hz with the "
+                "mesh lines and their sidebands removed; mode: the wheel's linearised film mode")
+RATTLES = "rattles"  # emphasis of an RR > 1 cell
+NOT_OK = "not_ok"  # emphasis of a status other than ok
+
+
+@dataclass
+class TableModel:
+    """A table of text cells; ``emphasis[(row, col)]`` marks cells to highlight."""
+
+    title: str
+    header: list
+    rows: list
+    emphasis: dict = field(default_factory=dict)
+    left: int = 0  # the last ``left`` columns are left-aligned and not wrapped
+
+    def rich(self, styles=None):
+        """A ``rich.table.Table`` (bold red: rattles; red: a status not ok)."""
+        from rich.table import Table
+
+        styles = styles or {RATTLES: "bold red", NOT_OK: "red"}
+        table = Table(title=self.title)
+        n = len(self.header)
+        for k, col in enumerate(self.header):
+            left = k >= n - self.left
+            table.add_column(col, justify="left" if left else "right", no_wrap=left)
+        for r, cells in enumerate(self.rows):
+            table.add_row(*[_styled(c, styles.get(self.emphasis.get((r, k)))) for k, c in
+                            enumerate(cells)])
+        return table
+
+    def markdown(self):
+        """The table as markdown (bold for any emphasis), pipes escaped."""
+        lines = ["| " + " | ".join(self.header) + " |", "|" + "---|" * len(self.header)]
+        for r, cells in enumerate(self.rows):
+            shown = [f"**{c}**" if (r, k) in self.emphasis else c for k, c in enumerate(cells)]
+            lines.append("| " + " | ".join(c.replace("|", "\\|") for c in shown) + " |")
+        return "\n".join(lines)
+
+
+def _styled(text, style):
+    return f"[{style}]{text}[/{style}]" if style else text
+
+
+def _fmt_rr(value):
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "-"
+    return f"{value:.2f}"
+
+
+def rr_table(title, cases, axes, wheels, rr, case_column=True):
+    """RR max per wheel, one row per case: swept values, rattling wheels, status.
+
+    ``rr`` maps ``(case_id, wheel)`` to RR max (absent: no metrics).
+    """
+    header = [SHORT.get(c, c) for c in axes] + [f"{w} RR max" for w in wheels] + [
+        "rattling", "status"] + (["case"] if case_column else [])
+    rows, emphasis = [], {}
+    for r, row in enumerate(cases.itertuples()):
+        cells = [f"{getattr(row, c):g}" for c in axes]
+        for w in wheels:
+            value = rr.get((row.case_id, w))
+            if value is not None and value > 1.0:
+                emphasis[(r, len(cells))] = RATTLES
+            cells.append(_fmt_rr(value))
+        rattling = [w for w in wheels if (rr.get((row.case_id, w)) or 0.0) > 1.0]
+        if row.status != "ok":
+            emphasis[(r, len(cells) + 1)] = NOT_OK
+        cells += [", ".join(rattling) or "none", row.status]
+        rows.append(cells + ([row.case_id] if case_column else []))
+    return TableModel(title, header, rows, emphasis, left=3 if case_column else 2)
+
+
+def results_rr_table(results):
+    """The RR table of a collected sweep (:class:`~rattle_sweep.report.results.SweepResults`)."""
+    rr = {(cid, w): float(v) for cid, row in results.rr.iterrows() for w, v in row.items()
+          if not math.isnan(v)} if results.wheels else {}
+    return rr_table(f"{results.name}: RR max per wheel (bold red: rattles, RR > 1)",
+                    results.cases, [*results.axes] or [results.primary], results.wheels, rr)
+
+
+def _fmt_band(centre, mode):
+    fmt = ["-" if math.isnan(v) else f"{v:.0f}" for v in (centre, mode)]
+    return "-" if fmt == ["-", "-"] else f"{fmt[0]} / {fmt[1]}"
+
+
+def band_table(results):
+    """The resonance-band table: swept values, ``band / film mode`` Hz per wheel."""
+    cols = [*results.axes] or [results.primary]
+    rows = []
+    for row in results.cases.itertuples():
+        cells = [f"{getattr(row, c):g}" for c in cols]
+        for wheel in results.wheels:
+            band = results.bands.loc[(row.case_id, wheel)]
+            cells.append(_fmt_band(float(band.band_hz), float(band.film_mode_hz)))
+        rows.append(cells)
+    return TableModel("resonance band [Hz]", [SHORT.get(c, c) for c in cols]
+                      + list(results.wheels), rows)
+
+
+def settings_line(results):
+    """Gearbox, fixed values and solver settings in one line."""
+    parts = [f"gearbox {results.gearbox}"]
+    parts += [axis_value(k, v) for k, v in results.fixed.items()]
+    solver = results.sweep.get("solver", {})
+    if solver:
+        parts.append(f"analysis window {solver.get('duration_s', math.nan):g} s after "
+                     f"{solver.get('settle_s', math.nan):g} s settling, dt = "
+                     f"{solver.get('dt_us', math.nan):g} µs")
+    parts.append(f"{len(results.cases)} cases")
+    return "; ".join(parts)
+
+
+def print_report(results):
+    """The summary and resonance-band tables on the terminal (rich)."""
+    from .console import console
+
+    console.print(results_rr_table(results).rich())
+    console.print(band_table(results).rich())
+    console.print(f"resonance band cells: band / mode [Hz]; {BAND_CAPTION}")
+    console.print(settings_line(results) + f"; results in {results.directory}/")
+    for note in results.notes:
+        console.print(f"note: {note}")
+
+
+def markdown(results, figures=(), base_dir=None, figure_notes=()):
+    """The report as markdown.
+
+    ``figures`` are ``(caption, path)`` pairs, linked relative to ``base_dir``
+    (the markdown file's folder); ``figure_notes`` say which figures were skipped.
+    """
+    base = Path(base_dir) if base_dir is not None else Path.cwd()
+    parts = [f"# {results.name}: rattle report", "", settings_line(results)
+             + f"; results in `{results.directory}`.", "",
+             "## RR max per wheel", "", "Bold: the wheel rattles (RR max > 1).", "",
+             results_rr_table(results).markdown(), "",
+             "## Resonance band [Hz]: band / film mode", "",
+             BAND_CAPTION[0].upper() + BAND_CAPTION[1:] + ".", "",
+             band_table(results).markdown(), ""]
+    if figures:
+        parts += ["## Figures", ""]
+        for caption, path in figures:
+            rel = Path(os.path.relpath(Path(path).resolve(), base.resolve())).as_posix()
+            parts += [f"### {caption}", "", f"![{caption}]({rel})", ""]
+    else:
+        parts += ["No figures: run `rattle-sweep report DIR --plots` to draw them.", ""]
+    notes = [*results.notes, *figure_notes]
+    if notes:
+        parts += ["## Notes", ""] + [f"* {n}" for n in notes] + [""]
+    return "\n".join(parts)
