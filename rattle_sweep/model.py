@@ -17,6 +17,7 @@ from .errors import InputError
 from .excitation import HarmonicSeries, build_series
 from .gearbox import INPUT, Gearbox, deep_merge, load_gearbox, parse_gearbox, read_gearbox_table
 from .kernels.newmark import Params
+from .schema import check_value, positive
 
 MODEL_VERSION = 1  # bump when the physics changes: it is part of every case id
 MIN_STORE_RATE_HZ = 48_000.0
@@ -113,14 +114,20 @@ class Case:
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
-def _check_number(name, value, low=0.0, open_low=True):
+# Overrides of resolve_case, checked by the same schema as the gearbox file's keys.
+OVERRIDE_FIELDS = {"journal_clearance_um": positive("um"), "backlash_um": positive("um"),
+                   "idle_rpm": positive("rpm"), "viscosity_pa_s": positive("Pa s")}
+
+
+def _check_number(name, value):
+    """A checked override (None when not given); InputError naming it if bad."""
     if value is None:
         return None
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise InputError((name, f"got {value!r}; expected a finite number"))
-    if value < low or (open_low and value == low):
-        raise InputError((name, f"got {value:g}; expected a number > {low:g}"))
-    return float(value)
+    problems = []
+    checked = check_value(OVERRIDE_FIELDS[name], value, name, problems)
+    if problems:
+        raise InputError(problems)
+    return checked
 
 
 def resolve_case(gearbox="pair", *, temperature_c=None, viscosity_pa_s=None,

@@ -56,17 +56,17 @@ def assert_rejected(result, out, work, field, accepted, before=()):
 
 # ------------------------------------------------------------------- bad options
 BAD_OPTIONS = [
-    (["--journal-clearance-um", "-5"], "journal_clearance_um", "> 0"),
-    (["--journal-clearance-um", "0"], "journal_clearance_um", "> 0"),
+    (["--journal-clearance-um", "-5"], "journal_clearance_um", "(0, inf)"),
+    (["--journal-clearance-um", "0"], "journal_clearance_um", "(0, inf)"),
     (["--journal-clearance-um", "nan"], "journal_clearance_um", "finite"),
-    (["--backlash-um", "-79"], "backlash_um", "> 0"),
-    (["--backlash-um", "0"], "backlash_um", "> 0"),
+    (["--backlash-um", "-79"], "backlash_um", "(0, inf)"),
+    (["--backlash-um", "0"], "backlash_um", "(0, inf)"),
     (["--temperature-c", "200"], "temperature_c", "[-40, 150]"),
     (["--temperature-c", "-60"], "temperature_c", "[-40, 150]"),
     (["--temperature-c", "nan"], "temperature_c", "finite"),
     (["--temperature-c", "inf"], "temperature_c", "finite"),
-    (["--viscosity-pa-s", "0"], "viscosity_pa_s", "> 0"),
-    (["--idle-rpm", "-800"], "idle_rpm", "> 0"),
+    (["--viscosity-pa-s", "0"], "viscosity_pa_s", "(0, inf)"),
+    (["--idle-rpm", "-800"], "idle_rpm", "(0, inf)"),
     (["--dt-us", "50"], "dt_us", "(0, 20]"),
     (["--dt-us", "0"], "dt_us", "(0, 20]"),
     (["--dt-us", "nan"], "dt_us", "(0, 20]"),
