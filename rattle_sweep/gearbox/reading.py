@@ -1,217 +1,24 @@
-"""The gearbox file format (TOML): parse, validate, derive (MODEL.md §1, §3, §10).
+"""Reading a gearbox: TOML text or table -> checked -> :class:`Gearbox` records.
 
-A gearbox is a graph: **bodies** (the prescribed ``input`` and loose wheels),
-**shafts** (fixed, or lateral with two DOF), **meshes** (driver -> driven),
-**journals** (a wheel on its shaft) and **bearings** (shaft supports), plus the
-lubricant, the excitation and model options. Units are in the key names; every
-problem in a file is reported at once with its dotted path. The format is
-documented in ``docs/gearbox-format.md``; the built-ins live in
-``rattle_sweep/gearboxes/*.toml``.
+Every problem in a file is reported at once with its dotted path; a problem is
+never reported again as a consequence of another.
 """
 
 import copy
 import math
 import tomllib
-from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
-from .errors import InputError
-from .geometry import MeshGeometry
-from .lubricant import Lubricant, lubricant_from_table
-from .readers import read_toml
-from .schema import NAME_RULE, Field, check_table, plain_name, positive
-
-# Harris' roller-bearing constant [N/mm^1.11 per mm^(8/9)]: 0.2453 * 7.86e4 / 2^1.11.
-HARRIS_CONSTANT = 0.2453 * 7.86e4 / 2.0**1.11
-BEARING_EXPONENT = 1.11
-MM_TO_SI = 1000.0**BEARING_EXPONENT  # N/mm^1.11 -> N/m^1.11
-
-BODY_FIELDS = {
-    "kind": Field(str, choices=("input", "wheel")),
-    "shaft": Field(str, None),
-    "inertia_kg_m2": positive("kg m^2", default=None),
-}
-SHAFT_FIELDS = {
-    "kind": Field(str, "fixed", choices=("fixed", "lateral")),
-    "angle_deg": Field(float, low=-360.0, high=360.0, unit="deg"),
-    "centre_distance_mm": positive("mm"),
-    "mass_kg": positive("kg", default=None),
-}
-MESH_FIELDS = {
-    "driver": Field(str),
-    "driven": Field(str),
-    "teeth_driver": Field(int, low=5, high=500),
-    "teeth_driven": Field(int, low=5, high=500),
-    "normal_module_mm": positive("mm", default=None),
-    "centre_distance_mm": positive("mm", default=None),
-    "normal_pressure_angle_deg": Field(float, 20.0, low=10.0, high=35.0, unit="deg"),
-    "helix_angle_deg": Field(float, 0.0, low=0.0, high=45.0, unit="deg"),
-    "face_width_mm": positive("mm"),
-    "addendum_coefficient": Field(float, 1.0, low=0.5, high=1.5),
-    "profile_shift_driver": Field(float, 0.0, low=-1.0, high=1.0),
-    "profile_shift_driven": Field(float, 0.0, low=-1.0, high=1.0),
-    "backlash_um": positive("um"),
-    "phase_um": Field(float, 0.0, unit="um"),
-}
-JOURNAL_FIELDS = {
-    "radius_mm": positive("mm"),
-    "length_mm": positive("mm"),
-    "clearance_um": positive("um"),
-    "extra_drag_torque_n_m": Field(float, 0.0, low=0.0, unit="N m"),
-    "extra_drag_n_m_s": Field(float, 0.0, low=0.0, unit="N m s"),
-}
-BEARING_FIELDS = {
-    "shaft": Field(str),
-    "roller_length_mm": positive("mm"),
-    "rollers": Field(int, low=1, high=200),
-    "contact_angle_deg": Field(float, 0.0, low=0.0, high=90.0, open_high=True, unit="deg"),
-    "radial_clearance_um": Field(float, 0.0, low=0.0, unit="um"),
-    "damping_n_s_m": Field(float, 0.0, low=0.0, unit="N s/m"),
-}
-MODEL_FIELDS = {
-    "far_flank": Field(str, "nearest", choices=("nearest", "both")),
-    "friction": Field(str, "paper", choices=("paper", "signed")),
-    "driver_friction_reaction": Field(bool, False),
-    "roughness_um": Field(float, 0.5, low=0.0, unit="um"),
-    "pressure_viscosity_per_pa": Field(float, 2e-8, low=0.0, unit="1/Pa"),
-}
-TOP_FIELDS = ("name", "description", "bodies", "shafts", "meshes", "journals", "bearings",
-              "lubricant", "excitation", "model")
-SECTIONS = {"bodies": BODY_FIELDS, "shafts": SHAFT_FIELDS, "meshes": MESH_FIELDS,
-            "journals": JOURNAL_FIELDS, "bearings": BEARING_FIELDS}
-INPUT = "input"
-
-
-@dataclass(frozen=True)
-class Shaft:
-    """An output shaft: its axis position and, if lateral, its mass."""
-
-    name: str
-    lateral: bool
-    angle: float  # [rad] position angle of the axis about the input axis
-    centre_distance: float  # [m] from the input axis
-    mass: float  # [kg], 0 for a fixed shaft
-
-    @property
-    def centre(self):
-        """Axis position in the global frame [m], shape (2,)."""
-        return self.centre_distance * np.array([math.cos(self.angle), math.sin(self.angle)])
-
-    @property
-    def frame(self):
-        """Rows ``x, y`` of the shaft frame: ``x`` from the input axis to this axis."""
-        c, s = math.cos(self.angle), math.sin(self.angle)
-        return np.array([[c, s], [-s, c]])
-
-
-@dataclass(frozen=True)
-class Wheel:
-    """A loose wheel: one torsional DOF on a journal of its shaft."""
-
-    name: str
-    shaft: str
-    inertia: float  # [kg m^2]
-
-
-@dataclass(frozen=True)
-class Mesh:
-    """A mesh from ``driver`` (``input`` or a wheel) to the loose wheel ``driven``."""
-
-    name: str
-    driver: str
-    driven: str
-    geometry: MeshGeometry
-
-
-@dataclass(frozen=True)
-class Journal:
-    """A wheel's journal: Petrov drag (eq. 5) and optional extra drag."""
-
-    wheel: str
-    radius: float  # [m]
-    length: float  # [m]
-    clearance: float  # [m] radial
-    extra_torque: float  # [N m]  T_0
-    extra_viscous: float  # [N m s] c_1
-
-
-@dataclass(frozen=True)
-class Bearing:
-    """A rolling bearing of a lateral shaft (eqs. 10-15)."""
-
-    name: str
-    shaft: str
-    roller_length_mm: float
-    rollers: int
-    contact_angle: float  # [rad]
-    clearance: float  # [m]
-    damping: float  # [N s/m]
-
-    @property
-    def stiffness_mm(self):
-        """``K = 8932.6 l^{8/9} m cos γ`` [N/mm^1.11], ``l`` in mm (Harris)."""
-        return (HARRIS_CONSTANT * self.roller_length_mm ** (8.0 / 9.0) * self.rollers
-                * math.cos(self.contact_angle))
-
-    @property
-    def stiffness(self):
-        """``K`` in SI [N/m^1.11]."""
-        return self.stiffness_mm * MM_TO_SI
-
-
-@dataclass(frozen=True)
-class ModelOptions:
-    """The ``[model]`` options (docs/gearbox-format.md), checked."""
-
-    far_flank: str  # "nearest" (the paper's eq. 3) or "both"
-    friction: str  # "paper" (always resisting) or "signed"
-    driver_friction_reaction: bool  # friction reaction on a driving loose wheel
-    roughness_um: float  # composite RMS roughness σ [µm], for the h < 3σ monitor
-    pressure_viscosity_per_pa: float  # α [1/Pa], for the iso-viscous monitor
-
-    @classmethod
-    def from_table(cls, checked):
-        """From a table checked against ``MODEL_FIELDS``."""
-        return cls(checked["far_flank"], checked["friction"],
-                   bool(checked["driver_friction_reaction"]), float(checked["roughness_um"]),
-                   float(checked["pressure_viscosity_per_pa"]))
-
-
-@dataclass(frozen=True)
-class Gearbox:
-    """A validated gearbox. ``wheels`` and ``meshes`` are in driver-first order."""
-
-    name: str
-    description: str
-    wheels: tuple
-    shafts: tuple
-    meshes: tuple
-    journals: dict
-    bearings: tuple
-    lubricant: Lubricant
-    excitation: dict
-    model: ModelOptions
-    source: dict = field(repr=False, compare=False)  # the raw table, for overrides/hashing
-    base_dir: Path | None = field(default=None, compare=False)
-
-    def shaft(self, name):
-        """The shaft called ``name``."""
-        return next(s for s in self.shafts if s.name == name)
-
-    def wheel(self, name):
-        """The wheel called ``name``."""
-        return next(w for w in self.wheels if w.name == name)
-
-    def mesh_driving(self, wheel):
-        """The one mesh that drives ``wheel``."""
-        return next(m for m in self.meshes if m.driven == wheel)
-
-    def wheel_shaft_centre(self, body):
-        """Axis position of a body [m]: the origin for the input."""
-        return np.zeros(2) if body == INPUT else self.shaft(self.wheel(body).shaft).centre
+from ..errors import InputError
+from ..geometry import MeshGeometry
+from ..lubricant import lubricant_from_table
+from ..readers import read_toml
+from ..schema import NAME_RULE, check_table, plain_name
+from .records import INPUT, Bearing, Gearbox, Journal, Mesh, ModelOptions, Shaft, Wheel
+from .schema import MODEL_FIELDS, SECTIONS, TOP_FIELDS
 
 
 # ---------------------------------------------------------------------------- loading
@@ -259,7 +66,7 @@ def deep_merge(base, extra):
 # ------------------------------------------------------------------------- validation
 def parse_gearbox(table, base_dir=None):
     """Validate a gearbox table and build the :class:`Gearbox` (raises InputError)."""
-    from .excitation import check_excitation_table
+    from ..excitation import check_excitation_table
 
     problems = []
     for key in table:
