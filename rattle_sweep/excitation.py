@@ -8,7 +8,7 @@ consistent, whether the series came from engine orders or a measured record.
 """
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -43,6 +43,43 @@ MEASURED_FIELDS = {
     "max_frequency_hz": positive("Hz", default=1000.0),
     **VARIATION_FIELDS,
 }
+
+
+@dataclass(frozen=True)
+class Excitation:
+    """A checked ``[excitation]`` table (MODEL.md §2), units in the names.
+
+    ``kind`` ``orders``: ``idle_rpm`` and, per engine order, ``accel_rad_s2`` or
+    ``speed_fluctuation_rpm`` (±rpm) and optional ``phases_deg``; ``measured``:
+    a record ``file`` (absolute path), its Fourier series up to
+    ``max_frequency_hz``. Both: ``scale`` on the fluctuating part, seeded
+    cycle-to-cycle variability ``cycle_cov`` (σ, 0 = off) with ``seed``.
+    """
+
+    kind: str = "orders"
+    idle_rpm: float | None = None
+    orders: tuple | None = None
+    accel_rad_s2: tuple | None = None
+    speed_fluctuation_rpm: tuple | None = None
+    phases_deg: tuple | None = None
+    file: str | None = None
+    max_frequency_hz: float = 1000.0
+    scale: float = 1.0
+    cycle_cov: float = 0.0
+    seed: int = 0
+
+    @classmethod
+    def of(cls, table):
+        """An Excitation from itself or from a table (missing keys: the defaults)."""
+        if isinstance(table, cls):
+            return table
+        known = {k: (tuple(v) if isinstance(v, list) else v) for k, v in table.items()
+                 if k in cls.__dataclass_fields__ and v is not None}
+        return cls(**known)
+
+    def replaced(self, **changes):
+        """A copy with some fields changed."""
+        return replace(self, **changes)
 
 
 @dataclass(frozen=True)
@@ -110,16 +147,17 @@ def check_excitation_table(table, path, problems, base_dir=None):
 
 
 def series_from_orders(table, idle_rpm=None):
-    """Build the series from a checked ``kind = 'orders'`` table."""
-    rpm = table["idle_rpm"] if idle_rpm is None else idle_rpm
+    """Build the series from a checked ``kind = 'orders'`` excitation (record or table)."""
+    exc = Excitation.of(table)
+    rpm = exc.idle_rpm if idle_rpm is None else idle_rpm
     mean = 2.0 * math.pi * rpm / 60.0
-    orders = np.asarray(table["orders"], dtype=float)
+    orders = np.asarray(exc.orders, dtype=float)
     omega = orders * mean
-    if table.get("accel_rad_s2") is not None:
-        accel = np.asarray(table["accel_rad_s2"], dtype=float)
+    if exc.accel_rad_s2 is not None:
+        accel = np.asarray(exc.accel_rad_s2, dtype=float)
     else:  # ±Δω per order: A_k = k Ω Δω_k
-        accel = omega * np.asarray(table["speed_fluctuation_rpm"]) * (2.0 * math.pi / 60.0)
-    phases = table.get("phases_deg")
+        accel = omega * np.asarray(exc.speed_fluctuation_rpm) * (2.0 * math.pi / 60.0)
+    phases = exc.phases_deg
     phase = np.radians(phases) if phases is not None else np.zeros_like(omega)
     return HarmonicSeries(mean, omega, accel, np.asarray(phase, dtype=float))
 
@@ -128,9 +166,10 @@ def series_from_record(table, idle_rpm=None, field="excitation.file"):
     """Fourier series (to ``max_frequency_hz``) of a measured record, cut to whole cycles."""
     from .readers import read_record
 
-    t, column, v = read_record(table["file"], field)
+    exc = Excitation.of(table)
+    t, column, v = read_record(exc.file, field)
     if column == "accel_rad_s2":
-        rpm = idle_rpm if idle_rpm is not None else table.get("idle_rpm")
+        rpm = idle_rpm if idle_rpm is not None else exc.idle_rpm
         if rpm is None:
             raise InputError(("excitation.idle_rpm", "required with an acceleration record; "
                               "expected the mean speed in rpm"))
@@ -164,7 +203,7 @@ def series_from_record(table, idle_rpm=None, field="excitation.file"):
             break
     coeffs = np.fft.rfft(samples) / n
     freq = np.arange(coeffs.size) / length
-    keep = (freq > 0) & (freq <= table.get("max_frequency_hz", 1000.0)) & (
+    keep = (freq > 0) & (freq <= exc.max_frequency_hz) & (
         np.arange(coeffs.size) < n // 2)
     omega = 2.0 * math.pi * freq[keep]
     amp = 2.0 * np.abs(coeffs[keep])
@@ -245,14 +284,15 @@ def build_series(table, idle_rpm=None, span_s=None):
     ``span_s`` [s], the simulated span (settling + window), is needed when the
     table asks for cycle-to-cycle variability.
     """
-    if table["kind"] == "measured":
-        series = series_from_record(table, idle_rpm)
+    exc = Excitation.of(table)
+    if exc.kind == "measured":
+        series = series_from_record(exc, idle_rpm)
     else:
-        series = series_from_orders(table, idle_rpm)
-    series = scaled(series, table.get("scale", 1.0))
-    cov = table.get("cycle_cov", 0.0)
+        series = series_from_orders(exc, idle_rpm)
+    series = scaled(series, exc.scale)
+    cov = exc.cycle_cov
     if cov > 0.0:
         if span_s is None:
             raise ValueError("cycle_cov needs the simulated span")
-        series = with_cycle_variability(series, cov, table.get("seed", 0), span_s)
+        series = with_cycle_variability(series, cov, exc.seed, span_s)
     return series

@@ -222,7 +222,7 @@ def peaks(case, spectra_cols, modes=()):
     cols = {"channel": [], "rank": [], "freq_hz": [], "amplitude": [], "unit": [], "label": []}
     bands = {"band_hz": [], "band_level_rad_s2": [], "band_prominence": [], "film_mode_hz": []}
     exc = gb.excitation
-    sidebands = band_sideband_orders(exc["orders"] if exc["kind"] == "orders" else ())
+    sidebands = band_sideband_orders(exc.orders if exc.kind == "orders" else ())
     for wheel in gb.wheels:
         name = f"{wheel.name}.accel"
         sel = channel == name
@@ -258,7 +258,7 @@ def expected_lines(case):
 
     crank = case.idle_rpm / 60.0
     exc = case.gearbox.excitation
-    orders = [float(k) for k in exc["orders"]] if exc["kind"] == "orders" else []
+    orders = [float(k) for k in exc.orders] if exc.kind == "orders" else []
     cols = {"wheel": [], "kind": [], "label": [], "order": [], "freq_hz": []}
 
     def add(wheel, kind, label, order, freq):

@@ -183,9 +183,9 @@ def resolve_case(gearbox="pair", *, temperature_c=None, viscosity_pa_s=None,
         swept["viscosity_pa_s"] = eta
     # The periodic series first: its mean speed sets the window, which the
     # cycle-to-cycle variability's period must cover.
-    series = build_series({**gb.excitation, "cycle_cov": 0.0}, None)
+    series = build_series(gb.excitation.replaced(cycle_cov=0.0), None)
     rpm_eff = series.mean_speed * 60.0 / (2.0 * math.pi)
-    if gb.excitation.get("cycle_cov", 0.0) > 0.0:
+    if gb.excitation.cycle_cov > 0.0:
         dt, n_settle, n_window, _ = steps_for(solver, rpm_eff)
         series = build_series(gb.excitation, None, (n_settle + n_window) * dt)
     parameters = {
@@ -194,8 +194,8 @@ def resolve_case(gearbox="pair", *, temperature_c=None, viscosity_pa_s=None,
         "viscosity_pa_s": float(f"{eta:.12g}"),
         "solver": dict(sorted(solver.__dict__.items())),
     }
-    if gb.excitation["kind"] == "measured":
-        parameters["excitation_file_sha256"] = _file_hash(gb.excitation["file"])
+    if gb.excitation.kind == "measured":
+        parameters["excitation_file_sha256"] = _file_hash(gb.excitation.file)
     return Case(gb, temp, eta, rpm_eff, solver, parameters, swept, series)
 
 

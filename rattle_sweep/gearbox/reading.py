@@ -66,7 +66,7 @@ def deep_merge(base, extra):
 # ------------------------------------------------------------------------- validation
 def parse_gearbox(table, base_dir=None):
     """Validate a gearbox table and build the :class:`Gearbox` (raises InputError)."""
-    from ..excitation import check_excitation_table
+    from ..excitation import Excitation, check_excitation_table
 
     problems = []
     for key in table:
@@ -119,7 +119,7 @@ def parse_gearbox(table, base_dir=None):
         journals=journals,
         bearings=tuple(bearings.values()),
         lubricant=lubricant,
-        excitation=excitation,
+        excitation=Excitation.of(excitation),
         model=ModelOptions.from_table(model),
         source=copy.deepcopy(table),
         base_dir=base_dir,

@@ -124,7 +124,7 @@ class Gearbox:
     journals: dict
     bearings: tuple
     lubricant: Lubricant
-    excitation: dict
+    excitation: object  # excitation.Excitation (imported lazily: it needs this package)
     model: ModelOptions
     source: dict = field(repr=False, compare=False)  # the raw table, for overrides/hashing
     base_dir: Path | None = field(default=None, compare=False)
