@@ -170,7 +170,8 @@ def resolve_case(gearbox="pair", *, temperature_c=None, viscosity_pa_s=None,
         swept["idle_rpm"] = rpm
     gb = parse_gearbox(table, base_dir)
     if gearbox_name:
-        gb = Gearbox(**{**gb.__dict__, "name": gearbox_name})
+        gb = Gearbox(**{**gb.__dict__, "name": gearbox_name,
+                        "resolved": {**gb.resolved, "name": gearbox_name}})
     temp = 39.4 if temperature_c is None else temperature_c
     gb.lubricant.check_temperature(temp, "temperature_c")  # also rejects NaN, inf, non-numbers
     temp = float(temp)
@@ -189,7 +190,7 @@ def resolve_case(gearbox="pair", *, temperature_c=None, viscosity_pa_s=None,
         dt, n_settle, n_window, _ = steps_for(solver, rpm_eff)
         series = build_series(gb.excitation, None, (n_settle + n_window) * dt)
     parameters = {
-        "gearbox": gb.source,
+        "gearbox": gb.resolved,
         "temperature_c": round(temp, 9),
         "viscosity_pa_s": float(f"{eta:.12g}"),
         "solver": dict(sorted(solver.__dict__.items())),

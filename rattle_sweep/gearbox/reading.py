@@ -122,8 +122,37 @@ def parse_gearbox(table, base_dir=None):
         excitation=Excitation.of(excitation),
         model=ModelOptions.from_table(model),
         source=copy.deepcopy(table),
+        resolved=_resolved_table(name, sections, model, table.get("lubricant", {}), excitation),
         base_dir=base_dir,
     )
+
+
+def _resolved_table(name, sections, model, lubricant, excitation):
+    """The gearbox as a canonical table: every key checked, defaults written out.
+
+    It is what a case id hashes (so an explicit default and an omitted one are
+    the same case) and what the result files' metadata hold; it parses back
+    into the same gearbox. Keys without a value (``None``: not given, no
+    default) are left out; the description is not part of the model.
+    """
+    from ..lubricant import LUBRICANT_FIELDS
+    from ..schema import REQUIRED
+
+    def present(entry):
+        return {k: v for k, v in entry.items() if v is not None}
+
+    def number(field, value):  # 25 and 25.0 are the same value
+        if field.kind is float:
+            return float(value)
+        return [float(v) for v in value] if field.kind is list else value
+
+    lub = {k: number(f, lubricant[k]) for k, f in LUBRICANT_FIELDS.items() if k in lubricant}
+    lub |= {k: f.default for k, f in LUBRICANT_FIELDS.items()
+            if k not in lub and f.default is not None and f.default is not REQUIRED}
+    return {"name": name,
+            **{section: {key: present(entry) for key, entry in entries.items()}
+               for section, entries in sections.items()},
+            "lubricant": lub, "excitation": present(excitation), "model": present(model)}
 
 
 def _complete(entry):

@@ -126,7 +126,8 @@ class Gearbox:
     lubricant: Lubricant
     excitation: object  # excitation.Excitation (imported lazily: it needs this package)
     model: ModelOptions
-    source: dict = field(repr=False, compare=False)  # the raw table, for overrides/hashing
+    source: dict = field(repr=False, compare=False)  # the raw table, as read
+    resolved: dict = field(repr=False, compare=False)  # canonical table, hashed into case ids
     base_dir: Path | None = field(default=None, compare=False)
 
     def shaft(self, name):
