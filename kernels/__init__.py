@@ -4,10 +4,12 @@
 module     job
 ========== ==========================================================
 jit        the decorator policy shared by every kernel
+layout     named table columns, stored channels, trackers, flanks, status codes
 films      film load (eq. 2), flank friction (eq. 4), Petrov drag (eq. 5)
 bearings   non-linear rolling-bearing restoring force (eqs. 10-15)
 excitation prescribed input-shaft motion as a harmonic series (MODEL §2)
-newmark    the fixed-step Newmark-beta time loop for the whole gearbox
+newmark    the fixed-step Newmark-beta time loop: mesh loads, wheel drag, shaft
+           forces, the step iteration, block means and trackers
 ========== ==========================================================
 
 Kernels take float64 arrays and scalars, write into caller-allocated outputs

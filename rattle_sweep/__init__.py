@@ -6,29 +6,35 @@ module            job
 _numba_cache      keys Numba's on-disk cache on the kernel sources (runs first)
 errors            ``InputError``: one line per bad field, naming it
 schema            declarative checks of TOML tables (types, ranges, unknown keys)
+readers           the TOML, record (CSV/Parquet) and measured-spectrum readers
 lubricant         viscosity-temperature laws (Walther, Vogel, exponential, fixed)
 geometry          involute helical mesh geometry and the tabulated line integrals
-gearbox           the gearbox TOML format: parse, validate, built-ins
-excitation        prescribed input-shaft motion (engine orders, measured record)
-model             resolve a gearbox + overrides into one case; pack kernel arrays
+gearbox/          the gearbox format: ``schema`` (keys), ``records`` (frozen SI
+                  records), ``reading`` (TOML -> checked -> records), built-ins
+excitation        the ``Excitation`` record and the input series (orders, record,
+                  scale, seeded cycle-to-cycle variability)
+model             resolve a gearbox + overrides into one ``Case``; pack kernel arrays
+status            every status a case can end with: code -> name -> meaning
 solve             static state and the kernel run of one case (worker-safe)
-compute           one case to plain result columns (worker-safe, no pandas)
+compute           one case to a ``CaseResult`` of plain columns (worker-safe)
 simulation        ``simulate()``: one case end to end, as DataFrames
-metrics           per-wheel and per-shaft metrics from the raw kernel output
+metrics           per-wheel, per-shaft metrics, spectra channels, expected lines
 spectra           anti-alias decimation and amplitude spectra
 modes             linearised natural frequencies about the static state
-peaks             spectral peaks labelled by source; the resonance band
+peaks             peak labels by source, the maximum order, the resonance band
 ranges            the ``start:stop:step`` range grammar
 sweep             sweep planning and parallel execution (joblib / Dask)
 worker            what a sweep worker runs (no pandas, no pyarrow in workers)
-study             study TOML files: a named sweep with overrides
-storage           atomic Parquet writes, resume, ``load()``
-reporting         ``rattle-sweep report``: summary tables, resonance bands, markdown
-plots             the report's figures (matplotlib, imported only when drawing)
-report            rich terminal tables (cases, geometry, modes, sweeps, verdicts)
-validation        the paper's claims (MODEL.md §11) as computed verdicts
+study             study TOML files, the built-in studies (package data)
+storage           the atomic writer, Parquet datasets, resume, ``load()``
+report/           ``results`` (a directory read back), ``tables`` (one table model,
+                  rich and markdown), ``console`` (terminal output), ``plots``
+validation        the paper's claims (MODEL.md §11) at 0.9/1.0/1.1x: verdicts
 cli               the ``rattle-sweep`` command (typer), a thin shell
 ================= ===============================================================
+
+The kernels (``rattle_sweep.kernels``, source in ``kernels/``) are tabled in
+their own package docstring; ``kernels.layout`` names every index they share.
 
 Data flows one way: TOML / CLI options -> validated model -> packed arrays ->
 kernel -> raw arrays -> metrics, spectra -> Parquet -> pandas.
