@@ -255,8 +255,9 @@ def write_readme(rows, scipy_rows, cold, warm, make_run, mem_duration, mem_cases
     ]
     pair, trans = rows["pair"], rows["transaxle"]
     evals = max(pair["evals_per_step"], trans["evals_per_step"])
-    worst_ivp = min(min(r["LSODA"]["wall_s"], r["Radau"]["wall_s"]) / r["Newmark"]["wall_s"]
-                    for _, _, r in scipy_rows if {"LSODA", "Radau", "Newmark"} <= set(r))
+    worst_ivp = min((min(r["LSODA"]["wall_s"], r["Radau"]["wall_s"]) / r["Newmark"]["wall_s"]
+                     for _, _, r in scipy_rows if {"LSODA", "Radau", "Newmark"} <= set(r)),
+                    default=float("nan"))  # --quick runs no solve_ivp
     checks = [
         ("pair kernel >= 3× its baseline", f"{pair['ratio']:.1f}×", pair["ratio"] >= 3),
         ("transaxle kernel >= 3× its baseline", f"{trans['ratio']:.1f}×", trans["ratio"] >= 3),

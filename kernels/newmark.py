@@ -211,7 +211,7 @@ def films(t, x, v, p, h, hdot):
         hdot[m, COAST] = -(-tors_d + dvx * nc0 + dvy * nc1) * cb
 
 
-@kernel
+@kernel(inline="always")  # a call per force evaluation: no copies of p, wk
 def loaded_flanks(h_drive, h_coast, both_flanks):
     """Which films carry load (MODEL.md §5, eq. 3): ``(drive, coast)`` booleans.
 
@@ -221,7 +221,7 @@ def loaded_flanks(h_drive, h_coast, both_flanks):
     return both_flanks or h_drive <= h_coast, both_flanks or h_coast < h_drive
 
 
-@kernel
+@kernel(inline="always")  # a call per force evaluation: no copies of p, wk
 def mesh_loads(x, v, p, wk, phi_in, w_in):
     """Film loads and friction of every mesh, and their generalised forces.
 
@@ -293,7 +293,7 @@ def mesh_loads(x, v, p, wk, phi_in, w_in):
                 wk.force[dof + 1] += sign * (p.frame[k, 1, 0] * fx + p.frame[k, 1, 1] * fy)
 
 
-@kernel
+@kernel(inline="always")  # a call per force evaluation: no copies of p, wk
 def wheel_drag(v, p, wk, w_in, a_in):
     """Journal drag and the wheels' accelerations.
 
@@ -314,7 +314,7 @@ def wheel_drag(v, p, wk, w_in, a_in):
         wk.wheel_acc_abs[i] = wk.force[i] / p.inertia[i]
 
 
-@kernel
+@kernel(inline="always")  # a call per force evaluation: no copies of p, wk
 def shaft_forces(x, v, p, wk):
     """Bearing reactions (eqs. 10-15) and the lateral shafts' accelerations (eqs. 8, 9)."""
     nw = p.inertia.size
