@@ -81,7 +81,7 @@ def forces_direct(t, x, v, p, ln, h, hdot, acc):
     nw = p.inertia.size
     phi_in, w_in, a_in = input_motion(t, p.mean_speed, p.exc_omega, p.exc_accel, p.exc_phase,
                                       p.exc_offset)
-    films(t, x, v, p, h, hdot)
+    films(x, v, p, h, hdot)
     force = np.zeros(acc.size)
     for m in range(p.driver.size):
         d = p.driver[m]
@@ -150,12 +150,12 @@ def integrate_direct(p, ln, x0, dt, n_steps, beta, gamma, tol, max_iter):
             a_new[i] = 2.0 * a[i] - a_prev[i]
         for _ in range(max_iter):
             place(x, v, a, a_new, dt, beta, gamma, x_new, v_new)
-            films(t1, x_new, v_new, p, h_old, hdot)
+            films(x_new, v_new, p, h_old, hdot)
             forces_direct(t1, x_new, v_new, p, ln, h, hdot, acc)
             evaluations += 1
             a_new[:] = acc
             place(x, v, a, a_new, dt, beta, gamma, x_new, v_new)
-            films(t1, x_new, v_new, p, h, hdot)
+            films(x_new, v_new, p, h, hdot)
             dmax = 0.0
             hmin = 1e300
             for m in range(nm):

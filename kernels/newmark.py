@@ -160,8 +160,8 @@ def make_work(p):
 
 
 @kernel
-def _interp(table, m, offset, pitch):
-    """Periodic linear interpolation of mesh ``m``'s table at ``offset``: ``(i0, i1, frac)``."""
+def _interp(table, offset, pitch):
+    """Periodic linear interpolation of a mesh table at ``offset``: ``(i0, i1, frac)``."""
     n = table.shape[1]
     pos = offset / pitch * n
     i0 = int(math.floor(pos))
@@ -176,7 +176,7 @@ def _col(table, m, i0, i1, frac, c):
 
 
 @kernel
-def _global_disp(x, p, dof, s):
+def _global_disp(x, p, dof):
     """Global displacement (x, y) [m] of a lateral shaft from its local DOFs."""
     if dof < 0:
         return 0.0, 0.0
@@ -187,7 +187,7 @@ def _global_disp(x, p, dof, s):
 
 
 @kernel
-def films(t, x, v, p, h, hdot):
+def films(x, v, p, h, hdot):
     """Drive and coast film thickness and rate of every mesh (MODEL.md §4)."""
     for m in range(p.driver.size):
         d = p.driver[m]
@@ -196,10 +196,10 @@ def films(t, x, v, p, h, hdot):
         qpd = v[d] if d >= 0 else 0.0
         tors = p.r_bp[m] * qp - p.r_bw[m] * x[w]
         tors_d = p.r_bp[m] * qpd - p.r_bw[m] * v[w]
-        upx, upy = _global_disp(x, p, p.driver_dof[m], 0)
-        uwx, uwy = _global_disp(x, p, p.driven_dof[m], 0)
-        vpx, vpy = _global_disp(v, p, p.driver_dof[m], 0)
-        vwx, vwy = _global_disp(v, p, p.driven_dof[m], 0)
+        upx, upy = _global_disp(x, p, p.driver_dof[m])
+        uwx, uwy = _global_disp(x, p, p.driven_dof[m])
+        vpx, vpy = _global_disp(v, p, p.driver_dof[m])
+        vwx, vwy = _global_disp(v, p, p.driven_dof[m])
         dux, duy = upx - uwx, upy - uwy
         dvx, dvy = vpx - vwx, vpy - vwy
         nd0, nd1 = p.n_drive[m, 0], p.n_drive[m, 1]
@@ -258,7 +258,7 @@ def mesh_loads(x, v, p, wk, phi_in, w_in):
             if (f == DRIVE and not load_d) or (f == COAST and not load_c):
                 continue
             hf = wk.h[m, f]
-            i0, i1, fr = _interp(tab, m, off_d if f == DRIVE else off_c, pitch)
+            i0, i1, fr = _interp(tab, off_d if f == DRIVE else off_c, pitch)
             wr, ws = flank_loads(eta, hf, wk.hdot[m, f], om_p, om_w,
                                  _col(tab, m, i0, i1, fr, T_S_RP),
                                  _col(tab, m, i0, i1, fr, T_S_RW),
@@ -341,7 +341,7 @@ def forces(t, x, v, p, wk):
     """
     phi_in, w_in, a_in = input_motion(t, p.mean_speed, p.exc_omega, p.exc_accel,
                                       p.exc_phase, p.exc_offset)
-    films(t, x, v, p, wk.h, wk.hdot)
+    films(x, v, p, wk.h, wk.hdot)
     wk.force[:] = 0.0
     wk.t_passed[:] = 0.0
     mesh_loads(x, v, p, wk, phi_in, w_in)
@@ -443,7 +443,7 @@ def integrate(p, x0, settings, out):
             for j in range(ndof - nw):
                 if abs(x_new[nw + j] - u_old[j]) > tol * max(abs(x_new[nw + j]), 1e-9):
                     ok_u = False
-            films(t1, x_new, v_new, p, wk.h, wk.hdot)
+            films(x_new, v_new, p, wk.h, wk.hdot)
             if ok_u and _film_change(wk.h, h_old, tol, p.both_flanks):
                 converged = True
                 break
