@@ -178,6 +178,9 @@ def series_from_record(table, idle_rpm=None, field="excitation.file"):
         if idle_rpm is not None:
             raise InputError(("idle_rpm", "a measured speed record sets its own mean speed; "
                               "it cannot be overridden or swept"))
+        if exc.idle_rpm is not None:
+            raise InputError(("excitation.idle_rpm", "a measured speed record sets its own "
+                              "mean speed; remove idle_rpm (it is for acceleration records)"))
         speed = v * (2.0 * math.pi / 60.0) if column == "speed_rpm" else v
         mean = float(np.trapezoid(speed, t) / (t[-1] - t[0]))
     if not mean > 0:

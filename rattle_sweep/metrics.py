@@ -21,7 +21,7 @@ def impacts(h, hdot, h_static):
 
     A flank is in free flight once its film ``h`` [m] rises above
     ``SEPARATION_FACTOR × h_static`` (``h_static`` [m]: the film that carries
-    the drag in the static state); the flight ends in an impact at the first
+    the mean drag, at the mean speed without fluctuation); the flight ends in an impact at the first
     local minimum of ``h`` below ``h_static``. Mesh ripple on a loaded film that
     never separates is no impact. The approach speed is the fastest closing
     ``|ḣ|`` from the start of the flight to the closure.

@@ -162,9 +162,8 @@ def resolve_case(gearbox="pair", *, temperature_c=None, viscosity_pa_s=None,
         swept["backlash_um"] = bl
     rpm = _check_number("idle_rpm", idle_rpm)
     if rpm is not None:
-        if table.get("excitation", {}).get("kind") == "measured" and "idle_rpm" not in table[
-                "excitation"]:
-            raise InputError(("idle_rpm", "a measured speed record sets its own mean speed; "
+        if table.get("excitation", {}).get("kind") == "measured":  # MODEL.md §2
+            raise InputError(("idle_rpm", "a measured excitation record is one idle speed; "
                               "it cannot be overridden or swept"))
         table = deep_merge(table, {"excitation": {"idle_rpm": rpm}})
         swept["idle_rpm"] = rpm

@@ -7,7 +7,7 @@ precedence: ``mesh`` (n × f_mesh of the wheel's meshes), ``sideband``
 firing order's), ``order`` (any integer crank order up to the analysis band),
 ``natural`` (within tolerance of a linearised mode), else ``unexplained``
 (non-integer orders only: sub-harmonics, natural frequencies, variability).
-Tolerance: one bin for the lines (mesh, sideband, order: exact frequencies,
+Tolerance: half a bin for the lines (mesh, sideband, order: exact frequencies,
 and the window holds whole revolutions); max(1 bin, 0.5 %) for a linearised
 mode, which is an estimate. A relative tolerance for the lines would make
 everything above ~1.3 kHz an order: 0.5 % exceeds half the order spacing there.
@@ -47,8 +47,8 @@ def tolerance_hz(freq_hz, bin_hz):
 
 
 def line_tolerance_hz(bin_hz):
-    """Matching tolerance of a mesh, sideband or order line: one bin (and its rounding)."""
-    return 1.000001 * bin_hz
+    """Matching tolerance of a mesh, sideband or order line: the nearest bin (half a bin)."""
+    return 0.500001 * bin_hz
 
 
 def label(freq_hz, bin_hz, mesh_hz, crank_hz, natural_hz=()):
@@ -132,7 +132,9 @@ def resonance_band(freq_hz, amplitude, mesh_hz, crank_hz, sideband_orders=SIDEBA
     their ``sideband_orders`` sidebands removed, searched over ``band``; the
     centre is its maximum. Returns ``(centre_hz, level, prominence)``, the
     prominence being the level over the envelope's median in the band; the
-    centre is nan when the prominence is below :data:`BAND_PROMINENCE` (no hump).
+    centre is nan when the prominence is below :data:`BAND_PROMINENCE`, or when
+    the maximum is not one over ±1/3 octave (a larger hump just past the band's
+    edge): no hump in the band.
     """
     freq_hz = np.asarray(freq_hz, float)
     keep = ~mesh_line_mask(freq_hz, mesh_hz, crank_hz, sideband_orders)
@@ -143,5 +145,12 @@ def resonance_band(freq_hz, amplitude, mesh_hz, crank_hz, sideband_orders=SIDEBA
     best = sel[int(np.argmax(env[sel]))]
     median = float(np.median(env[sel]))
     prominence = float(env[best] / median) if median > 0 else float("inf")
-    centre = float(freq_hz[best]) if prominence >= BAND_PROMINENCE else float("nan")
+    # A hump, not an edge: the maximum must hold over ± two smoothing widths (±1/3
+    # octave), beyond the band's edges too, or a hump just below 150 Hz leaves its
+    # flank as the "centre" at the edge.
+    half = 2.0 ** (2.0 * SMOOTHING_OCTAVES)
+    lo = np.searchsorted(freq_hz, freq_hz[best] / half, side="left")
+    hi = np.searchsorted(freq_hz, freq_hz[best] * half, side="right")
+    is_hump = env[best] >= env[lo:hi].max() and prominence >= BAND_PROMINENCE
+    centre = float(freq_hz[best]) if is_hump else float("nan")
     return centre, float(env[best]), prominence

@@ -32,7 +32,7 @@ class Raw:
     shaft: np.ndarray
     trackers: np.ndarray
     x0: np.ndarray
-    h_static: np.ndarray  # (nm, 2) drive, coast films of the static state [m]
+    h_static: np.ndarray  # (nm, 2) drive, coast films carrying the mean drag [m]
     store_dt_s: float
     window: int
     n_window_steps: int
@@ -168,6 +168,18 @@ def settled(case, wheel, n_settle_samples, store_dt):
     return False, case.gearbox.wheels[worst].name
 
 
+def drag_film(p, x0):
+    """Films (nm, 2) [m] of the static state at the mean speed, with no fluctuation.
+
+    The film that carries the mean drag: the impacts' reference (MODEL.md §8).
+    The state the run starts from also balances ``I κ φ̈_in(0)``, so it depends
+    on the excitation's phase at t = 0 (a measured record's first sample).
+    """
+    steady = p._replace(exc_accel=np.zeros_like(p.exc_accel))
+    x_ref, ok = static_state(steady, max_iter=60)
+    return evaluate(steady, x_ref if ok else x0)[1]
+
+
 def describe_failure(case, code, info, dt):
     """``(fail_time_s, where, message)`` of a kernel failure, from its ``info`` slots."""
     s = case.solver
@@ -199,7 +211,7 @@ def run(case: Case):
     out = allocate(p, n_steps // block)
     info = out.info
     x0, ok = static_state(p)
-    h_static = evaluate(p, x0)[1]
+    h_static = drag_film(p, x0)
     fail_time, where, message = math.nan, "", ""
     if not ok:
         status = "static_failed"

@@ -30,6 +30,7 @@ MARGIN_LOW, MARGIN_HIGH = 0.8, 1.2  # calibration margins of MODEL.md §11
 CLAIM9_WINDOW_S = 4.8
 CLAIM9_TOP = 10  # the mesh line must be among this many strongest peaks
 BAND_TOLERANCE = 0.3  # claim 3: band centre within ±30 % of the film mode
+PRESENT_DB_RATIO = 0.01  # claim 4: a line is present within 40 dB of its reference
 
 
 @dataclass(frozen=True)
@@ -71,17 +72,22 @@ class Verdict:
 
     @property
     def holds(self):
-        """Holds at every amplitude it was run at (1.0× included)."""
-        return self.nominal is not None and all(o.holds for o in self.outcomes.values())
+        """Holds at 0.9×, 1.0× and 1.1× (a claim run at fewer amplitudes does not hold)."""
+        return (set(SCALES) <= set(self.outcomes)
+                and all(o.holds for o in self.outcomes.values()))
 
     @property
     def verdict(self):
-        """``holds`` (every amplitude), ``fragile`` (1.0× only) or ``differs``."""
+        """``holds`` (every amplitude), ``fragile`` (1.0× only), ``differs``, or untested."""
         if self.nominal is None:
             return "not run"
         if self.holds:
             return "holds"
-        return "fragile" if self.nominal.holds else "differs"
+        if not self.nominal.holds:
+            return "differs"
+        if all(o.holds for o in self.outcomes.values()):
+            return "holds at 1.0× (not run at ±10 %)"
+        return "fragile"
 
     @property
     def amplitudes(self):
@@ -164,34 +170,39 @@ def run_cases(out_dir, solver=None, jobs=None, progress=None, only=None,
     return dirs
 
 
-def _metrics(directory):
+def _load(directory, dataset, filters=()):
+    """A dataset of this run's cases only: the ids ``sweep.toml`` lists.
+
+    A study folder may also hold cases of earlier runs (another window, another
+    code version); they are never judged.
+    """
+    from .readers import read_toml
     from .storage import load
 
-    return load(directory, "metrics")
+    ids = read_toml(Path(directory) / "sweep.toml", "validate").get("case_ids", [])
+    return load(directory, dataset, filters=[("case_id", "in", list(ids)), *filters])
+
+
+def _metrics(directory):
+    return _load(directory, "metrics")
 
 
 def _spectrum(directory, case_filter, channel):
-    from .storage import load
-
-    s = load(directory, "spectra", filters=[("channel", "==", channel)] + case_filter)
+    s = _load(directory, "spectra", filters=[("channel", "==", channel)] + case_filter)
     s = s.sort_values("freq_hz")
     return s.freq_hz.to_numpy(), s.amplitude.to_numpy()
 
 
 def _pair_lines(directory):
     """W5's mesh fundamental(s) and the crank frequency [Hz], from the stored ``lines``."""
-    from .storage import load
-
-    lines = load(directory, "lines", filters=[("wheel", "==", "W5")])
+    lines = _load(directory, "lines", filters=[("wheel", "==", "W5")])
     first = lines[lines.case_id == lines.case_id.iloc[0]]
     meshes = first.freq_hz[first.kind.isin(("mesh", "driven_mesh"))]
     return list(meshes), float(first.freq_hz[first.kind == "crank"].iloc[0])
 
 
 def _stored_lines(directory, kind):
-    from .storage import load
-
-    return load(directory, "lines", filters=[("kind", "==", kind)])
+    return _load(directory, "lines", filters=[("kind", "==", kind)])
 
 
 def _case_filter(column, value):
@@ -256,17 +267,28 @@ def _claim4(dirs):
     d = dirs["pair-temperature"]
     mesh, crank = _pair_lines(d)
     f, a = _spectrum(d, _case_filter("temperature_c", 39.4), "W5.accel")
-    floor = np.median(a[(f > 10) & (f < 3000)])
+    strongest = a[f > 5.0].max()
+    mesh_line = a[int(np.argmin(np.abs(f - mesh[0])))]
 
-    def present(target):
+    def present(target, reference):
+        # A line is present when it is a peak within 40 dB of its reference line: every
+        # integer order has *some* line in a periodic response, so mere existence is no test.
         i = int(np.argmin(np.abs(f - target)))
         window = a[max(0, i - 2):i + 3]
-        return bool(a[i] >= window.max() and a[i] > 10 * floor)
+        return bool(a[i] >= window.max() and a[i] >= PRESENT_DB_RATIO * reference)
 
-    checks = {f"order {k}": present(k * crank) for k in (2, 4, 6, 8)}
-    checks |= {f"sideband {s:+d}": present(mesh[0] + s * crank) for s in (-1, 1)}
-    return {"4": Outcome(", ".join(f"{k}: {'yes' if v else 'no'}" for k, v in checks.items()),
-                         checks)}
+    checks = {f"order {k} within 40 dB of the strongest line": present(k * crank, strongest)
+              for k in (2, 4, 6, 8)}
+    checks |= {f"sideband {s:+d} within 40 dB of the mesh line": present(mesh[0] + s * crank,
+                                                                        mesh_line)
+               for s in (-1, 1)}
+    level = {k: a[int(np.argmin(np.abs(f - k * crank)))] / strongest for k in (2, 4, 6, 8)}
+    sides = {s: a[int(np.argmin(np.abs(f - mesh[0] - s * crank)))] / mesh_line for s in (-1, 1)}
+    return {"4": Outcome(
+        "orders " + ", ".join(f"{k}: {20 * np.log10(v):.0f} dB" for k, v in level.items())
+        + " re the strongest; sidebands " + ", ".join(f"{s:+d}: {20 * np.log10(v):.0f} dB"
+                                                      for s, v in sides.items())
+        + " re the mesh line", checks)}
 
 
 def _claim5(dirs):
@@ -325,19 +347,15 @@ def mesh_line_rank(freq_hz, amplitude, mesh_hz, crank_hz, search=50):
 
 def _own_modes(directory):
     """``{body: lowest undamped mode [Hz]}`` from a study's stored ``modes`` dataset."""
-    from .storage import load
-
     out = {}
-    for m in load(directory, "modes").sort_values("mode").itertuples():
+    for m in _load(directory, "modes").sort_values("mode").itertuples():
         out.setdefault(m.dominant, m.frequency_hz)
     return out
 
 
 def _claim9(dirs):
-    from .storage import load
-
-    spectra = load(dirs["transaxle-39.4-long"], "spectra")
-    lines = load(dirs["transaxle-39.4-long"], "lines")
+    spectra = _load(dirs["transaxle-39.4-long"], "spectra")
+    lines = _load(dirs["transaxle-39.4-long"], "lines")
     ranks = {}
     for wheel in dict.fromkeys(lines.wheel):
         own = lines[lines.wheel == wheel]
@@ -348,7 +366,7 @@ def _claim9(dirs):
     missing = [w for w, r in ranks.items() if r is None or r > CLAIM9_TOP]
     modes39 = _own_modes(dirs["transaxle-39.4-long"])
     modes24 = _own_modes(dirs["transaxle-24.2"])
-    lateral = min(f for name, f in modes39.items() if "." in name)
+    lateral = min((f for name, f in modes39.items() if "." in name), default=float("nan"))
     rank_text = ", ".join(f"{w} {r if r is not None else '> 50'}" for w, r in ranks.items())
     return {"9": Outcome(
         f"mesh-line rank ({CLAIM9_WINDOW_S:g} s window): {rank_text}; W2 {modes39['W2']:.0f} "
@@ -375,7 +393,8 @@ CLAIM_TEXT = {
           "order, band centre in 150-600 Hz and within ±30 % of the film mode; "
           "band(80) < band(39.4)"),
     "4": ("pair orders and sidebands", "orders 2, 4, 6, 8 (26.7-106.7 Hz); mesh ± 13.33 Hz",
-          "a local maximum > 10 × the median level at each line (39.4 °C)"),
+          "each a peak within 40 dB of the strongest line (orders) or of the mesh line "
+          "(sidebands), at 39.4 °C"),
     "5": ("pair backlash 79 -> 150 µm", "little influence on RR", "|ΔRR max| <= 20 %"),
     "6": ("pair journal clearance 10 -> 60 µm",
           "band ≈ 1565 -> 249 Hz; 3rd mesh harmonic relatively stronger at 10 µm",
@@ -399,11 +418,33 @@ CLAIMS = (
     (("transaxle-39.4", "transaxle-24.2"), _claims_7_8),
     (("transaxle-39.4-long", "transaxle-24.2"), _claim9),
 )
+JUDGED_CLAIMS = {  # which claims each judge returns (to report a miss when its cases failed)
+    _claims_1_2: ("1", "2"), CLAIMS[1][1]: ("3", "4"), _claim5: ("5",), _claim6: ("6",),
+    _claims_7_8: ("7", "8"), _claim9: ("9",)}
 NOT_MODELLED = (
     ("10 transaxle casing spectra", "engine orders, W4's line, mesh lines and casing modes at "
      "the two accelerometers (figs. 13, 17)",
      "not judged: the casing model (MODEL.md §12) is not built yet"),
 )
+
+
+def _not_ok(directories):
+    """``case_id: status`` of every case of these studies that did not finish ok."""
+    bad = {}
+    for d in directories:
+        cases = _load(d, "cases")
+        bad |= {r.case_id: r.status for r in cases.itertuples() if r.status != "ok"}
+    return bad
+
+
+def _judged(judge, dirs):
+    """The judge's outcomes, or a miss for each of its claims if a case did not finish ok."""
+    bad = _not_ok(dirs.values())
+    if not bad:
+        return judge(dirs)
+    text = ", ".join(f"{cid} {status}" for cid, status in bad.items())
+    keys = JUDGED_CLAIMS[judge]
+    return {k: Outcome(f"cases not ok: {text}", {"every case finished ok": False}) for k in keys}
 
 
 def evaluate_claims(dirs):
@@ -412,7 +453,7 @@ def evaluate_claims(dirs):
     for scale, by_name in dirs.items():
         for needs, judge in CLAIMS:
             if all(n in by_name for n in needs):
-                for key, outcome in judge(by_name).items():
+                for key, outcome in _judged(judge, {n: by_name[n] for n in needs}).items():
                     title, paper, criterion = CLAIM_TEXT[key]
                     verdicts.setdefault(key, Verdict(f"{key} {title}", paper, criterion))
                     verdicts[key].outcomes[scale] = outcome

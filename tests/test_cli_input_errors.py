@@ -199,5 +199,5 @@ def test_speed_record_cannot_take_idle_rpm(work):
     (work / "rec.csv").write_text(_rows(T, V))
     path = write_gearbox(work, measured("rec.csv"))
     result, out = run(work, "--gearbox", str(path), "--idle-rpm", "900")
-    assert_rejected(result, out, work, "idle_rpm", "own mean speed",
+    assert_rejected(result, out, work, "idle_rpm", "one idle speed",
                     before=["rec.csv", path.name])

@@ -30,7 +30,8 @@ def claim1(tmp_path_factory):
 def test_claim1_holds_as_built_and_flips_with_a_calmer_engine(claim1):
     as_built, calm = claim1
     assert sorted(as_built["1"].outcomes) == [1.0]
-    assert as_built["1"].verdict == "holds"
+    assert as_built["1"].nominal.holds and not as_built["1"].holds  # ±10 % not run
+    assert as_built["1"].verdict == "holds at 1.0× (not run at ±10 %)"
     assert not calm["1"].holds and calm["1"].verdict == "differs"
     assert "RR(80 °C) > 1" in calm["1"].in_the_way
     assert "RR max" in calm["1"].ours and "p99" in calm["1"].ours

@@ -126,8 +126,6 @@ def waterfall_figure(results, wheel, out_dir, fmax_hz=FMAX_HZ):
 
     x_axis = results.primary
     rows = results.slice_cases({x_axis})
-    if len(results.lines):
-        rows = rows[rows.case_id.isin(set(results.lines.case_id))]
     channel = f"{wheel}.accel_tangential"
     spectra = read_spectra(results, [channel], rows.case_id, fmax_hz)
     rows = rows[[(cid, channel) in spectra for cid in rows.case_id]]

@@ -195,8 +195,11 @@ def collect(directory):
         gearbox = str(cases.gearbox.iloc[0])
     cases = cases.sort_values([*axes, "case_id"], kind="stable").reset_index(drop=True)
     ids = list(cases.case_id)
-    metrics = load(directory, "metrics", columns=["wheel", "rr_max", *BAND_COLUMNS],
-                   filters=[("case_id", "in", ids)])
+    metrics = load(directory, "metrics", filters=[("case_id", "in", ids)])
+    if len(metrics) and not set(BAND_COLUMNS) <= set(metrics.columns):
+        notes.append("metrics without band_hz / film_mode_hz (results of an older version): "
+                     "no resonance bands")
+    metrics = metrics.reindex(columns=["case_id", "wheel", "rr_max", *BAND_COLUMNS])
     if metrics.empty:
         wheels = []
         rr = pd.DataFrame(index=pd.Index(ids, name="case_id"))
@@ -226,6 +229,9 @@ def spectral_lines(results, case_id, wheel):
     crank_hz : float         crank rotation frequency [Hz] (nan if not stored)
     """
     rows = results.lines_of(case_id, wheel)
+    if not len(rows):  # results of an older version: the crank from the cases row
+        rpm = results.cases.set_index("case_id").idle_rpm.get(case_id, float("nan"))
+        return [], float(rpm) / 60.0
     crank = rows.freq_hz[rows.kind == "crank"]
     return (list(rows.freq_hz[rows.kind.isin(("mesh", "driven_mesh"))]),
             float(crank.iloc[0]) if len(crank) else float("nan"))
