@@ -302,11 +302,16 @@ def _axis_command(axis, unit, what):
     app.command(axis)(command)
 
 
-for _axis, _unit, _what in (("temperature", "°C", "bulk oil temperature"),
-                            ("clearance", "µm", "journal radial clearance"),
-                            ("backlash", "µm", "normal backlash"),
-                            ("speed", "rpm", "idle speed")):
-    _axis_command(_axis, _unit, _what)
+def _sweep_commands():
+    from .sweep import AXES
+
+    for axis in SWEEP_COMMANDS:
+        _, unit, what = AXES[axis]
+        _axis_command(axis, unit, what)
+
+
+SWEEP_COMMANDS = ("temperature", "clearance", "backlash", "speed")  # one command per axis
+_sweep_commands()
 
 
 @app.command()

@@ -16,6 +16,19 @@ from .errors import InputError
 RECORD_COLUMNS = ("accel_rad_s2", "speed_rpm", "speed_rad_s")
 
 
+def _numeric(frame, names, file, field, what):
+    """The named columns as float arrays; InputError if any is not numeric."""
+    try:
+        return [frame[name].to_numpy(dtype=float) for name in names]
+    except (TypeError, ValueError):
+        raise InputError((field, f"{file}: non-numeric {what}")) from None
+
+
+def _finite(arrays, file, field, what):
+    if not all(np.all(np.isfinite(a)) for a in arrays):
+        raise InputError((field, f"{file}: NaN or infinite {what}"))
+
+
 def read_toml(path, field):
     """A TOML file as a table; InputError on ``field`` if it is not valid TOML."""
     path = Path(path)
@@ -42,15 +55,10 @@ def read_record(file, field="excitation.file"):
     if "time_s" not in frame.columns or len(found) != 1:
         raise InputError((field, f"{file}: columns {list(frame.columns)}; expected time_s and "
                           "exactly one of " + ", ".join(RECORD_COLUMNS)))
-    try:
-        t = frame["time_s"].to_numpy(dtype=float)
-        v = frame[found[0]].to_numpy(dtype=float)
-    except (TypeError, ValueError):
-        raise InputError((field, f"{file}: non-numeric samples")) from None
+    t, v = _numeric(frame, ("time_s", found[0]), file, field, "samples")
     if t.size < 16:
         raise InputError((field, f"{file}: {t.size} samples; expected at least 16"))
-    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(v))):
-        raise InputError((field, f"{file}: NaN or infinite samples"))
+    _finite((t, v), file, field, "samples")
     if not np.all(np.diff(t) > 0):
         raise InputError((field, f"{file}: time_s must increase strictly"))
     return t, found[0], v
@@ -75,15 +83,10 @@ def read_measured(path):
     if not {"freq_hz", "amplitude"} <= set(frame.columns):
         raise InputError((field, f"{path}: columns {list(frame.columns)}; expected freq_hz, "
                           "amplitude"))
-    try:
-        freq = frame["freq_hz"].to_numpy(dtype=float)
-        amp = frame["amplitude"].to_numpy(dtype=float)
-    except (TypeError, ValueError):
-        raise InputError((field, f"{path}: non-numeric values")) from None
+    freq, amp = _numeric(frame, ("freq_hz", "amplitude"), path, field, "values")
     if freq.size < 2:
         raise InputError((field, f"{path}: {freq.size} rows; expected at least 2"))
-    if not (np.all(np.isfinite(freq)) and np.all(np.isfinite(amp))):
-        raise InputError((field, f"{path}: NaN or infinite values"))
+    _finite((freq, amp), path, field, "values")
     if np.any(freq < 0) or np.any(amp < 0):
         raise InputError((field, f"{path}: negative frequencies or amplitudes"))
     order = np.argsort(freq, kind="stable")

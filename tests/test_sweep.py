@@ -168,7 +168,7 @@ def test_plan_validates_every_case_before_running():
 
 
 def test_axes_map_cli_names_to_case_keywords():
-    assert {axis: kw for axis, (kw, _) in AXES.items()} == {
+    assert {axis: kw for axis, (kw, *_) in AXES.items()} == {
         "temperature": "temperature_c", "clearance": "journal_clearance_um",
         "backlash": "backlash_um", "speed": "idle_rpm", "viscosity": "viscosity_pa_s"}
 

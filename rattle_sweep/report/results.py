@@ -14,15 +14,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import InputError
+from ..sweep import AXES
 
 # case keyword -> (what it is, unit), for axis labels and table headers
-AXIS_LABELS = {
-    "temperature_c": ("oil temperature", "°C"),
-    "journal_clearance_um": ("journal clearance", "µm"),
-    "backlash_um": ("backlash", "µm"),
-    "idle_rpm": ("idle speed", "rpm"),
-    "viscosity_pa_s": ("viscosity", "Pa s"),
-}
+AXIS_LABELS = {kw: (what, unit) for kw, unit, what in AXES.values()}
 SHORT = {"temperature_c": "T [°C]", "journal_clearance_um": "clearance [µm]",
          "backlash_um": "backlash [µm]", "idle_rpm": "speed [rpm]",
          "viscosity_pa_s": "η [Pa s]"}  # table headers
