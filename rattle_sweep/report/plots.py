@@ -166,13 +166,13 @@ def waterfall_figure(results, wheel, out_dir, fmax_hz=FMAX_HZ):
     for k in orders:
         ax.plot(xs, per_case(k * crank), color="white", ls=":", lw=0.9, alpha=0.9)
     bands = results.bands.loc[[(cid, wheel) for cid in ids]]
+    # NaN (no band) breaks the line: a gap, not a segment across cases without a band.
     band = bands.band_hz.to_numpy(float)
-    shown = np.isfinite(band) & (band <= fmax_hz)
-    ax.plot(x[shown], band[shown], "o-", mfc="none", mec="lime", color="lime", mew=1.5, ms=7,
-            lw=1.0)
+    band = np.where(band <= fmax_hz, band, np.nan)
+    ax.plot(x, band, "o-", mfc="none", mec="lime", color="lime", mew=1.5, ms=7, lw=1.0)
     mode = bands.film_mode_hz.to_numpy(float)
-    shown = np.isfinite(mode) & (mode <= fmax_hz)
-    ax.plot(x[shown], mode[shown], "x--", color="deepskyblue", mew=1.5, ms=7, lw=1.0)
+    mode = np.where(mode <= fmax_hz, mode, np.nan)
+    ax.plot(x, mode, "x--", color="deepskyblue", mew=1.5, ms=7, lw=1.0)
     ax.set_xlim(xs[0], xs[-1])
     ax.set_ylim(0.0, fmax_hz)
     ax.set_xlabel(axis_label(x_axis))
