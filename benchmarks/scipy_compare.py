@@ -17,7 +17,7 @@ from numba import njit
 from scipy.integrate import solve_ivp
 
 from rattle_sweep.kernels import newmark
-from rattle_sweep.kernels.layout import TR_MAX_ABS_ACCEL, W_ABS_ACCEL, W_H_DRIVE
+from rattle_sweep.kernels.layout import TR_MAX_ABS_ACCEL, W_ACCEL, W_H_DRIVE
 from rattle_sweep.kernels.newmark import forces, make_work
 from rattle_sweep.model import Solver, pack, resolve_case
 from rattle_sweep.solve import allocate, static_state, step_settings
@@ -74,7 +74,7 @@ def newmark_run(p, x0, dt):
     newmark.integrate(p, x0, settings, out)
     wall = time.perf_counter() - start
     w = out.wheel[-(n_window // block):, 0, :]
-    return quantities(w[:, W_H_DRIVE], w[:, W_ABS_ACCEL], out.trackers[0, TR_MAX_ABS_ACCEL]), wall
+    return quantities(w[:, W_H_DRIVE], w[:, W_ACCEL], out.trackers[0, TR_MAX_ABS_ACCEL]), wall
 
 
 def ivp_run(p, x0, method, rtol):
