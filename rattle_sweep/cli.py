@@ -303,7 +303,7 @@ def _axis_command(axis, unit, what):
 
 
 def _sweep_commands():
-    from .sweep import AXES
+    from .axes import AXES
 
     for axis in SWEEP_COMMANDS:
         _, unit, what = AXES[axis]

@@ -95,12 +95,6 @@ class Case:
     series: HarmonicSeries = field(repr=False, compare=False)  # the input motion, built once
 
     @property
-    def span_s(self):
-        """Settling plus analysis window, as the kernel steps them [s]."""
-        dt, n_settle, n_window, _ = steps_for(self.solver, self.idle_rpm)
-        return (n_settle + n_window) * dt
-
-    @property
     def case_id(self):
         """Content hash of the parameters, the model and the code version (16 hex digits).
 

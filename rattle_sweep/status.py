@@ -33,6 +33,5 @@ STATUSES = (
     Status("error", None, "an unexpected error while computing the case (a bug)"),
     Status("worker_died", None, "the worker process died running the case"),
 )
-BY_NAME = {s.name: s for s in STATUSES}
 NAME_OF_CODE = {s.code: s.name for s in STATUSES if s.code is not None}
 ANALYSED = ("ok", "not_settled")  # statuses whose case has metrics and spectra

@@ -22,21 +22,12 @@ from contextlib import closing
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from .axes import AXES, KEYWORDS  # noqa: F401 - part of this module's interface
 from .errors import InputError
 from .model import Solver, resolve_case
 from .storage import atomic_text, check_unlocked, finished_cases, locked, prepare_dir, write_case
 from .worker import _failed_result, _worker_version, run_one
 
-# CLI axis name -> (case keyword, unit, what it is): the one table of the axes,
-# read by the CLI's commands and the report's labels.
-AXES = {
-    "temperature": ("temperature_c", "°C", "oil temperature"),
-    "clearance": ("journal_clearance_um", "µm", "journal radial clearance"),
-    "backlash": ("backlash_um", "µm", "normal backlash"),
-    "speed": ("idle_rpm", "rpm", "idle speed"),
-    "viscosity": ("viscosity_pa_s", "Pa s", "viscosity"),
-}
-KEYWORDS = {kw: axis for axis, (kw, *_) in AXES.items()}
 CONFIRM_ABOVE = 1000
 RETRIES = 2  # reruns, alone, of a case whose joblib worker process died
 

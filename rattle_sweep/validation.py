@@ -10,6 +10,7 @@ verdicts). Misses are reported with the nearest result and the sub-criterion
 that stands in the way, never hidden.
 """
 
+import functools
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -176,11 +177,19 @@ def _load(directory, dataset, filters=()):
     A study folder may also hold cases of earlier runs (another window, another
     code version); they are never judged.
     """
-    from .readers import read_toml
     from .storage import load
 
-    ids = read_toml(Path(directory) / "sweep.toml", "validate").get("case_ids", [])
+    toml = Path(directory) / "sweep.toml"
+    ids = _run_ids(toml, toml.stat().st_mtime_ns)
     return load(directory, dataset, filters=[("case_id", "in", list(ids)), *filters])
+
+
+@functools.lru_cache(maxsize=64)
+def _run_ids(toml, mtime_ns):
+    """The case ids a ``sweep.toml`` lists, read once per version of the file."""
+    from .readers import read_toml
+
+    return tuple(read_toml(toml, "validate").get("case_ids", []))
 
 
 def _metrics(directory):
@@ -409,18 +418,20 @@ CLAIM_TEXT = {
           f"mesh line among the {CLAIM9_TOP} strongest peaks ({CLAIM9_WINDOW_S:g} s window); "
           "W2, W4 in 100-600 Hz, W2 < W4, W4 rises; lowest lateral > 1 kHz"),
 }
-# the studies a group of claims needs -> the function judging them at one amplitude
+def _claims_3_4(dirs):
+    return _claim3(dirs) | _claim4(dirs)
+
+
+# the studies a group of claims needs, the function judging them at one amplitude,
+# and the claims it returns (each a miss when a case of its studies failed)
 CLAIMS = (
-    (("pair-temperature",), _claims_1_2),
-    (("pair-temperature",), lambda d: _claim3(d) | _claim4(d)),
-    (("pair-backlash",), _claim5),
-    (("pair-clearance",), _claim6),
-    (("transaxle-39.4", "transaxle-24.2"), _claims_7_8),
-    (("transaxle-39.4-long", "transaxle-24.2"), _claim9),
+    (("pair-temperature",), _claims_1_2, ("1", "2")),
+    (("pair-temperature",), _claims_3_4, ("3", "4")),
+    (("pair-backlash",), _claim5, ("5",)),
+    (("pair-clearance",), _claim6, ("6",)),
+    (("transaxle-39.4", "transaxle-24.2"), _claims_7_8, ("7", "8")),
+    (("transaxle-39.4-long", "transaxle-24.2"), _claim9, ("9",)),
 )
-JUDGED_CLAIMS = {  # which claims each judge returns (to report a miss when its cases failed)
-    _claims_1_2: ("1", "2"), CLAIMS[1][1]: ("3", "4"), _claim5: ("5",), _claim6: ("6",),
-    _claims_7_8: ("7", "8"), _claim9: ("9",)}
 NOT_MODELLED = (
     ("10 transaxle casing spectra", "engine orders, W4's line, mesh lines and casing modes at "
      "the two accelerometers (figs. 13, 17)",
@@ -437,13 +448,12 @@ def _not_ok(directories):
     return bad
 
 
-def _judged(judge, dirs):
+def _judged(judge, keys, dirs):
     """The judge's outcomes, or a miss for each of its claims if a case did not finish ok."""
     bad = _not_ok(dirs.values())
     if not bad:
         return judge(dirs)
     text = ", ".join(f"{cid} {status}" for cid, status in bad.items())
-    keys = JUDGED_CLAIMS[judge]
     return {k: Outcome(f"cases not ok: {text}", {"every case finished ok": False}) for k in keys}
 
 
@@ -451,9 +461,9 @@ def evaluate_claims(dirs):
     """Judge each claim whose studies ran (``dirs``: ``{scale: {name: dir}}``)."""
     verdicts = {}
     for scale, by_name in dirs.items():
-        for needs, judge in CLAIMS:
+        for needs, judge, keys in CLAIMS:
             if all(n in by_name for n in needs):
-                for key, outcome in _judged(judge, {n: by_name[n] for n in needs}).items():
+                for key, outcome in _judged(judge, keys, {n: by_name[n] for n in needs}).items():
                     title, paper, criterion = CLAIM_TEXT[key]
                     verdicts.setdefault(key, Verdict(f"{key} {title}", paper, criterion))
                     verdicts[key].outcomes[scale] = outcome

@@ -13,8 +13,8 @@ figures are asked for).
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ..axes import AXES
 from ..errors import InputError
-from ..sweep import AXES
 
 # case keyword -> (what it is, unit), for axis labels and table headers
 AXIS_LABELS = {kw: (what, unit) for kw, unit, what in AXES.values()}
