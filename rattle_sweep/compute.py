@@ -96,7 +96,7 @@ def compute(case: Case, with_timeseries=False):
         return CaseResult(case.case_id, row, raw=raw)
     metrics = wheel_metrics(case, raw)
     spectra_cols = spectra(case, raw)
-    modes = natural_modes(case, x0=raw.x0)
+    modes = natural_modes(case, x0=raw.x0, p=raw.params)
     peak_cols, bands = peaks(case, spectra_cols, modes)
     metrics.update(bands)
     return CaseResult(case.case_id, row, metrics, shaft_metrics(case, raw), spectra_cols,

@@ -1,7 +1,9 @@
 """Involute helical mesh geometry and the tabulated line integrals (MODEL.md §3).
 
-Everything here is SI (m, rad) and runs once per case, in numpy: the kernel only
-interpolates the tables built here.
+Everything here is SI (m, rad), in numpy: the kernel only interpolates the
+tables built here. :meth:`MeshGeometry.table` comes from compiled code and is
+cached per geometry (``rattle_sweep.tables``); :meth:`line_integrals` is the
+numpy reference it matches bit for bit.
 
 The integrals along each contact line are Gauss-Legendre on every part of the
 line inside the active zone, split at the pitch point, because the friction
@@ -282,6 +284,9 @@ class MeshGeometry:
         -------
         ndarray (size, N_COLUMNS)
             Row ``k`` is at offset ``k p_bt / size``; the kernel interpolates it
-            periodically.
+            periodically. Built once per geometry (compiled, bit-identical to
+            ``line_integrals`` at these offsets) and shared: read-only.
         """
-        return self.line_integrals(np.arange(size) * (self.base_pitch / size))
+        from .tables import mesh_table
+
+        return mesh_table(self, size)

@@ -7,7 +7,7 @@ columns with units in their names.
 import numpy as np
 
 from .kernels import layout as L
-from .spectra import amplitude_spectrum, decimate
+from .spectra import amplitude_spectrum, decimate_window, decimation_factor
 
 SEPARATION_FACTOR = 2.0  # a flank is in free flight once its film exceeds this × static
 
@@ -160,13 +160,13 @@ def spectra(case, raw):
         series.append(raw.shaft[:, j, L.S_ACCEL])
     if not series:
         return {"channel": [], "freq_hz": [], "amplitude": [], "unit": []}
-    # Decimate the whole record (settling included) so the filter's edge effects
-    # fall outside the analysis window, then cut the window.
-    low, new_rate = decimate(np.stack(series, axis=1), rate)
-    factor = rate / new_rate
+    # The decimated window of the whole record (settling included, so the filter's
+    # edge effects fall outside the window); only the window's samples are computed.
+    factor = rate / (rate / decimation_factor(rate))
     start = int(np.ceil(raw.window / factor))
     count = int(round((raw.wheel.shape[0] - raw.window) / factor))
-    freq, amp = amplitude_spectrum(low[start:start + count], new_rate)
+    low, new_rate = decimate_window(np.stack(series, axis=1), rate, start, count)
+    freq, amp = amplitude_spectrum(low, new_rate)
     n = freq.size
     return {
         "channel": np.repeat(np.array(channels, dtype=object), n),

@@ -107,9 +107,12 @@ def matrices(case, p=None, x0=None):
     return mass, stiff, damp
 
 
-def natural_modes(case, x0=None):
-    """Every linearised mode, sorted by undamped frequency (``x0``: a known static state)."""
-    mass, stiff, damp = matrices(case, x0=x0)
+def natural_modes(case, x0=None, p=None):
+    """Every linearised mode, sorted by undamped frequency.
+
+    ``x0``: a known static state, ``p``: the case's packed Params (else packed here).
+    """
+    mass, stiff, damp = matrices(case, p=p, x0=x0)
     names = dof_names(case)
     m_half_inv = np.diag(1.0 / np.sqrt(np.diag(mass)))
     sym = m_half_inv @ stiff @ m_half_inv

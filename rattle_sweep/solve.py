@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .kernels import layout, newmark
+from .kernels.statics import fd_jacobian
 from .model import Case, pack, steps_for
 from .status import NAME_OF_CODE
 
@@ -38,6 +39,7 @@ class Raw:
     n_window_steps: int
     evaluations_per_step: float
     wall_s: float
+    params: object = None  # the kernel's Params (packed once; the modes reuse them)
 
 
 def evaluate(p, x, t=0.0, v=None):
@@ -83,14 +85,11 @@ def static_state(p, max_iter=60):
         [p.half_backlash[list(p.driven).index(i)] / p.r_bw[list(p.driven).index(i)]
          for i in range(nw)], np.full(2 * p.mass.size, 1e-9)])
     r, h, _ = _residual(p, x)
+    mass = np.concatenate([p.inertia, np.repeat(p.mass, 2)])
     for _ in range(max_iter):
-        jac = np.empty((ndof, ndof))
-        for k in range(ndof):
-            step = 1e-7 * scale[k] + (1e-6 * abs(x[k]) if k >= nw else 0.0)
-            xp, xm = x.copy(), x.copy()
-            xp[k] += step
-            xm[k] -= step
-            jac[:, k] = (_residual(p, xp)[0] - _residual(p, xm)[0]) / (2 * step)
+        steps = np.array([1e-7 * scale[k] + (1e-6 * abs(x[k]) if k >= nw else 0.0)
+                          for k in range(ndof)])
+        jac = fd_jacobian(p, x, steps, mass)  # compiled central differences
         dx = np.linalg.lstsq(jac, -r, rcond=None)[0]
         lam = 1.0
         for _ in range(30):  # damp the step until every film stays open and r falls
@@ -239,4 +238,4 @@ def run(case: Case):
                            f"stationary cycle means); raise settle_s")
     wheel, shaft, trackers = out.wheel, out.shaft, out.trackers
     return Raw(status, message, fail_time, where, wheel, shaft, trackers, x0, h_static, dt * block,
-               n_settle // block, n_window, float(evals), time.perf_counter() - start)
+               n_settle // block, n_window, float(evals), time.perf_counter() - start, p)

@@ -46,6 +46,30 @@ def decimate(x, rate_hz):
     return y, rate_hz / factor
 
 
+def decimate_window(x, rate_hz, start, count):
+    """Samples ``start .. start + count - 1`` of :func:`decimate` ``(x, rate_hz)``.
+
+    Bit-identical to slicing the whole decimated record (compiled, only the
+    outputs asked for). Returns ``(y, new_rate_hz)``.
+    """
+    factor = decimation_factor(rate_hz)
+    x = np.ascontiguousarray(x, dtype=float)
+    if factor == 1:
+        return x[start:start + count].copy(), rate_hz
+    from .kernels.decimate import decimate_outputs
+
+    taps = antialias_taps(rate_hz, factor)
+    # resample_poly's alignment: the filter zero-padded in front so that output
+    # samples sit at its centre, and the padded filter's delay removed.
+    half_len = (taps.size - 1) // 2
+    n_pre_pad = factor - half_len % factor
+    n_pre_remove = (half_len + n_pre_pad) // factor
+    n_out = -(-x.shape[0] // factor)
+    count = max(0, min(count, n_out - start))
+    y = decimate_outputs(x, taps, factor, start, count, n_pre_remove * factor - n_pre_pad)
+    return y, rate_hz / factor
+
+
 def amplitude_spectrum(x, rate_hz, band_hz=BAND_HZ):
     """Hann-windowed amplitude spectrum: a pure tone of amplitude A reads A.
 

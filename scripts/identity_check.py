@@ -26,7 +26,7 @@ SWEEPS = {
     "transaxle-temperature": ["temperature", "20:80:5", "--gearbox", "transaxle"],
     "pair-temperature": ["temperature", "20:80:5", "--gearbox", "pair", "--timeseries"],
 }
-DATASETS = ("cases", "metrics", "shafts", "spectra", "peaks", "timeseries")
+DATASETS = ("cases", "metrics", "shafts", "spectra", "peaks", "modes", "lines", "timeseries")
 VOLATILE = ("wall_s",)
 
 
@@ -51,7 +51,7 @@ def _read(directory, dataset, ignore_ids):
         if "case_id" in frame.columns:
             frame = frame.assign(temperature_c=frame.case_id.map(keys)).drop(columns="case_id")
     sort = [c for c in ("case_id", "temperature_c", "wheel", "channel", "shaft", "direction",
-                        "rank", "freq_hz", "time_s") if c in frame.columns]
+                        "rank", "mode", "kind", "label", "freq_hz", "time_s") if c in frame.columns]
     return frame.sort_values(sort, kind="stable").reset_index(drop=True)
 
 

@@ -58,3 +58,21 @@ def test_static_start_transient_with_excitation_is_small():
     last = h[3 * cycle:4 * cycle]
     # The first cycle already follows the steady response within 2 % of the backlash.
     assert np.max(np.abs(first - last)) < 0.02 * 2 * p.half_backlash[0]
+
+
+def test_compiled_jacobian_equals_python_central_differences():
+    """The static solve's compiled Jacobian: the same central differences, bit for bit."""
+    from rattle_sweep.kernels.statics import fd_jacobian
+    from rattle_sweep.solve import evaluate
+
+    p = pack(resolve_case("transaxle", temperature_c=40.0))
+    x, _ = static_state(p)
+    mass = np.concatenate([p.inertia, np.repeat(p.mass, 2)])
+    steps = 1e-9 + 1e-6 * np.abs(x)
+    expected = np.empty((x.size, x.size))
+    for k in range(x.size):
+        xp, xm = x.copy(), x.copy()
+        xp[k] += steps[k]
+        xm[k] -= steps[k]
+        expected[:, k] = (evaluate(p, xp)[0] * mass - evaluate(p, xm)[0] * mass) / (2 * steps[k])
+    assert np.array_equal(fd_jacobian(p, x, steps, mass), expected)

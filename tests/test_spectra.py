@@ -157,3 +157,21 @@ def test_band_masks_the_sidebands_of_every_excitation_order():
     orders = band_sideband_orders([1, 2, 4, 6, 8])
     assert orders == (1, 2, 4, 6, 8)
     assert abs(resonance_band(f, a, [MESH], CRANK, orders)[0] - 1000.0) < 100
+
+
+@pytest.mark.parametrize("rate", [RATE, 100_000.0, 25_000.0])
+@pytest.mark.parametrize("n", [9_000, 9_001])
+def test_decimated_window_is_bit_identical_to_the_sliced_record(rate, n):
+    """The compiled window decimation reproduces resample_poly's sums exactly, edges included."""
+    from rattle_sweep.spectra import decimate_window
+
+    rng = np.random.default_rng(7)
+    x = rng.standard_normal((n, 3)).cumsum(axis=0) + 5.0  # a trend: the line extension matters
+    full, new_rate = decimate(x, rate)
+    for start in (0, 1, full.shape[0] // 3, full.shape[0] - 3):
+        count = full.shape[0] - start
+        part, part_rate = decimate_window(x, rate, start, count)
+        assert part_rate == new_rate
+        assert np.array_equal(part.view(np.uint64), full[start:].view(np.uint64)), start
+    part, _ = decimate_window(x, rate, 10, 20)  # a window short of the end
+    assert np.array_equal(part, full[10:30])

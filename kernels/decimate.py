@@ -1,0 +1,61 @@
+"""Compiled polyphase FIR decimation of a window of samples (used by ``rattle_sweep.spectra``).
+
+The same sums as ``scipy.signal.resample_poly(x, 1, down, axis=0, window=taps,
+padtype="line")`` (scipy's ``upfirdn``: each output a sequential sum over the
+taps in ascending input order; beyond the record's ends the line through its
+first and last samples), but only for the outputs asked for and with the
+channels side by side in the inner loop: bit-identical to scipy's outputs
+(tests/test_spectra.py) at a fraction of the cost, since the analysis window
+is two thirds of the record.
+"""
+
+import numpy as np
+
+from .jit import kernel
+
+
+@kernel
+def _extended(x, j, c, slope):
+    """Sample ``j`` of channel ``c``, extended beyond the ends along the end-to-end line."""
+    n = x.shape[0]
+    if j < 0:
+        return x[0, c] + j * slope[c]
+    if j >= n:
+        return x[n - 1, c] + (j - n + 1) * slope[c]
+    return x[j, c]
+
+
+@kernel
+def decimate_outputs(x, taps, down, first, count, offset):
+    """Outputs ``first .. first + count - 1`` of the decimated ``x`` (n, k).
+
+    Output ``i`` is ``Σ_m x[(i + offset) down − m] taps[m]`` summed from the
+    largest ``m`` down (ascending input index), starting from zero. ``offset``:
+    the filter's delay compensation in output samples, in input samples shifted
+    by the zero padding (see ``spectra.decimate_window``).
+    """
+    n, k = x.shape
+    nt = taps.size
+    out = np.zeros((count, k))
+    slope = np.empty(k)
+    for c in range(k):
+        slope[c] = (x[n - 1, c] - x[0, c]) / (n - 1)
+    acc = np.empty(k)
+    for i in range(count):
+        base = (first + i) * down + offset
+        lo = base - (nt - 1)
+        for c in range(k):
+            acc[c] = 0.0
+        if lo >= 0 and base < n:  # inside the record: no extension
+            for jj in range(lo, base + 1):
+                h = taps[base - jj]
+                for c in range(k):
+                    acc[c] = acc[c] + x[jj, c] * h
+        else:
+            for jj in range(lo, base + 1):
+                h = taps[base - jj]
+                for c in range(k):
+                    acc[c] = acc[c] + _extended(x, jj, c, slope) * h
+        for c in range(k):
+            out[i, c] = acc[c]
+    return out

@@ -1,0 +1,100 @@
+"""Mesh tables built once per geometry: in memory per process, on disk across runs.
+
+A table (MODEL.md §3) depends only on the tooth geometry that shapes the
+contact lines (teeth, module, angles, face width, addendum, shifts), not on
+backlash, phase, lubricant or speed, so every case of a sweep over those
+shares it. The disk cache sits beside Numba's (inside ``NUMBA_CACHE_DIR``,
+which is keyed on the kernel sources, the compiled builder among them); each
+file is named by a SHA-256 of the geometry module's source, the table size and
+the exact inputs, so a change to either is a new file, never a stale one.
+Files are written to a temp name and renamed (atomic): concurrent workers
+building the same table both write whole files and one wins; a reader never
+sees a partial one. An unreadable or unwritable cache is skipped, not an error.
+"""
+
+import hashlib
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from .kernels.tables import line_integral_table
+
+_MEMORY = {}  # key -> read-only table, this process
+_GEOMETRY_SOURCE = (Path(__file__).resolve().parent / "geometry.py").read_bytes()
+_SHAPE_FIELDS = ("teeth_driver", "teeth_driven", "normal_module", "normal_pressure_angle",
+                 "helix_angle", "face_width", "addendum_coefficient", "shift_driver",
+                 "shift_driven")
+
+
+def cache_dir():
+    """Folder of the on-disk tables (None when Numba has no cache folder)."""
+    base = os.environ.get("NUMBA_CACHE_DIR")
+    return Path(base) / "tables" if base else None
+
+
+def table_key(geom, size):
+    """SHA-256 of the geometry code, the size and the shape inputs of ``geom``."""
+    digest = hashlib.sha256(_GEOMETRY_SOURCE)
+    digest.update(str(int(size)).encode())
+    for name in _SHAPE_FIELDS:
+        value = getattr(geom, name)
+        digest.update(f"{name}={float(value).hex()};".encode())
+    return digest.hexdigest()[:32]
+
+
+def build(geom, size):
+    """The table of ``geom`` in compiled code (bit-identical to ``geom.line_integrals``)."""
+    from .geometry import GAUSS_POINTS
+
+    nodes, weights = np.polynomial.legendre.leggauss(GAUSS_POINTS)
+    assert nodes.size == 8  # the builder's Gauss sum is written for 8 points
+    lead = geom.lead
+    t = float(np.tan(geom.base_helix_angle))
+    cos_b = float(np.cos(geom.base_helix_angle))
+    j_max = int(np.ceil((geom.xi_end - geom.xi_start + lead) / geom.base_pitch)) + 1
+    return line_integral_table(int(size), float(geom.base_pitch), float(geom.xi_start),
+                               float(geom.xi_end), float(geom.xi_pitch), float(geom.loa_length),
+                               cos_b, t, float(geom.face_width),
+                               bool(lead > 1e-9 * geom.base_pitch), j_max, nodes, weights)
+
+
+def _read(path, size):
+    try:
+        table = np.load(path, allow_pickle=False)
+    except (OSError, ValueError, EOFError):
+        return None
+    return table if table.shape[0] == size and table.dtype == np.float64 else None
+
+
+def _write(path, table):
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".tmp", dir=path.parent)
+    except OSError:
+        return
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            np.save(fh, table, allow_pickle=False)
+        os.replace(tmp, path)
+    except OSError:
+        Path(tmp).unlink(missing_ok=True)
+
+
+def mesh_table(geom, size):
+    """The (read-only) table of ``geom``: from memory, else disk, else built and stored."""
+    key = table_key(geom, size)
+    table = _MEMORY.get(key)
+    if table is not None:
+        return table
+    folder = cache_dir()
+    path = folder / f"{key}.npy" if folder else None
+    table = _read(path, size) if path and path.exists() else None
+    if table is None:
+        table = build(geom, size)
+        if path:
+            _write(path, table)
+    table.flags.writeable = False
+    _MEMORY[key] = table
+    return table
