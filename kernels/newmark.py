@@ -159,7 +159,7 @@ def make_work(p):
                 np.zeros(nw), np.zeros(nw), np.zeros(ndof), np.zeros(nw), np.zeros(nm))
 
 
-@kernel
+@kernel(inline="always")  # inside the time loop: no copies of p, wk per call
 def _interp(table, offset, pitch):
     """Periodic linear interpolation of a mesh table at ``offset``: ``(i0, i1, frac)``."""
     n = table.shape[1]
@@ -170,12 +170,12 @@ def _interp(table, offset, pitch):
     return i0, (i0 + 1) % n, frac
 
 
-@kernel
+@kernel(inline="always")  # inside the time loop: no copies of p, wk per call
 def _col(table, m, i0, i1, frac, c):
     return table[m, i0, c] * (1.0 - frac) + table[m, i1, c] * frac
 
 
-@kernel
+@kernel(inline="always")  # inside the time loop: no copies of p, wk per call
 def _global_disp(x, p, dof):
     """Global displacement (x, y) [m] of a lateral shaft from its local DOFs."""
     if dof < 0:
@@ -186,7 +186,7 @@ def _global_disp(x, p, dof):
             p.frame[k, 0, 1] * ux + p.frame[k, 1, 1] * uy)
 
 
-@kernel
+@kernel(inline="always")  # inside the time loop: no copies of p, wk per call
 def films(x, v, p, h, hdot):
     """Drive and coast film thickness and rate of every mesh (MODEL.md §4)."""
     for m in range(p.driver.size):
@@ -332,7 +332,7 @@ def shaft_forces(x, v, p, wk):
             wk.acc[dof] = wk.force[dof] / p.mass[s]
 
 
-@kernel
+@kernel(inline="always")  # inside the time loop: no copies of p, wk per call
 def forces(t, x, v, p, wk):
     """Evaluate every force at ``(t, x, v)``; accelerations of the DOFs into ``wk.acc``.
 
@@ -350,7 +350,7 @@ def forces(t, x, v, p, wk):
     return phi_in, w_in, a_in
 
 
-@kernel
+@kernel(inline="always")  # inside the time loop: no copies of p, wk per call
 def place(x, v, a, a_new, dt, beta, gamma, x_out, v_out):
     """Newmark update (MODEL.md §7) for a trial end-of-step acceleration ``a_new``.
 
@@ -364,7 +364,7 @@ def place(x, v, a, a_new, dt, beta, gamma, x_out, v_out):
         v_out[i] = v[i] + dt * ((1.0 - gamma) * a[i] + gamma * a_new[i])
 
 
-@kernel
+@kernel(inline="always")  # inside the time loop: no copies of p, wk per call
 def _film_change(h_new, h_old, tol, both_flanks):
     """True when ``max |Δh| ≤ tol · min h`` over the loaded films (MODEL.md §7).
 
@@ -474,7 +474,7 @@ def integrate(p, x0, settings, out):
     return OK
 
 
-@kernel
+@kernel(inline="always")  # inside the time loop: no copies of p, wk per call
 def _record(n, settings, p, wk, a, mesh_of, acc_w, acc_s, out, x):
     """Accumulate block means and, inside the window, the per-step trackers.
 
