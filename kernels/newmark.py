@@ -119,6 +119,11 @@ class StepSettings(NamedTuple):
     gamma: float  # Newmark γ
     tol: float  # relative convergence tolerance of the step iteration
     max_iter: int
+    # Step control (docs/numerics.md): 0 = the paper's fixed step. > 0: a step whose
+    # predictor-corrector film difference exceeds err_tol · min h is redone as 2, 4,
+    # ... 2^max_halvings sub-steps (the stored samples stay on the fixed grid).
+    err_tol: float = 0.0
+    max_halvings: int = 0
 
 
 class Outputs(NamedTuple):
@@ -382,6 +387,29 @@ def _film_change(h_new, h_old, tol, both_flanks):
     return dmax <= tol * hmin
 
 
+@kernel(inline="always")  # inside the time loop: no copies of p, wk per call
+def _film_error(h_new, h_old, both_flanks):
+    """``max |Δh| / min h`` over the loaded films: the step's error estimate."""
+    dmax = 0.0
+    hmin = 1e300
+    for m in range(h_new.shape[0]):
+        loaded = loaded_flanks(h_new[m, DRIVE], h_new[m, COAST], both_flanks)
+        for f in range(2):
+            if loaded[f]:
+                dmax = max(dmax, abs(h_new[m, f] - h_old[m, f]))
+                hmin = min(hmin, h_new[m, f])
+    return dmax / hmin
+
+
+@kernel(inline="always")  # inside the time loop: no copies of p, wk per call
+def _commit(x, v, a, a_prev, x_new, v_new, a_new):
+    for i in range(x.size):
+        a_prev[i] = a[i]
+        a[i] = a_new[i]
+        x[i] = x_new[i]
+        v[i] = v_new[i]
+
+
 @kernel
 def integrate(p, x0, settings, out):
     """Run ``settings.n_steps`` Newmark steps from the static state ``x0`` at ``t = 0``.
@@ -423,36 +451,99 @@ def integrate(p, x0, settings, out):
         mesh_of[p.driven[m]] = m
     evaluations = 0
     u_old = np.empty(ndof - nw)
+    adaptive = settings.err_tol > 0.0
+    saved = np.empty((4, ndof))
+    h_prev = dt  # size of the previous (sub-)step, for the predictor
+    # Step control: which flank of each mesh is the thinner one, at the last accepted step.
+    drive_thinner = np.empty(nm, dtype=np.bool_)
+    for m in range(nm):
+        drive_thinner[m] = wk.h[m, DRIVE] <= wk.h[m, COAST]
     for n in range(n_steps):
-        t1 = (n + 1) * dt
-        # Predictor: linear extrapolation of the acceleration.
-        for i in range(ndof):
-            a_new[i] = 2.0 * a[i] - a_prev[i]
-        converged = False
-        for _ in range(max_iter):
-            place(x, v, a, a_new, dt, beta, gamma, x_new, v_new)
-            forces(t1, x_new, v_new, p, wk)
-            evaluations += 1
-            h_old[:, :] = wk.h  # films at the trial state, as the forces saw them
+        if adaptive:
             for i in range(ndof):
-                a_new[i] = wk.acc[i]
-            # Re-place with the new accelerations and compare films and shafts.
-            u_old[:] = x_new[nw:]
-            place(x, v, a, a_new, dt, beta, gamma, x_new, v_new)
-            ok_u = True
-            for j in range(ndof - nw):
-                if abs(x_new[nw + j] - u_old[j]) > tol * max(abs(x_new[nw + j]), 1e-9):
-                    ok_u = False
-            films(x_new, v_new, p, wk.h, wk.hdot)
-            if ok_u and _film_change(wk.h, h_old, tol, p.both_flanks):
-                converged = True
+                saved[0, i] = x[i]
+                saved[1, i] = v[i]
+                saved[2, i] = a[i]
+                saved[3, i] = a_prev[i]
+            h_saved = h_prev
+        level = 0
+        replayed = False
+        while True:
+            n_sub = 1 << level
+            hs = dt / n_sub
+            worst = 0.0
+            converged = True
+            for k in range(n_sub):
+                t1 = (n + 1) * dt if n_sub == 1 else n * dt + (k + 1) * hs
+                ratio = hs / h_prev
+                # Predictor: linear extrapolation of the acceleration over the last step.
+                if ratio == 1.0:
+                    for i in range(ndof):
+                        a_new[i] = 2.0 * a[i] - a_prev[i]
+                else:
+                    for i in range(ndof):
+                        a_new[i] = a[i] + (a[i] - a_prev[i]) * ratio
+                step_ok = False
+                err = 0.0
+                for it in range(max_iter):
+                    place(x, v, a, a_new, hs, beta, gamma, x_new, v_new)
+                    forces(t1, x_new, v_new, p, wk)
+                    evaluations += 1
+                    h_old[:, :] = wk.h  # films at the trial state, as the forces saw them
+                    for i in range(ndof):
+                        a_new[i] = wk.acc[i]
+                    # Re-place with the new accelerations and compare films and shafts.
+                    u_old[:] = x_new[nw:]
+                    place(x, v, a, a_new, hs, beta, gamma, x_new, v_new)
+                    ok_u = True
+                    for j in range(ndof - nw):
+                        if abs(x_new[nw + j] - u_old[j]) > tol * max(abs(x_new[nw + j]), 1e-9):
+                            ok_u = False
+                    films(x_new, v_new, p, wk.h, wk.hdot)
+                    if adaptive and it == 0:  # predictor-corrector difference: the estimate
+                        err = _film_error(wk.h, h_old, p.both_flanks)
+                    if ok_u and _film_change(wk.h, h_old, tol, p.both_flanks):
+                        step_ok = True
+                        break
+                # Final state of the step: forces consistent with the accepted x_new.
+                _commit(x, v, a, a_prev, x_new, v_new, a_new)
+                h_prev = hs
+                if replayed:
+                    _record(n, settings, p, wk, a, mesh_of, acc_block_w, acc_block_s, out, x,
+                            hs / dt, k == n_sub - 1)
+                worst = max(worst, err)
+                if not step_ok:
+                    converged = False
+                    break
+                if not replayed and level < settings.max_halvings and err > settings.err_tol:
+                    break  # rejected: no need to finish this level
+            if not adaptive or replayed:
                 break
-        # Final state of the step: forces consistent with the accepted x_new.
-        for i in range(ndof):
-            a_prev[i] = a[i]
-            a[i] = a_new[i]
-            x[i] = x_new[i]
-            v[i] = v_new[i]
+            if level == 0 and converged and not p.both_flanks:
+                # A flank switch inside the step (the load jumps from one film to the
+                # other): first order for any fixed step, so it is located to dt / 2^max.
+                for m in range(nm):
+                    if (wk.h[m, DRIVE] <= wk.h[m, COAST]) != drive_thinner[m]:
+                        converged = False
+                if not converged:
+                    worst = 1e300
+                    level = settings.max_halvings - 1
+            accept = level >= settings.max_halvings or (converged and worst <= settings.err_tol)
+            if accept and level == 0:
+                break
+            for i in range(ndof):
+                x[i] = saved[0, i]
+                v[i] = saved[1, i]
+                a[i] = saved[2, i]
+                a_prev[i] = saved[3, i]
+            h_prev = h_saved
+            if accept:  # run the accepted sub-steps again, recording each (deterministic)
+                replayed = True
+            else:
+                level += 1
+        if adaptive:
+            for m in range(nm):
+                drive_thinner[m] = wk.h[m, DRIVE] <= wk.h[m, COAST]
         for m in range(nm):
             if not (wk.h[m, DRIVE] > 0.0 and wk.h[m, COAST] > 0.0):
                 info[INFO_FAIL_STEP], info[INFO_FAIL_INDEX] = n + 1, m
@@ -469,17 +560,20 @@ def integrate(p, x0, settings, out):
             info[INFO_FAIL_STEP], info[INFO_FAIL_INDEX] = n + 1, -1
             info[INFO_EVALUATIONS], info[INFO_FAIL_ITER] = evaluations, max_iter
             return NO_CONVERGENCE
-        _record(n, settings, p, wk, a, mesh_of, acc_block_w, acc_block_s, out, x)
+        if not replayed:  # a refined step was recorded sub-step by sub-step
+            _record(n, settings, p, wk, a, mesh_of, acc_block_w, acc_block_s, out, x, 1.0, True)
     info[INFO_EVALUATIONS] = evaluations
     return OK
 
 
 @kernel(inline="always")  # inside the time loop: no copies of p, wk per call
-def _record(n, settings, p, wk, a, mesh_of, acc_w, acc_s, out, x):
+def _record(n, settings, p, wk, a, mesh_of, acc_w, acc_s, out, x, weight, flush):
     """Accumulate block means and, inside the window, the per-step trackers.
 
     The stored state is the last force evaluation's (``wk``), one fixed-point
     iterate behind the accepted step, which is within the convergence tolerance.
+    ``weight``: this (sub-)step's share of a step (1 for the fixed step); ``flush``:
+    the last sub-step of step ``n``, which may close a block.
     """
     nw = p.inertia.size
     for i in range(nw):
@@ -493,14 +587,14 @@ def _record(n, settings, p, wk, a, mesh_of, acc_w, acc_s, out, x):
         # Squeeze-to-roll on the flank carrying the larger load (eq. 16).
         f = DRIVE if load_d >= load_c else COAST
         sr = wk.w_sq[m, f] / wk.w_roll[m, f] if wk.w_roll[m, f] > 0.0 else 0.0
-        acc_w[i, W_H_DRIVE] += wk.h[m, DRIVE]
-        acc_w[i, W_H_COAST] += wk.h[m, COAST]
-        acc_w[i, W_HDOT_DRIVE] += wk.hdot[m, DRIVE]
-        acc_w[i, W_HDOT_COAST] += wk.hdot[m, COAST]
-        acc_w[i, W_ACCEL] += acc_abs
-        acc_w[i, W_ABS_ACCEL] += abs(acc_abs)
-        acc_w[i, W_SR] += sr
-        acc_w[i, W_ABS_DRIVER_ACCEL] += drv_acc
+        acc_w[i, W_H_DRIVE] += (wk.h[m, DRIVE]) * weight
+        acc_w[i, W_H_COAST] += (wk.h[m, COAST]) * weight
+        acc_w[i, W_HDOT_DRIVE] += (wk.hdot[m, DRIVE]) * weight
+        acc_w[i, W_HDOT_COAST] += (wk.hdot[m, COAST]) * weight
+        acc_w[i, W_ACCEL] += (acc_abs) * weight
+        acc_w[i, W_ABS_ACCEL] += (abs(acc_abs)) * weight
+        acc_w[i, W_SR] += (sr) * weight
+        acc_w[i, W_ABS_DRIVER_ACCEL] += (drv_acc) * weight
         if n >= settings.n_settle:
             tr = out.trackers[i]
             tr[TR_MAX_ABS_ACCEL] = max(tr[TR_MAX_ABS_ACCEL], abs(acc_abs))
@@ -509,23 +603,23 @@ def _record(n, settings, p, wk, a, mesh_of, acc_w, acc_s, out, x):
             tr[TR_MIN_H] = min(tr[TR_MIN_H], min(wk.h[m, DRIVE], wk.h[m, COAST]))
             passed = wk.t_passed[i]
             tr[TR_DRAG_SUM] += (abs(wk.t_petrov[i]) + abs(wk.t_fric[m]) + abs(wk.t_extra[i])
-                                + passed)
+                                + passed) * weight
             wmax = max(load_d, load_c)
             hmin = min(wk.h[m, DRIVE], wk.h[m, COAST])
             pressure = 0.46 * wmax / wk.length[m] / math.sqrt(p.r_eq_pitch[m] * hmin)
             tr[TR_MAX_PRESSURE] = max(tr[TR_MAX_PRESSURE], pressure * p.pv_coeff)
-            tr[TR_PETROV_SUM] += abs(wk.t_petrov[i])
-            tr[TR_FRICTION_SUM] += abs(wk.t_fric[m])
-            tr[TR_EXTRA_SUM] += abs(wk.t_extra[i])
-            tr[TR_PASSED_SUM] += passed
+            tr[TR_PETROV_SUM] += (abs(wk.t_petrov[i])) * weight
+            tr[TR_FRICTION_SUM] += (abs(wk.t_fric[m])) * weight
+            tr[TR_EXTRA_SUM] += (abs(wk.t_extra[i])) * weight
+            tr[TR_PASSED_SUM] += (passed) * weight
     ns2 = acc_s.shape[0]
     for j in range(ns2):
         dof = nw + j
-        acc_s[j, S_DISP] += x[dof]
-        acc_s[j, S_ACCEL] += a[dof]
-        acc_s[j, S_BEARING_FORCE] += wk.bearing[dof]
+        acc_s[j, S_DISP] += (x[dof]) * weight
+        acc_s[j, S_ACCEL] += (a[dof]) * weight
+        acc_s[j, S_BEARING_FORCE] += (wk.bearing[dof]) * weight
     block = settings.block
-    if (n + 1) % block == 0:
+    if flush and (n + 1) % block == 0:
         k = (n + 1) // block - 1
         if k < out.wheel.shape[0]:
             inv = 1.0 / block
