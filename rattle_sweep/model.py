@@ -36,6 +36,10 @@ class Solver:
     max_iterations: int = 20
     settle_s: float = 0.6
     duration_s: float = 1.2
+    # 0: the paper's fixed step. > 0: a step whose predictor-corrector film change
+    # exceeds this fraction of the thinnest loaded film is redone in halves, down to
+    # dt / 2^MAX_HALVINGS (docs/numerics.md, "Step control").
+    step_error_tol: float = 0.0
 
     def replaced(self, **settings):
         """A copy with the given settings; ``None`` leaves a setting as it is."""
@@ -56,6 +60,8 @@ class Solver:
             ("settle_s", 0.6 <= self.settle_s <= 60.0, "expected 0.6 to 60 s (at least 8 crank "
              "revolutions at 800 rpm are discarded)"),
             ("duration_s", 0.05 <= self.duration_s <= 600.0, "expected 0.05 to 600 s"),
+            ("step_error_tol", 0.0 <= self.step_error_tol <= 0.1, "expected 0 (fixed step) or "
+             "a relative film error per step in (0, 0.1]"),
         )
         for name, ok, msg in checks:
             value = getattr(self, name)
@@ -186,7 +192,10 @@ def resolve_case(gearbox="pair", *, temperature_c=None, viscosity_pa_s=None,
         "gearbox": gb.resolved,
         "temperature_c": round(temp, 9),
         "viscosity_pa_s": float(f"{eta:.12g}"),
-        "solver": dict(sorted(solver.__dict__.items())),
+        # The fixed step (step_error_tol 0) is left out: case ids from before the
+        # option existed stay the same.
+        "solver": dict(sorted((k, v) for k, v in solver.__dict__.items()
+                              if not (k == "step_error_tol" and v == 0.0))),
     }
     if gb.excitation.kind == "measured":
         parameters["excitation_file_sha256"] = _file_hash(gb.excitation.file)

@@ -15,6 +15,8 @@ from .kernels.statics import fd_jacobian
 from .model import Case, pack, steps_for
 from .status import NAME_OF_CODE
 
+MAX_HALVINGS = 8  # step control: sub-steps down to dt / 256
+
 
 @dataclass
 class Raw:
@@ -121,7 +123,8 @@ def step_settings(solver, dt, n_steps, n_settle, block):
     """The kernel's :class:`~rattle_sweep.kernels.newmark.StepSettings` of a solver."""
     return newmark.StepSettings(float(dt), int(n_steps), int(n_settle), int(block),
                                 float(solver.beta), float(solver.gamma),
-                                float(solver.tolerance), int(solver.max_iterations))
+                                float(solver.tolerance), int(solver.max_iterations),
+                                float(solver.step_error_tol), MAX_HALVINGS)
 
 
 def steps_of(case):

@@ -33,6 +33,7 @@ SOLVER_FIELDS = {
     "dt_us": Field(float, None), "beta": Field(float, None), "gamma": Field(float, None),
     "tolerance": Field(float, None), "max_iterations": Field(int, None),
     "settle_s": Field(float, None), "duration_s": Field(float, None),
+    "step_error_tol": Field(float, None),
 }
 OUTPUT_FIELDS = {"timeseries": Field(bool, False)}
 
