@@ -22,8 +22,11 @@ lint: $(STAMP)
 test: $(STAMP) lint
 	$(BIN)/python -m pytest
 
+# The compiled peers (CyRK, scikit-sundae) are a benchmark-only extra: tried, not required
+# (run.py reports a missing peer as "not installed"). BENCH_ARGS=--scale adds the Dask run.
 bench: $(STAMP)
-	$(BIN)/python benchmarks/run.py
+	-$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[bench]'
+	$(BIN)/python benchmarks/run.py $(BENCH_ARGS)
 
 # One target per paper figure, each running its study file from studies/.
 $(FIGURES): $(STAMP)

@@ -71,7 +71,10 @@ def breakdown(gearbox="transaxle", temperature_c=39.4):
     spectra_cols = spectra(case, raw)
     t["spectra"] = clock() - start
     start = clock()
-    modes = natural_modes(case, x0=raw.x0, p=p)
+    try:
+        modes = natural_modes(case, x0=raw.x0, p=p)
+    except TypeError:  # the code before issue 14 (run.py --before) packs again here
+        modes = natural_modes(case, x0=raw.x0)
     t["modes"] = clock() - start
     start = clock()
     peak_cols, bands = peaks(case, spectra_cols, modes)
@@ -92,8 +95,15 @@ def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("gearbox", nargs="?", default="transaxle")
     parser.add_argument("--profile", action="store_true")
+    parser.add_argument("--json", action="store_true", help="Best of 3, as JSON.")
     args = parser.parse_args()
     breakdown(args.gearbox)  # compile / warm
+    if args.json:
+        import json
+
+        runs = [breakdown(args.gearbox) for _ in range(3)]
+        print(json.dumps(min(runs, key=lambda r: r["total"])))
+        return
     if args.profile:
         import cProfile
         import pstats

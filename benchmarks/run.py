@@ -2,7 +2,10 @@
 
 Every target is a ratio measured in this run (absolute times vary between
 machines); steps per second are reported beside them with the machine.
-Usage: python benchmarks/run.py [--quick]
+Usage: python benchmarks/run.py [--quick] [--scale]
+
+``--scale`` adds the 200-case sweep on a Dask LocalCluster of 2 workers
+against joblib (long: a few minutes).
 """
 
 import argparse
@@ -22,8 +25,10 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
+import before  # noqa: E402
 from baseline import integrate_direct, lines_of  # noqa: E402
-from scipy_compare import compare  # noqa: E402
+from phases import PHASES, breakdown  # noqa: E402
+from scipy_compare import CASES, best_compiled_peer, compare  # noqa: E402
 
 from rattle_sweep.kernels import newmark  # noqa: E402
 from rattle_sweep.kernels.layout import INFO_EVALUATIONS  # noqa: E402
@@ -31,6 +36,9 @@ from rattle_sweep.model import Solver, pack, resolve_case  # noqa: E402
 from rattle_sweep.solve import allocate, static_state, step_settings  # noqa: E402
 
 DT = 2e-6
+# The kernel targets of issue 14, as ratios to the kernel before it measured in the
+# same run: 6 M steps/s (pair) and 2 M (transaxle) against 3.07 M and 1.10 M then.
+KERNEL_TARGETS = {"pair": 6.0 / 3.07, "transaxle": 2.0 / 1.10}
 
 
 def best_of(func, repeat=3):
@@ -81,7 +89,7 @@ def kernel_speed(gearbox, n_steps):
             "step_us": t_prod / n_steps * 1e6}
 
 
-def tree_rss_kib(pid):
+def tree_rss_kib(pid, per_process=None):
     """Resident memory of a process and all its descendants [KiB]."""
     total = 0
     children = {}
@@ -100,22 +108,28 @@ def tree_rss_kib(pid):
             with open(f"/proc/{q}/status") as fh:
                 for line in fh:
                     if line.startswith("VmRSS:"):
-                        total += int(line.split()[1])
+                        kib = int(line.split()[1])
+                        total += kib
+                        if per_process is not None and q != pid:
+                            per_process[q] = max(per_process.get(q, 0.0), kib / 1024)
         except OSError:
             pass
         stack.extend(children.get(q, []))
     return total
 
 
-def run_measured(cmd, env=None):
-    """Run a command; return (wall s, peak process-tree RSS MiB, returncode)."""
+def run_measured(cmd, env=None, per_process=None):
+    """Run a command; return (wall s, peak process-tree RSS MiB, returncode).
+
+    ``per_process``: a dict filled with each descendant's peak RSS [MiB] by pid.
+    """
     start = time.perf_counter()
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     peak = [0]
 
     def poll():
         while proc.poll() is None:
-            peak[0] = max(peak[0], tree_rss_kib(proc.pid))
+            peak[0] = max(peak[0], tree_rss_kib(proc.pid, per_process))
             time.sleep(0.05)
 
     thread = threading.Thread(target=poll)
@@ -125,7 +139,7 @@ def run_measured(cmd, env=None):
     return time.perf_counter() - start, peak[0] / 1024, proc.returncode
 
 
-def sweep_scaling(work, n_cases, duration_s):
+def sweep_scaling(work, n_cases, duration_s):  # noqa: D103
     """Wall time of the same sweep with 1 and 2 workers."""
     exe = str(Path(sys.executable).parent / "rattle-sweep")
     temps = ",".join(str(20 + 5 * k) for k in range(n_cases))
@@ -139,135 +153,278 @@ def sweep_scaling(work, n_cases, duration_s):
     return out
 
 
+def dask_scaling(work, n_cases=200, duration_s=0.05):
+    """The same ``n_cases`` sweep with joblib (2 workers) and a Dask LocalCluster of 2."""
+    exe = str(Path(sys.executable).parent / "rattle-sweep")
+    temps = ",".join(f"{20 + 60 * k / (n_cases - 1):.4f}" for k in range(n_cases))
+    base = [exe, "temperature", temps, "--gearbox", "transaxle", "--duration-s",
+            str(duration_s), "--yes"]
+    out = {}
+    for name, extra in (("joblib", ["--jobs", "2"]), ("dask", ["--dask-local", "2"])):
+        per_process = {}
+        wall, rss, rc = run_measured([*base, *extra, "--out", str(work / f"scale-{name}")],
+                                     per_process=per_process)
+        out[name] = {"wall_s": wall, "tree_mib": rss, "rc": rc,
+                     "largest_child_mib": max(per_process.values(), default=float("nan"))}
+    return out
+
+
+def kernel_before_after(quick):
+    """Steps/s of the kernel before issue 14 and now, alternating subprocesses (best of 2)."""
+    tree = before.old_tree()
+    out = {}
+    for gearbox in ("pair", "transaxle"):
+        n = (300_000 if gearbox == "pair" else 100_000) * (1 if quick else 3)
+        old, new = [], []
+        for _ in range(2):
+            if tree is not None:
+                old.append(before.kernel_rate(tree, gearbox, n))
+            new.append(before.kernel_rate(None, gearbox, n))
+        out[gearbox] = {"before": max(old) if old else float("nan"), "now": max(new)}
+    return tree, out
+
+
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--quick", action="store_true", help="Smaller sizes (a smoke run).")
+    parser.add_argument("--scale", action="store_true",
+                        help="Also the 200-case sweep on a Dask LocalCluster vs joblib (long).")
     args = parser.parse_args()
+    res = {"quick": args.quick}
     steps = 200_000 if args.quick else 1_000_000
-    rows = {}
+    res["kernel"] = {}
     for gearbox in ("pair", "transaxle"):
-        rows[gearbox] = kernel_speed(gearbox, steps if gearbox == "pair" else steps // 3)
-        print(gearbox, rows[gearbox], flush=True)
-    scipy_rows = []
-    for temperature in (20.0, 80.0):
-        for target in (1e-2, 1e-3):
-            result = compare(temperature, target, log=lambda *a: None)
-            scipy_rows.append((temperature, target, result))
-            print("scipy", temperature, target, result, flush=True)
+        res["kernel"][gearbox] = kernel_speed(gearbox, steps if gearbox == "pair" else steps // 3)
+        print(gearbox, res["kernel"][gearbox], flush=True)
+    tree, res["before_after"] = kernel_before_after(args.quick)
+    print("kernel before/after", res["before_after"], flush=True)
+    # Per-phase breakdown of one default transaxle case, before and now.
+    breakdown("transaxle")  # warm
+    res["phases"] = {"now": min((breakdown("transaxle") for _ in range(3)),
+                                key=lambda r: r["total"])}
+    res["phases"]["before"] = before.phases(tree) if tree is not None else None
+    print("phases", res["phases"], flush=True)
+    res["peers"] = []
+    for gearbox, temperature in CASES:
+        peers = None if not args.quick else ["CyRK RK45"]
+        result = compare(gearbox, temperature, targets=(1e-2, 1e-3), peers=peers,
+                         log=lambda *a: None)
+        res["peers"].append((gearbox, temperature, result))
+        print("peers", gearbox, temperature, result, flush=True)
     exe = str(Path(sys.executable).parent / "rattle-sweep")
     work = Path(tempfile.mkdtemp(prefix="rattle-bench-"))
     try:
-        # Cold (empty Numba cache) vs warm start of `rattle-sweep run`.
+        # Cold (empty Numba and table caches) vs warm start of `rattle-sweep run`.
         env = dict(os.environ, NUMBA_CACHE_DIR=str(work / "numba-cache"))
         run_cmd = [exe, "run", "--gearbox", "pair", "--temperature-c", "20", "--duration-s",
                    "0.1", "--out", str(work / "run")]
-        cold = run_measured(run_cmd, env)
-        warm = run_measured(run_cmd, env)
-        print("cold/warm", cold, warm, flush=True)
-        # `make run`'s sweep: 13 transaxle cases, warm cache.
-        make_run = run_measured([exe, "temperature", "20:80:5", "--out", str(work / "make-run")])
-        print("make run", make_run, flush=True)
+        res["cold"] = run_measured(run_cmd, env)
+        res["warm"] = run_measured(run_cmd, env)
+        # `make run`'s sweep: 13 transaxle cases, cold caches, then warm.
+        make_cmd = [exe, "temperature", "20:80:5"]
+        cold_env = dict(os.environ, NUMBA_CACHE_DIR=str(work / "numba-cache-make-run"))
+        res["make_run_cold"] = run_measured([*make_cmd, "--out", str(work / "mr-cold")],
+                                            cold_env)
+        res["make_run"] = min((run_measured([*make_cmd, "--out", str(work / f"mr-{k}")])
+                               for k in range(2)), key=lambda r: r[0])
+        print("make run", res["make_run_cold"], res["make_run"], flush=True)
         # Memory against duration and against the number of cases.
-        mem_duration = {d: run_measured([exe, "temperature", "40", "--duration-s", str(d),
-                                         "--jobs", "1", "--out", str(work / f"d{d}")])[1]
-                        for d in (0.3, 1.2, 4.8 if not args.quick else 2.4)}
-        mem_cases = {n: run_measured([exe, "temperature", ",".join(str(20 + k) for k in range(n)),
-                                      "--duration-s", "0.3", "--jobs", "2",
-                                      "--out", str(work / f"n{n}")])[1]
-                     for n in (2, 8)}
-        print("memory", mem_duration, mem_cases, flush=True)
+        res["mem_duration"] = {d: run_measured([exe, "temperature", "40", "--duration-s", str(d),
+                                                "--jobs", "1", "--out", str(work / f"d{d}")])[1]
+                               for d in (0.3, 1.2, 4.8 if not args.quick else 2.4)}
+        res["mem_cases"] = {n: run_measured([exe, "temperature",
+                                             ",".join(str(20 + k) for k in range(n)),
+                                             "--duration-s", "0.3", "--jobs", "2",
+                                             "--out", str(work / f"n{n}")])[1]
+                            for n in (2, 8)}
         n_cases, duration = (4, 1.2) if args.quick else (8, 6.0)
-        scaling = sweep_scaling(work, n_cases, duration)
-        print("scaling", scaling, flush=True)
+        res["scaling"] = sweep_scaling(work, n_cases, duration)
+        res["n_cases"], res["duration"] = n_cases, duration
+        print("scaling", res["scaling"], flush=True)
+        if args.scale:
+            res["dask"] = dask_scaling(work, 20 if args.quick else 200)
+            print("dask", res["dask"], flush=True)
     finally:
         shutil.rmtree(work, ignore_errors=True)
-    write_readme(rows, scipy_rows, cold, warm, make_run, mem_duration, mem_cases, scaling,
-                 n_cases, duration, args.quick)
+        if tree is not None:
+            shutil.rmtree(tree, ignore_errors=True)
+    try:
+        load = os.getloadavg()
+    except OSError:
+        load = (float("nan"),) * 3
+    res["load"] = load
+    write_readme(res)
 
 
-def write_readme(rows, scipy_rows, cold, warm, make_run, mem_duration, mem_cases, scaling,
-                 n_cases, duration, quick):
+def _cell(r):
+    if r is None:
+        return "-"
+    if "missing" in r:
+        return r["missing"]
+    return f"{r['setting']}, {r['wall_s'] * 1e3:.1f} ms"
+
+
+def write_readme(res):
     cpu = platform.processor() or platform.machine()
     try:
         with open("/proc/cpuinfo") as fh:
             cpu = next(line.split(":", 1)[1].strip() for line in fh if "model name" in line)
     except (OSError, StopIteration):
         pass
+    quick = res["quick"]
+    scaling = res["scaling"]
     s1, s2 = scaling[1][0], scaling[2][0]
+    load = res["load"]
     lines = [
         "# Benchmarks", "",
-        f"Written by `make bench` (`python benchmarks/run.py{' --quick' if quick else ''}`) on "
+        f"Written by `make bench` (`python benchmarks/run.py{' --quick' if quick else ''}"
+        f"{' --scale' if 'dask' in res else ''}`) on "
         f"{datetime.now(UTC):%Y-%m-%d %H:%M} UTC; machine: {cpu}, {os.cpu_count()} "
-        f"cores, Python {platform.python_version()}. Targets are ratios measured in the same "
-        "run; absolute figures vary between machines and runs.", "",
+        f"cores, Python {platform.python_version()}; load average at the end "
+        f"{load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f} (1 / 5 / 15 min: the machine is "
+        "shared, so absolute times carry that load). Targets are ratios measured in the "
+        "same run; absolute figures vary between machines and runs.", "",
         "## Kernel (one core, dt = 2 µs, 39.4 °C)", "",
-        "| gearbox | steps/s | baseline steps/s | speed-up vs baseline | force evaluations / "
-        "step | one force evaluation µs | step µs | step / evaluation |",
+        "| gearbox | steps/s | before issue 14 steps/s | now / before | baseline steps/s | "
+        "speed-up vs baseline | force evaluations / step | step µs |",
         "|---|---|---|---|---|---|---|---|",
     ]
-    for gearbox, r in rows.items():
-        lines.append(f"| {gearbox} | {r['steps_per_s']:,.0f} | {r['baseline_steps_per_s']:,.0f} "
-                     f"| {r['ratio']:.1f}× | {r['evals_per_step']:.2f} | {r['eval_us']:.2f} | "
-                     f"{r['step_us']:.2f} | {r['step_us'] / r['eval_us']:.2f} |")
+    for gearbox, r in res["kernel"].items():
+        ba = res["before_after"][gearbox]
+        lines.append(f"| {gearbox} | {r['steps_per_s']:,.0f} | {ba['before']:,.0f} | "
+                     f"{ba['now'] / ba['before']:.2f}× | {r['baseline_steps_per_s']:,.0f} "
+                     f"| {r['ratio']:.1f}× | {r['evals_per_step']:.2f} | {r['step_us']:.2f} |")
     lines += [
-        "", "The baseline (`benchmarks/baseline.py`) is the direct transcription: every force "
+        "", "*Before issue 14*: the kernel of commit "
+        f"`{before.BASE_REV}` (main before the performance work), run in a subprocess "
+        "alternating with the current one (best of two each, `benchmarks/before.py`). The "
+        "baseline (`benchmarks/baseline.py`) is the direct transcription: every force "
         "evaluation integrates each contact line with 8-point Gauss-Legendre at the true "
         "sign change of the sliding speed, per tooth pair, with the excitation's "
         "trigonometry each time; the production kernel interpolates tables of the same "
-        "integrals over one base pitch. The evaluation time is measured through the "
-        "Python-callable `evaluate()`, so it includes a call overhead the time loop does not "
-        "pay: the step/evaluation ratio is a lower bound.", "",
-        "## Against SciPy's solve_ivp (pair, same Numba-compiled equations)", "",
-        "0.2 s simulated from the static state; film mean, peak-to-peak and minimum, the "
-        "largest wheel acceleration and the mesh-line and order-2 spectral amplitudes over "
-        "the last 0.15 s, each within the target of a Newmark reference at dt = 0.25 µs. "
-        "Each method at its cheapest setting meeting the target "
-        "(`benchmarks/scipy_compare.py`).", "",
-        "| case | target | Newmark | LSODA | Radau | LSODA / Newmark | Radau / Newmark |",
-        "|---|---|---|---|---|---|---|",
+        "integrals over one base pitch. Where a step's time goes: `benchmarks/NOTES.md`.", "",
+        "## One transaxle case, phase by phase (1.8 s simulated at 2 µs, warm caches)", "",
+        "| phase | before issue 14 s | now s |", "|---|---|---|",
     ]
-    for temperature, target, r in scipy_rows:
-        cells = {name: ("-" if r.get(name) is None else
-                        f"{r[name]['setting']}, {r[name]['wall_s'] * 1e3:.1f} ms")
-                 for name in ("Newmark", "LSODA", "Radau")}
-        ratios = {name: ("-" if r.get(name) is None or "Newmark" not in r else
-                         f"{r[name]['wall_s'] / r['Newmark']['wall_s']:.0f}×")
-                  for name in ("LSODA", "Radau")}
-        lines.append(f"| {temperature:g} °C | {target:.0e} | {cells['Newmark']} | "
-                     f"{cells['LSODA']} | {cells['Radau']} | {ratios['LSODA']} | "
-                     f"{ratios['Radau']} |")
+    now, old = res["phases"]["now"], res["phases"]["before"] or {}
+    for phase in (*PHASES, "total"):
+        lines.append(f"| {phase} | {old.get(phase, float('nan')):.3f} | {now[phase]:.3f} |")
+    lines.append(f"| overhead / kernel | {old.get('overhead / kernel', float('nan')):.0%} | "
+                 f"{now['overhead / kernel']:.0%} |")
+    lines += [
+        "", "`benchmarks/phases.py` (the steps of a sweep worker, one after the other, then "
+        "the parent's writing of the case): *tables* is pack (geometry and mesh tables), "
+        "*static state* the Newton solve and the drag film, *metrics* the wheel and shaft "
+        "metrics with the settling check.", "",
+        "## Against adaptive integrators at equal accuracy (same Numba-compiled equations)", "",
+        "0.4 s simulated from the static state; film mean, peak-to-peak and minimum, the "
+        "largest wheel acceleration and the mesh-line and order-2 spectral amplitudes of "
+        "every wheel over the last 0.3 s, each within the target of a Newmark reference at "
+        "dt = 0.25 µs. Each method at its cheapest setting meeting the target "
+        "(`benchmarks/scipy_compare.py`; tolerances by decades, Newmark steps 20, 10, 5, 2, "
+        "1, 0.5 µs). Compiled peers: CyRK (RK45, DOP853, Numba) and SUNDIALS CVODE (BDF, "
+        "Adams; scikit-sundae, a Python callback into the compiled right-hand side) from "
+        "the `[bench]` extra; LSODA and Radau (SciPy, pair only).", "",
+        "| case | impacts in window | target | Newmark | CyRK RK45 | CyRK DOP853 | CVODE BDF | "
+        "CVODE Adams | LSODA | Radau | best compiled peer / Newmark |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    peer_ratios, ivp_ratios = [], []
+    for gearbox, temperature, result in res["peers"]:
+        for target in (1e-2, 1e-3):
+            r = result[target]
+            best = best_compiled_peer(r)
+            tried = [n for n in ("CyRK RK45", "CyRK DOP853", "CVODE BDF", "CVODE Adams")
+                     if n in r and "not installed" not in r[n].get("missing", "")]
+            if "wall_s" not in r.get("Newmark", {}) or not tried:
+                ratio = float("nan")
+            elif best is None:  # every compiled peer tried and none met the target
+                ratio = float("inf")
+            else:
+                ratio = best[1] / r["Newmark"]["wall_s"]
+            peer_ratios.append(ratio)
+            for name in ("LSODA", "Radau"):
+                if name in r and "wall_s" in r[name]:
+                    ivp_ratios.append(r[name]["wall_s"] / r["Newmark"]["wall_s"])
+            cells = [_cell(r.get(n)) for n in ("Newmark", "CyRK RK45", "CyRK DOP853",
+                                                "CVODE BDF", "CVODE Adams", "LSODA", "Radau")]
+            lines.append(f"| {gearbox} {temperature:g} °C | {result['impacts']} | "
+                         f"{target:.0e} | " + " | ".join(cells) +
+                         f" | {ratio:.1f}× ({best[0] if best else '-'}) |")
     lines += [
         "",
         "## Sweeps and start-up", "",
         "| what | wall s | peak RSS of the process tree MiB |", "|---|---|---|",
-        f"| `rattle-sweep run` (pair, 0.1 s), cold Numba cache | {cold[0]:.1f} | {cold[1]:.0f} |",
-        f"| the same, warm cache | {warm[0]:.1f} | {warm[1]:.0f} |",
-        f"| `make run`'s sweep (13 transaxle cases, 2 workers, warm) | {make_run[0]:.1f} | "
-        f"{make_run[1]:.0f} |",
-        f"| {n_cases}-case transaxle sweep ({duration:g} s windows), 1 worker | {s1:.1f} | "
-        f"{scaling[1][1]:.0f} |",
-        f"| the same, 2 workers | {s2:.1f} | {scaling[2][1]:.0f} |", "",
-        f"Sweep speed-up with 2 workers: {s1 / s2:.2f} (efficiency {s1 / s2 / 2:.0%}).", "",
-        "Peak memory against the analysis window (1 case, 1 worker): "
-        + ", ".join(f"{d:g} s: {m:.0f} MiB" for d, m in mem_duration.items())
-        + "; against the number of cases (2 workers, 0.3 s windows): "
-        + ", ".join(f"{n} cases: {m:.0f} MiB" for n, m in mem_cases.items()) + ".", "",
+        f"| `rattle-sweep run` (pair, 0.1 s), cold Numba and table caches | "
+        f"{res['cold'][0]:.1f} | {res['cold'][1]:.0f} |",
+        f"| the same, warm caches | {res['warm'][0]:.1f} | {res['warm'][1]:.0f} |",
+        f"| `make run`'s sweep (13 transaxle cases, 2 workers), cold caches | "
+        f"{res['make_run_cold'][0]:.1f} | {res['make_run_cold'][1]:.0f} |",
+        f"| the same, warm (best of 2) | {res['make_run'][0]:.1f} | {res['make_run'][1]:.0f} |",
+        f"| {res['n_cases']}-case transaxle sweep ({res['duration']:g} s windows), 1 worker | "
+        f"{s1:.1f} | {scaling[1][1]:.0f} |",
+        f"| the same, 2 workers | {s2:.1f} | {scaling[2][1]:.0f} |",
     ]
-    pair, trans = rows["pair"], rows["transaxle"]
+    if "dask" in res:
+        d = res["dask"]
+        n = 20 if quick else 200
+        lines += [
+            f"| {n}-case transaxle sweep (0.05 s windows), joblib, 2 workers | "
+            f"{d['joblib']['wall_s']:.1f} | {d['joblib']['tree_mib']:.0f} |",
+            f"| the same, Dask LocalCluster of 2 workers | {d['dask']['wall_s']:.1f} | "
+            f"{d['dask']['tree_mib']:.0f} |",
+        ]
+    lines += [
+        "", f"Sweep speed-up with 2 workers: {s1 / s2:.2f} (efficiency {s1 / s2 / 2:.0%}).", "",
+        "Peak memory against the analysis window (1 case, 1 worker): "
+        + ", ".join(f"{d:g} s: {m:.0f} MiB" for d, m in res["mem_duration"].items())
+        + "; against the number of cases (2 workers, 0.3 s windows): "
+        + ", ".join(f"{n} cases: {m:.0f} MiB" for n, m in res["mem_cases"].items()) + ".", "",
+    ]
+    if "dask" in res:
+        d = res["dask"]
+        lines += [f"Largest single process (a worker or the parent): joblib "
+                  f"{d['joblib']['largest_child_mib']:.0f} MiB, Dask "
+                  f"{d['dask']['largest_child_mib']:.0f} MiB.", ""]
+    kern = res["kernel"]
+    pair, trans = kern["pair"], kern["transaxle"]
+    ba = res["before_after"]
     evals = max(pair["evals_per_step"], trans["evals_per_step"])
-    worst_ivp = min((min(r["LSODA"]["wall_s"], r["Radau"]["wall_s"]) / r["Newmark"]["wall_s"]
-                     for _, _, r in scipy_rows if {"LSODA", "Radau", "Newmark"} <= set(r)),
-                    default=float("nan"))  # --quick runs no solve_ivp
+    worst_peer = min(peer_ratios, default=float("nan"))
+    worst_ivp = min(ivp_ratios, default=float("nan"))
+    overhead = now["overhead / kernel"]
     checks = [
         ("pair kernel >= 3× its baseline", f"{pair['ratio']:.1f}×", pair["ratio"] >= 3),
         ("transaxle kernel >= 3× its baseline", f"{trans['ratio']:.1f}×", trans["ratio"] >= 3),
         ("<= 2 force evaluations per step", f"{evals:.2f}", evals <= 2),
+    ]
+    for gearbox, factor in KERNEL_TARGETS.items():
+        r = ba[gearbox]["now"] / ba[gearbox]["before"]
+        checks.append((f"{gearbox} kernel >= {factor:.2f}× the kernel before issue 14 "
+                       f"({'6' if gearbox == 'pair' else '2'} M steps/s on the machine of "
+                       "the issue)", f"{r:.2f}× ({ba[gearbox]['now'] / 1e6:.2f} M steps/s)",
+                       r >= factor))
+    checks += [
+        ("per-case overhead <= 25 % of the kernel (transaxle case)", f"{overhead:.0%}",
+         overhead <= 0.25),
+        (">= 2× the best compiled peer at equal accuracy (worst case)",
+         f"{worst_peer:.1f}×", worst_peer >= 2),
         (">= 20× the best solve_ivp at equal accuracy (worst case)", f"{worst_ivp:.0f}×",
          worst_ivp >= 20),
         ("2-worker sweep efficiency >= 90 %", f"{s1 / s2 / 2:.0%}", s1 / s2 / 2 >= 0.9),
-        ("`make run` <= 30 s warm", f"{make_run[0]:.1f} s", make_run[0] <= 30),
-        ("`make run` peak memory <= 1 GiB", f"{make_run[1]:.0f} MiB", make_run[1] <= 1024),
+        ("`make run` <= 10 s warm", f"{res['make_run'][0]:.1f} s (cold "
+         f"{res['make_run_cold'][0]:.1f} s)", res["make_run"][0] <= 10),
+        ("`make run` peak memory <= 1 GiB", f"{res['make_run'][1]:.0f} MiB",
+         res["make_run"][1] <= 1024),
     ]
+    if "dask" in res:
+        d = res["dask"]
+        r = d["dask"]["wall_s"] / d["joblib"]["wall_s"]
+        checks.append(("Dask LocalCluster (2 workers) within 10 % of joblib's wall time",
+                       f"{r:.2f}×", r <= 1.10))
+    else:
+        checks.append(("Dask LocalCluster (2 workers) within 10 % of joblib's wall time",
+                       "not run (`--scale`)", False))
     lines += ["## Targets", "", "| target | measured | met |", "|---|---|---|"]
     lines += [f"| {t} | {m} | {'yes' if ok else '**no**'} |" for t, m, ok in checks]
     lines += ["", "Where a target is missed, see the notes below.", ""]
@@ -276,6 +433,8 @@ def write_readme(rows, scipy_rows, cold, warm, make_run, mem_duration, mem_cases
         lines += [notes.read_text()]
     (HERE / "README.md").write_text("\n".join(lines))
     print(f"wrote {HERE / 'README.md'}")
+    for t, m, ok in checks:
+        print(f"{'met    ' if ok else 'NOT MET'} {t}: {m}")
 
 
 if __name__ == "__main__":
