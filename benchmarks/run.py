@@ -153,11 +153,14 @@ def sweep_scaling(work, n_cases, duration_s):  # noqa: D103
     return out
 
 
-def dask_scaling(work, n_cases=200, duration_s=0.05):
-    """The same ``n_cases`` sweep with joblib (2 workers) and a Dask LocalCluster of 2."""
+def dask_scaling(work, n_cases=200, duration_s=0.3):
+    """The same ``n_cases`` pair sweep with joblib (2 workers) and a Dask LocalCluster of 2.
+
+    Short pair cases (0.9 s simulated): the per-task cost of the scheduler shows.
+    """
     exe = str(Path(sys.executable).parent / "rattle-sweep")
     temps = ",".join(f"{20 + 60 * k / (n_cases - 1):.4f}" for k in range(n_cases))
-    base = [exe, "temperature", temps, "--gearbox", "transaxle", "--duration-s",
+    base = [exe, "temperature", temps, "--gearbox", "pair", "--duration-s",
             str(duration_s), "--yes"]
     out = {}
     for name, extra in (("joblib", ["--jobs", "2"]), ("dask", ["--dask-local", "2"])):
@@ -369,7 +372,7 @@ def write_readme(res):
         d = res["dask"]
         n = 20 if quick else 200
         lines += [
-            f"| {n}-case transaxle sweep (0.05 s windows), joblib, 2 workers | "
+            f"| {n}-case pair sweep (0.3 s windows), joblib, 2 workers | "
             f"{d['joblib']['wall_s']:.1f} | {d['joblib']['tree_mib']:.0f} |",
             f"| the same, Dask LocalCluster of 2 workers | {d['dask']['wall_s']:.1f} | "
             f"{d['dask']['tree_mib']:.0f} |",

@@ -8,8 +8,11 @@ layout     named table columns, stored channels, trackers, flanks, status codes
 films      film load (eq. 2), flank friction (eq. 4), Petrov drag (eq. 5)
 bearings   non-linear rolling-bearing restoring force (eqs. 10-15)
 excitation prescribed input-shaft motion as a harmonic series (MODEL §2)
-newmark    the fixed-step Newmark-beta time loop: mesh loads, wheel drag, shaft
-           forces, the step iteration, block means and trackers
+newmark    the Newmark-beta time loop: mesh loads, wheel drag, shaft forces, the
+           step iteration (fixed step, optional step control), block means, trackers
+tables     the mesh tables' line integrals (bit-identical to the numpy reference)
+statics    the static solve's finite-difference Jacobian
+decimate   the analysis window's FIR decimation (bit-identical to resample_poly)
 ========== ==========================================================
 
 Kernels take float64 arrays and scalars, write into caller-allocated outputs

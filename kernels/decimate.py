@@ -59,3 +59,23 @@ def decimate_outputs(x, taps, down, first, count, offset):
         for c in range(k):
             out[i, c] = acc[c]
     return out
+
+
+@kernel
+def gather_channels(wheel, shaft, wheel_idx, wheel_ch, wheel_scale, shaft_idx, shaft_ch, rows):
+    """The series to decimate, ``(len(rows), k)``: wheel channels (× scale), then shaft ones.
+
+    ``rows``: the record's sample indices to copy (the window with the filter's
+    reach, and the first sample, which the end-to-end line needs). A scale of
+    1.0 copies the sample exactly; others multiply it as numpy would.
+    """
+    kw = wheel_idx.size
+    k = kw + shaft_idx.size
+    out = np.empty((rows.size, k))
+    for r in range(rows.size):
+        j = rows[r]
+        for c in range(kw):
+            out[r, c] = wheel[j, wheel_idx[c], wheel_ch[c]] * wheel_scale[c]
+        for c in range(shaft_idx.size):
+            out[r, kw + c] = shaft[j, shaft_idx[c], shaft_ch[c]]
+    return out

@@ -9,6 +9,7 @@ schema            declarative checks of TOML tables (types, ranges, unknown keys
 readers           the TOML, record (CSV/Parquet) and measured-spectrum readers
 lubricant         viscosity-temperature laws (Walther, Vogel, exponential, fixed)
 geometry          involute helical mesh geometry and the tabulated line integrals
+tables            mesh tables built once per geometry, cached in memory and on disk
 gearbox/          the gearbox format: ``schema`` (keys), ``records`` (frozen SI
                   records), ``reading`` (TOML -> checked -> records), built-ins
 excitation        the ``Excitation`` record and the input series (orders, record,

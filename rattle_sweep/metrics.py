@@ -146,26 +146,35 @@ def shaft_metrics(case, raw):
 
 def spectra(case, raw):
     """Amplitude spectra of every wheel and shaft channel (long format columns)."""
+    from .kernels.decimate import gather_channels
+
     rate = 1.0 / raw.store_dt_s
-    channels, units, series = [], [], []
+    channels, units = [], []
+    w_idx, w_ch, w_scale = [], [], []
     for i, wheel in enumerate(case.gearbox.wheels):
-        acc = raw.wheel[:, i, L.W_ACCEL]
         r_w = case.gearbox.mesh_driving(wheel.name).geometry.pitch_radius_driven
         channels += [f"{wheel.name}.accel", f"{wheel.name}.accel_tangential"]
         units += ["rad/s^2", "m/s^2"]
-        series += [acc, acc * r_w]
-    for j, (name, axis) in enumerate(shaft_rows(case)):
+        w_idx += [i, i]
+        w_ch += [L.W_ACCEL, L.W_ACCEL]
+        w_scale += [1.0, r_w]  # 1.0: the sample itself; r_w: the tangential acceleration
+    shafts = shaft_rows(case)
+    for name, axis in shafts:
         channels.append(f"{name}.{axis}.accel")
         units.append("m/s^2")
-        series.append(raw.shaft[:, j, L.S_ACCEL])
-    if not series:
+    if not channels:
         return {"channel": [], "freq_hz": [], "amplitude": [], "unit": []}
+    n = raw.wheel.shape[0]
+    series = gather_channels(raw.wheel, raw.shaft, np.array(w_idx, np.int64),
+                             np.array(w_ch, np.int64), np.array(w_scale, float),
+                             np.arange(len(shafts), dtype=np.int64),
+                             np.full(len(shafts), L.S_ACCEL, np.int64), np.arange(n))
     # The decimated window of the whole record (settling included, so the filter's
     # edge effects fall outside the window); only the window's samples are computed.
     factor = rate / (rate / decimation_factor(rate))
     start = int(np.ceil(raw.window / factor))
-    count = int(round((raw.wheel.shape[0] - raw.window) / factor))
-    low, new_rate = decimate_window(np.stack(series, axis=1), rate, start, count)
+    count = int(round((n - raw.window) / factor))
+    low, new_rate = decimate_window(series, rate, start, count)
     freq, amp = amplitude_spectrum(low, new_rate)
     n = freq.size
     return {
