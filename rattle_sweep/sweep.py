@@ -91,6 +91,15 @@ def warm_up(case):
     p = pack(case)
     x0, _ = static_state(p, max_iter=1)
     newmark.integrate(p, x0, step_settings(case.solver, 1e-6, 2, 0, 1), allocate(p, 2))
+    # The spectra's kernels too, or both workers compile them at once on a cold cache.
+    import numpy as np
+
+    from .kernels.decimate import decimate_outputs, gather_channels
+
+    index = np.zeros(1, np.int64)
+    series = gather_channels(np.zeros((8, 1, 8)), np.zeros((8, 0, 3)), index, index,
+                             np.ones(1), index[:0], index[:0], np.arange(8))
+    decimate_outputs(series, np.ones(3), 2, 0, 1, 0)
 
 
 @dataclass
