@@ -6,7 +6,7 @@ STAMP  := $(VENV)/.installed-stamp
 
 FIGURES := fig06-07 fig08 fig09 fig10 fig11 fig12 fig14-15 fig16 fig18-19
 
-.PHONY: run test lint bench studies readme-figures clean $(FIGURES)
+.PHONY: run test lint bench studies readme-figures docs clean $(FIGURES)
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -34,6 +34,10 @@ studies: $(FIGURES)
 # The figures shown in the README (docs/figures/), drawn from two sweeps.
 readme-figures: $(STAMP)
 	$(BIN)/python scripts/readme_figures.py
+
+# The generated parts of docs/gearbox-format.md (example, key tables) from the schema.
+docs: $(STAMP)
+	$(BIN)/python scripts/gearbox_format_doc.py
 
 clean:
 	rm -rf $(VENV) build *.egg-info

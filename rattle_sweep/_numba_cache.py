@@ -9,6 +9,8 @@ imported anywhere, which is why ``rattle_sweep/__init__`` imports it first.
 
 import hashlib
 import os
+import shutil
+import time
 from pathlib import Path
 
 KERNEL_DIR = Path(__file__).resolve().parent.parent / "kernels"
@@ -26,9 +28,33 @@ def kernel_source_hash() -> str:
     return digest.hexdigest()[:16]
 
 
+PRUNE_AFTER_S = 30 * 86400.0  # a cache of other kernel sources unused this long goes
+
+
 def configure() -> str:
-    """Point ``NUMBA_CACHE_DIR`` at the hash-keyed directory unless the user set it."""
+    """Point ``NUMBA_CACHE_DIR`` at the hash-keyed directory unless the user set it.
+
+    The directory's time stamp is its last use; caches of other kernel sources
+    (older versions, other checkouts) unused for :data:`PRUNE_AFTER_S` are removed.
+    """
     if "NUMBA_CACHE_DIR" not in os.environ:
-        base = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache"))
-        os.environ["NUMBA_CACHE_DIR"] = str(base / "rattle-sweep" / f"numba-{kernel_source_hash()}")
+        root = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "rattle-sweep"
+        current = root / f"numba-{kernel_source_hash()}"
+        os.environ["NUMBA_CACHE_DIR"] = str(current)
+        prune(root, current)
     return os.environ["NUMBA_CACHE_DIR"]
+
+
+def prune(root, current, now=None):
+    """Mark ``current`` used now; remove the other ``numba-*`` caches unused for long."""
+    now = time.time() if now is None else now
+    try:
+        if current.is_dir():
+            os.utime(current, (now, now))
+        stale = [p for p in root.glob("numba-*")
+                 if p != current and p.is_dir() and now - p.stat().st_mtime > PRUNE_AFTER_S]
+    except OSError:  # a read-only or vanished cache root: nothing to tidy
+        return []
+    for path in stale:
+        shutil.rmtree(path, ignore_errors=True)  # another process may be removing it too
+    return stale

@@ -5,21 +5,29 @@ field and what is accepted, with exit code 2 and no files written; ``--debug``
 shows tracebacks instead. Exit code 1 means a case failed numerically.
 """
 
+import signal
 import sys
 from contextlib import contextmanager
 from pathlib import Path
 
 import typer
 
-from .errors import InputError
+from .errors import InputError, Terminated
 
+# No rich markup in help texts: "[s]" and "[Hz]" are units here, not styles.
 app = typer.Typer(no_args_is_help=True, add_completion=False, pretty_exceptions_enable=False,
+                  rich_markup_mode=None,
                   help="Idle gear rattle of manual transaxles: single cases and sweeps.")
-gearbox_app = typer.Typer(no_args_is_help=True, help="List, show and check gearbox files.")
+gearbox_app = typer.Typer(no_args_is_help=True, rich_markup_mode=None,
+                          help="List, show and check gearbox files.")
 app.add_typer(gearbox_app, name="gearbox")
 
 EXIT_INPUT = 2
 EXIT_FAILED = 1
+EXIT_SIGINT = 130  # 128 + the signal's number, as a shell reports it
+EXIT_SIGTERM = 143
+# A range may start with '-' (temperature -30:-20:5): not an option.
+RANGE_COMMAND = {"context_settings": {"ignore_unknown_options": True}}
 
 
 def fail_input(err: InputError):
@@ -52,8 +60,17 @@ RetryOpt = typer.Option(False, help="Rerun failed cases.")
 SchedulerOpt = typer.Option(None, help="Dask scheduler address tcp://HOST:PORT.")
 DaskLocalOpt = typer.Option(None, help="Start a local Dask cluster of N workers.")
 YesOpt = typer.Option(False, help="Allow more than 1000 cases.")
+MaxStepsOpt = typer.Option(1e9, help="Refuse a case of more time steps than this.")
+MaxMemoryOpt = typer.Option(4.0, help="Refuse a case needing more memory than this [GiB].")
 DEFAULT_GEARBOX = "transaxle"
 GearboxOpt = typer.Option(DEFAULT_GEARBOX, "--gearbox", help="Built-in name or TOML path.")
+
+
+def budget_from(max_steps, max_memory_gib):
+    """A checked per-case :class:`~rattle_sweep.budget.Budget`."""
+    from .budget import Budget
+
+    return Budget(max_steps, max_memory_gib).check()
 
 
 def solver_from(duration_s, settle_s, dt_us):
@@ -79,22 +96,26 @@ def run(
     dt_us: float = DtOpt,
     timeseries: bool = typer.Option(True, help="Write the time series dataset."),
     out: Path = typer.Option(None, help="Output directory (default results/<gearbox>-run)."),
+    max_steps: float = MaxStepsOpt,
+    max_memory_gib: float = MaxMemoryOpt,
     debug: bool = DebugOpt,
 ):
     """Simulate one case, print a summary and write its Parquet datasets."""
     with input_errors(debug):
         from .model import resolve_case
         from .simulation import simulate
-        from .storage import prepare_dir
+        from .storage import check_out_dir, locked, prepare_dir
 
         solver = solver_from(duration_s, settle_s, dt_us)
         case = resolve_case(gearbox, temperature_c=temperature_c, viscosity_pa_s=viscosity_pa_s,
                             journal_clearance_um=journal_clearance_um, journal=journal,
-                            backlash_um=backlash_um, mesh=mesh, idle_rpm=idle_rpm, solver=solver)
+                            backlash_um=backlash_um, mesh=mesh, idle_rpm=idle_rpm, solver=solver,
+                            budget=budget_from(max_steps, max_memory_gib))
         out_dir = out or Path("results") / f"{case.gearbox.name}-run"
-        prepare_dir(out_dir)  # before the computation: a bad --out costs nothing
-        result = simulate(case, timeseries=timeseries)
-        result.write(out_dir)
+        check_out_dir(out_dir)  # before the computation: a bad --out costs nothing
+        result = simulate(case, timeseries=timeseries)  # a failure is a status, not a raise
+        with locked(prepare_dir(out_dir)):  # a sweep writing there keeps this case out
+            result.write(out_dir)
         from .report.console import print_case
 
         print_case(case, result.output, out_dir)
@@ -254,9 +275,9 @@ def _sweep(spec, out, jobs, fresh, retry_failed, scheduler, dask_local, yes):
                           cases=cases)
     print_sweep(spec, outcome)
     if outcome.interrupted:
-        typer.echo(f"interrupted: {outcome.computed} cases finished and kept in "
-                   f"{outcome.out_dir}; rerun the same command to resume", err=True)
-        raise typer.Exit(130)
+        typer.echo(f"interrupted ({outcome.signal_name}): {outcome.computed} cases finished "
+                   f"and kept in {outcome.out_dir}; rerun the same command to resume", err=True)
+        raise typer.Exit(EXIT_SIGTERM if outcome.signal_name == "SIGTERM" else EXIT_SIGINT)
     if outcome.failed:
         raise typer.Exit(EXIT_FAILED)
 
@@ -282,6 +303,8 @@ def _axis_command(axis, unit, what):
         scheduler: str = SchedulerOpt,
         dask_local: int = DaskLocalOpt,
         yes: bool = YesOpt,
+        max_steps: float = MaxStepsOpt,
+        max_memory_gib: float = MaxMemoryOpt,
         debug: bool = DebugOpt,
     ):
         with input_errors(debug):
@@ -294,12 +317,13 @@ def _axis_command(axis, unit, what):
                 axes = {"temperature_c": [temperature_c], **axes}
             spec = SweepSpec(name=f"{Path(gearbox).stem}-{axis}", gearbox=gearbox, axes=axes,
                              solver=solver_from(duration_s, settle_s, dt_us),
-                             timeseries=timeseries, journal=journal, mesh=mesh)
+                             timeseries=timeseries, journal=journal, mesh=mesh,
+                             budget=budget_from(max_steps, max_memory_gib))
             _sweep(spec, out or Path("results") / spec.name, jobs, fresh, retry_failed,
                    scheduler, dask_local, yes)
 
     command.__doc__ = f"Sweep the {what} over RANGE [{unit}]."
-    app.command(axis)(command)
+    app.command(axis, **RANGE_COMMAND)(command)
 
 
 def _sweep_commands():
@@ -330,6 +354,8 @@ def grid(
     scheduler: str = SchedulerOpt,
     dask_local: int = DaskLocalOpt,
     yes: bool = YesOpt,
+    max_steps: float = MaxStepsOpt,
+    max_memory_gib: float = MaxMemoryOpt,
     debug: bool = DebugOpt,
 ):
     """Sweep the cartesian product of several axes."""
@@ -348,7 +374,8 @@ def grid(
             parsed[AXES[name][0]] = parse_range(text, name)
         spec = SweepSpec(name=f"{Path(gearbox).stem}-grid-" + "-".join(
             a.partition("=")[0] for a in axes), gearbox=gearbox, axes=parsed,
-            solver=solver_from(duration_s, settle_s, dt_us), timeseries=timeseries)
+            solver=solver_from(duration_s, settle_s, dt_us), timeseries=timeseries,
+            budget=budget_from(max_steps, max_memory_gib))
         _sweep(spec, out or Path("results") / spec.name, jobs, fresh, retry_failed, scheduler,
                dask_local, yes)
 
@@ -364,21 +391,32 @@ def study(
     scheduler: str = SchedulerOpt,
     dask_local: int = DaskLocalOpt,
     yes: bool = YesOpt,
+    max_steps: float = MaxStepsOpt,
+    max_memory_gib: float = MaxMemoryOpt,
     debug: bool = DebugOpt,
 ):
     """Run a study file: gearbox, axes, solver settings, outputs and gearbox overrides."""
     with input_errors(debug):
+        from dataclasses import replace
+
         from .study import read_study
 
-        spec = read_study(file)
+        spec = replace(read_study(file), budget=budget_from(max_steps, max_memory_gib))
         _sweep(spec, out or Path("results") / spec.name, jobs, fresh, retry_failed, scheduler,
                dask_local, yes)
 
 
+def _terminate(signum, frame):
+    """SIGTERM as Ctrl-C: stop the workers, keep finished cases, release the lock."""
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # a second SIGTERM ends it at once
+    raise Terminated()
+
+
 def main():
     """Console entry point."""
+    signal.signal(signal.SIGTERM, _terminate)
     try:
         app()
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as err:
         typer.echo("interrupted", err=True)
-        sys.exit(130)
+        sys.exit(EXIT_SIGTERM if isinstance(err, Terminated) else EXIT_SIGINT)

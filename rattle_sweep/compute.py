@@ -5,14 +5,17 @@ The serial path, the joblib workers and the Dask workers all call
 """
 
 import math
+import time
 from dataclasses import dataclass, replace
+
+import numpy as np
 
 from . import __version__
 from .metrics import expected_lines, peaks, shaft_metrics, spectra, timeseries, wheel_metrics
 from .model import Case
 from .modes import modes_columns, natural_modes
 from .ranges import canonical
-from .solve import run
+from .solve import Raw, run
 from .status import ANALYSED
 
 
@@ -83,13 +86,35 @@ def case_row(case: Case, raw):
 
 
 def compute(case: Case, with_timeseries=False):
-    """Run and analyse one case; a numerical failure is a status, never an exception.
+    """Run and analyse one case; any failure is a status, never an exception.
+
+    A numerical failure has its own status; anything else raised while computing
+    (a bug, or a value no check foresaw) is an ``error`` row with the exception's
+    type and text, so that a sweep loses that case only.
 
     Returns
     -------
     CaseResult
         With the raw arrays; :func:`strip_raw` before sending it to another process.
     """
+    start = time.perf_counter()
+    try:
+        with np.errstate(all="ignore"):  # overflow is caught as data, not printed
+            return _compute(case, with_timeseries)
+    except Exception as err:  # noqa: BLE001 - said in the row, the sweep goes on
+        text = str(err).splitlines()[0] if str(err) else ""
+        return failed_result(case, "error", f"{type(err).__name__}: {text}",
+                             time.perf_counter() - start)
+
+
+def failed_result(case, status, message, wall_s=0.0):
+    """The result of a case that produced nothing but its ``cases`` row."""
+    raw = Raw(status, message, math.nan, "", None, None, None, None, None, 0.0, 0, 0, 0.0,
+              wall_s)
+    return CaseResult(case.case_id, case_row(case, raw))
+
+
+def _compute(case, with_timeseries):
     raw = run(case)
     row = case_row(case, raw)
     if raw.status not in ANALYSED:
@@ -109,4 +134,4 @@ def strip_raw(result):
     return replace(result, raw=None)
 
 
-__all__ = ["CaseResult", "compute", "case_row", "strip_raw"]
+__all__ = ["CaseResult", "compute", "case_row", "failed_result", "strip_raw"]

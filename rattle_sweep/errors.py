@@ -22,3 +22,15 @@ def require(problems, ok, field, msg):
     if not ok:
         problems.append((field, msg))
     return ok
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM received (a batch scheduler, ``timeout``, a plain ``kill``).
+
+    A KeyboardInterrupt, so that it stops a sweep on Ctrl-C's path: workers
+    stopped, finished cases kept, lock released.
+    """
+
+
+class StorageError(InputError):
+    """A result file could not be written (read-only directory, full disk)."""

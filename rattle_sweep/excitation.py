@@ -27,20 +27,29 @@ VARIATION_FIELDS = {
 }
 MAX_RECORD_CYCLES = 4096  # longest record period searched for the variability's grid
 
+# Plausibility bounds (issue 13): an idle speed, orders a crank can excite, an
+# irregularity far above any engine's, and a record band the step can resolve.
+IDLE_RPM = Field(float, low=100.0, high=10_000.0, unit="rpm",
+                 why="idle and low crawl speeds of car engines lie well inside it")
 ORDER_FIELDS = {
     "kind": Field(str, "orders", choices=("orders", "measured")),
-    "idle_rpm": positive("rpm"),
-    "orders": Field(list, low=0.0, open_low=True),
-    "accel_rad_s2": Field(list, None, low=0.0),
-    "speed_fluctuation_rpm": Field(list, None, low=0.0),
-    "phases_deg": Field(list, None),
+    "idle_rpm": IDLE_RPM,
+    "orders": Field(list, low=0.1, high=100.0,
+                    why="half orders are the slowest a four-stroke crank shows; above 100 "
+                    "they lie beyond the analysis band"),
+    "accel_rad_s2": Field(list, None, low=0.0, high=1e5, unit="rad/s^2",
+                          why="an idling engine's crank irregularity is below 1e4 rad/s^2"),
+    "speed_fluctuation_rpm": Field(list, None, low=0.0, high=1000.0, unit="rpm",
+                                   why="a fluctuation beyond it would stop an idling engine"),
+    "phases_deg": Field(list, None, low=-3600.0, high=3600.0, unit="deg"),
     **VARIATION_FIELDS,
 }
 MEASURED_FIELDS = {
     "kind": Field(str, choices=("orders", "measured")),
     "file": Field(str),
-    "idle_rpm": positive("rpm", default=None),
-    "max_frequency_hz": positive("Hz", default=1000.0),
+    "idle_rpm": replace(IDLE_RPM, default=None),
+    "max_frequency_hz": positive("Hz", default=1000.0, high=20_000.0,
+                                 why="above the 6 kHz analysis band with margin"),
     **VARIATION_FIELDS,
 }
 

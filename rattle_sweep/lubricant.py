@@ -47,20 +47,27 @@ _CST = 1.0e6  # cSt per m^2/s
 #: Relative mismatch allowed when checking that a fit passes through its points.
 _FIT_RTOL = 1e-9
 
-_TEMPERATURE = {"low": -_KELVIN, "open_low": True, "unit": "°C"}  # above absolute zero
-_POSITIVE = {"low": 0.0, "open_low": True}
+# Plausibility bounds (issue 13): a gearbox oil's life, not physics' limits.
+_TEMPERATURE = {"low": -100.0, "high": 400.0, "unit": "°C",
+                "why": "beyond it no gear oil is liquid, or it has decomposed"}
+MAX_VISCOSITY_PA_S = 1000.0  # a 75W gear oil at -40 °C is below 150 Pa s
+_VISCOSITY = {"low": 1e-4, "high": MAX_VISCOSITY_PA_S,
+              "why": "a thin oil at 150 °C is above 1e-3 Pa s, a 75W one at -40 °C below 150"}
 
 LUBRICANT_FIELDS: dict[str, Field] = {
     "law": Field(str, "walther", choices=LAWS),
     # Needed or refused depending on the law (lubricant_from_table checks which): no default.
     "temperatures_c": Field(list, None, per_item=True, **_TEMPERATURE),
-    "viscosities_pa_s": Field(list, None, per_item=True, unit="Pa s", **_POSITIVE),
-    "kinematic_viscosities_cst": Field(list, None, per_item=True, unit="cSt", **_POSITIVE),
-    "viscosity_pa_s": Field(float, None, unit="Pa s", **_POSITIVE),
+    "viscosities_pa_s": Field(list, None, per_item=True, unit="Pa s", **_VISCOSITY),
+    "kinematic_viscosities_cst": Field(list, None, per_item=True, unit="cSt", low=0.1,
+                                       high=1e6, why="0.1 to 1e6 cSt: 1e-4 to 1000 Pa s"),
+    "viscosity_pa_s": Field(float, None, unit="Pa s", **_VISCOSITY),
     # The density law and validity range: the paper's fluid unless the table says otherwise.
-    "density_kg_m3": Field(float, 870.0, unit="kg/m^3", **_POSITIVE),
+    "density_kg_m3": Field(float, 870.0, unit="kg/m^3", low=500.0, high=3000.0,
+                           why="oils are 800 to 1000 kg/m^3, fluorinated ones below 2000"),
     "density_reference_c": Field(float, 15.0, **_TEMPERATURE),
-    "expansion_per_k": Field(float, 6.5e-4, low=0.0, unit="1/K"),
+    "expansion_per_k": Field(float, 6.5e-4, low=0.0, high=0.01, unit="1/K",
+                             why="liquids expand by about 1e-3 per K"),
     "min_temperature_c": Field(float, -40.0, **_TEMPERATURE),
     "max_temperature_c": Field(float, 150.0, **_TEMPERATURE),
 }

@@ -13,16 +13,20 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .budget import check_case
 from .errors import InputError
-from .excitation import HarmonicSeries, build_series
+from .excitation import IDLE_RPM, HarmonicSeries, build_series
 from .gearbox import INPUT, Gearbox, deep_merge, load_gearbox, parse_gearbox, read_gearbox_table
+from .gearbox.schema import JOURNAL_FIELDS, MESH_FIELDS
 from .kernels.newmark import Params
-from .schema import check_value, positive
+from .lubricant import LUBRICANT_FIELDS
+from .schema import check_value
 
 MODEL_VERSION = 1  # bump when the physics changes: it is part of every case id
 MIN_STORE_RATE_HZ = 48_000.0
 STORE_INTERVAL_S = 20e-6  # stored samples every 20 µs (50 kHz) whatever the step
 MAX_DT_US = 20.0  # validity bound of the fixed step (docs/numerics.md)
+MIN_DT_US = 0.01  # below it the time's rounding error outgrows the step's error
 
 
 @dataclass(frozen=True)
@@ -46,8 +50,9 @@ class Solver:
         """Raise InputError naming every out-of-range setting."""
         problems = []
         checks = (
-            ("dt_us", 0.0 < self.dt_us <= MAX_DT_US, f"expected a step in (0, {MAX_DT_US:g}] µs "
-             "(the integrator's validity bound, docs/numerics.md)"),
+            ("dt_us", MIN_DT_US <= self.dt_us <= MAX_DT_US, f"expected a step in "
+             f"[{MIN_DT_US:g}, {MAX_DT_US:g}] µs (the integrator's validity bound, "
+             "docs/numerics.md)"),
             ("beta", 0.0 < self.beta <= 0.5, "expected Newmark beta in (0, 0.5]"),
             ("gamma", 0.5 <= self.gamma <= 1.0, "expected Newmark gamma in [0.5, 1]"),
             ("tolerance", 0.0 < self.tolerance < 1e-2, "expected a relative tolerance in (0, "
@@ -109,8 +114,9 @@ class Case:
 
 
 # Overrides of resolve_case, checked by the same schema as the gearbox file's keys.
-OVERRIDE_FIELDS = {"journal_clearance_um": positive("um"), "backlash_um": positive("um"),
-                   "idle_rpm": positive("rpm"), "viscosity_pa_s": positive("Pa s")}
+OVERRIDE_FIELDS = {"journal_clearance_um": JOURNAL_FIELDS["clearance_um"],
+                   "backlash_um": MESH_FIELDS["backlash_um"], "idle_rpm": IDLE_RPM,
+                   "viscosity_pa_s": LUBRICANT_FIELDS["viscosity_pa_s"]}
 
 
 def _check_number(name, value):
@@ -126,11 +132,14 @@ def _check_number(name, value):
 
 def resolve_case(gearbox="pair", *, temperature_c=None, viscosity_pa_s=None,
                  journal_clearance_um=None, backlash_um=None, idle_rpm=None, journal=None,
-                 mesh=None, solver=None, gearbox_overrides=None, gearbox_name=None):
+                 mesh=None, solver=None, gearbox_overrides=None, gearbox_name=None,
+                 budget=None):
     """Resolve a gearbox (name, path or table) and overrides into a :class:`Case`.
 
     ``journal`` / ``mesh`` restrict the clearance / backlash override to one
     journal or mesh (default: all). ``temperature_c`` defaults to 39.4 °C.
+    The case must resolve its fastest line and fit ``budget``
+    (:func:`rattle_sweep.budget.check_case`), or InputError.
     """
     solver = (solver or Solver()).check()
     if isinstance(gearbox, dict):
@@ -190,7 +199,9 @@ def resolve_case(gearbox="pair", *, temperature_c=None, viscosity_pa_s=None,
     }
     if gb.excitation.kind == "measured":
         parameters["excitation_file_sha256"] = _file_hash(gb.excitation.file)
-    return Case(gb, temp, eta, rpm_eff, solver, parameters, swept, series)
+    case = Case(gb, temp, eta, rpm_eff, solver, parameters, swept, series)
+    check_case(case, budget)
+    return case
 
 
 def _file_hash(path):

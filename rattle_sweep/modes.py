@@ -110,6 +110,10 @@ def matrices(case, p=None, x0=None):
 def natural_modes(case, x0=None):
     """Every linearised mode, sorted by undamped frequency (``x0``: a known static state)."""
     mass, stiff, damp = matrices(case, x0=x0)
+    if not all(np.all(np.isfinite(a)) for a in (mass, stiff, damp)):
+        # LAPACK would print its own complaint on stdout and fail: say where instead.
+        raise FloatingPointError("the linearised mass, stiffness or damping matrix is not "
+                                 "finite (a film closed or overflowed in the static state)")
     names = dof_names(case)
     m_half_inv = np.diag(1.0 / np.sqrt(np.diag(mass)))
     sym = m_half_inv @ stiff @ m_half_inv

@@ -20,6 +20,9 @@ def canonical(value):
 
 
 def _number(text, field, what):
+    if not text.isascii():  # float() reads '２０' and '٢٠' too: not what anyone typed
+        raise InputError((field, f"{what} {text!r} has non-ASCII characters; expected digits "
+                          "0-9, a sign, a point or an exponent"))
     try:
         value = float(text)
     except ValueError:
@@ -52,8 +55,12 @@ def parse_range(text, field="range"):
         values = (start + k * step for k in range(count))
         # A grid point meant to be 0 (-0.3:0.3:0.1) is 0, not 5.55e-17.
         return [0.0 if abs(v) <= GRID_TOLERANCE * step else canonical(v) for v in values]
-    values = [_number(p.strip(), field, "value") for p in text.split(",") if p.strip()]
-    if not values:
-        raise InputError((field, "empty list; expected values separated by commas"))
+    parts = [p.strip() for p in text.split(",")]
+    if parts[-1] == "" and len(parts) > 1:  # a trailing comma, as Python and TOML allow
+        parts.pop()
+    if "" in parts:
+        raise InputError((field, f"{text!r} has an empty item; expected values separated by "
+                          "single commas (20,40,80)"))
+    values = [_number(p, field, "value") for p in parts]
     unique = list(dict.fromkeys(canonical(v) for v in values))
     return unique

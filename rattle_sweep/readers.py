@@ -14,6 +14,7 @@ import numpy as np
 from .errors import InputError
 
 RECORD_COLUMNS = ("accel_rad_s2", "speed_rpm", "speed_rad_s")
+MAX_RECORD_ROWS = 1_000_000
 
 
 def _numeric(frame, names, file, field, what):
@@ -29,13 +30,43 @@ def _finite(arrays, file, field, what):
         raise InputError((field, f"{file}: NaN or infinite {what}"))
 
 
+MAX_TOML_DEPTH = 16  # tables and arrays within each other: ours need 4
+MAX_TOML_BYTES = 16 * 2**20  # a gearbox or study file is a few kB
+
+
 def read_toml(path, field):
     """A TOML file as a table; InputError on ``field`` if it is not valid TOML."""
     path = Path(path)
+    if path.is_dir():
+        raise InputError((field, f"{path} is a directory; expected a TOML file"))
     try:
-        return tomllib.loads(path.read_text())
+        if path.stat().st_size > MAX_TOML_BYTES:
+            raise InputError((field, f"{path}: {path.stat().st_size} bytes; expected a TOML "
+                              f"file of at most {MAX_TOML_BYTES // 2**20} MiB"))
+        table = tomllib.loads(path.read_text())
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
-        raise InputError((field, f"{path}: not valid TOML ({err})")) from None
+        raise InputError((field, f"{path}: not valid TOML ({str(err).splitlines()[0]})")) from None
+    except RecursionError:
+        raise InputError((field, f"{path}: nested deeper than {MAX_TOML_DEPTH} levels")) from None
+    except OSError as err:
+        raise InputError((field, f"{path}: cannot read ({err.strerror})")) from None
+    if table_depth(table) > MAX_TOML_DEPTH:
+        raise InputError((field, f"{path}: nested deeper than {MAX_TOML_DEPTH} levels"))
+    return table
+
+
+def table_depth(value):
+    """Nesting depth of tables and lists, without recursion (a hostile file may be deep)."""
+    deepest, stack = 0, [(value, 1)]
+    while stack:
+        item, depth = stack.pop()
+        if isinstance(item, dict):
+            item = list(item.values())
+        if isinstance(item, list):
+            deepest = max(deepest, depth)
+            if depth <= MAX_TOML_DEPTH:  # no need to walk further than the limit
+                stack.extend((v, depth + 1) for v in item)
+    return deepest
 
 
 def read_record(file, field="excitation.file"):
@@ -43,9 +74,15 @@ def read_record(file, field="excitation.file"):
     import pandas as pd
 
     path = Path(file)
+    expected = "expected a CSV or Parquet file with time_s and one of " + ", ".join(RECORD_COLUMNS)
+    if path.is_dir():
+        raise InputError((field, f"{file} is a directory; {expected}"))
     if not path.is_file():
-        raise InputError((field, f"{file}: no such file; expected a CSV or Parquet file with "
-                          "time_s and one of " + ", ".join(RECORD_COLUMNS)))
+        raise InputError((field, f"{file}: no such file; {expected}"))
+    rows = _row_count(path)
+    if rows > MAX_RECORD_ROWS:
+        raise InputError((field, f"{file}: {rows} rows; expected at most {MAX_RECORD_ROWS} (a "
+                          "record of a few seconds at up to 100 kHz)"))
     try:
         frame = pd.read_parquet(path) if path.suffix == ".parquet" else pd.read_csv(path)
     except Exception as err:  # any parser error is the user's file, said in one line
@@ -64,12 +101,33 @@ def read_record(file, field="excitation.file"):
     return t, found[0], v
 
 
+def _row_count(path):
+    """Rows of a record without parsing it: Parquet's footer, or a CSV's newlines."""
+    if path.suffix == ".parquet":
+        import pyarrow.parquet as pq
+
+        try:
+            return pq.read_metadata(path).num_rows
+        except Exception:  # noqa: BLE001 - the reader says what is wrong with it
+            return 0
+    lines = 0
+    with open(path, "rb") as fh:
+        while chunk := fh.read(1 << 20):
+            lines += chunk.count(b"\n")
+            if lines > MAX_RECORD_ROWS + 1:
+                break
+    return max(0, lines - 1)  # the header
+
+
 def read_measured(path):
     """A measured spectrum CSV (``freq_hz, amplitude``): ``(freq, amp)``; InputError if bad."""
     import pandas as pd
 
     path = Path(path)
     field = "measured"
+    if path.is_dir():
+        raise InputError((field, f"{path} is a directory; expected a CSV with columns "
+                          "freq_hz, amplitude"))
     if not path.is_file():
         raise InputError((field, f"{path}: no such file; expected a CSV with columns "
                           "freq_hz, amplitude"))

@@ -30,6 +30,8 @@ class Field:
     ``choices`` restricts strings; ``unit`` is shown in messages. ``per_item``
     (lists only) checks each item on its own and reports a bad one as
     ``path[i]``, one problem per bad item, instead of one for the whole list.
+    ``why`` says why the bounds are where they are (the format's key tables).
+    ``max_items`` bounds the length of a list.
     """
 
     kind: type
@@ -41,13 +43,16 @@ class Field:
     choices: tuple | None = None
     unit: str = ""
     per_item: bool = False
+    why: str = ""
+    max_items: int = 64
 
     def accepted(self):
         """Describe what is accepted, for error messages."""
         if self.choices:
             return "one of " + ", ".join(repr(c) for c in self.choices)
         name = {float: "a finite number", int: "an integer", str: "a string",
-                bool: "true or false", list: "a list of finite numbers"}[self.kind]
+                bool: "true or false",
+                list: f"a list of at most {self.max_items} finite numbers"}[self.kind]
         if self.low is None and self.high is None:
             return name
         lo = "-inf" if self.low is None else f"{self.low:g}"
@@ -58,9 +63,15 @@ class Field:
         return f"{name} in {lb}{lo}, {hi}{rb}{unit}"
 
 
-def positive(unit="", kind=float, default=REQUIRED):
-    """A strictly positive number."""
-    return Field(kind, default, low=0.0, open_low=True, unit=unit)
+def positive(unit="", kind=float, default=REQUIRED, high=None, why=""):
+    """A strictly positive number, at most ``high`` (a plausibility bound, said in ``why``)."""
+    return Field(kind, default, low=0.0, open_low=True, high=high, unit=unit, why=why)
+
+
+def _short(value, limit=60):
+    """``repr(value)`` cut to ``limit`` characters: a message stays one short line."""
+    text = repr(value)
+    return text if len(text) <= limit else text[:limit - 3] + "..."
 
 
 def _is_number(value):
@@ -77,7 +88,7 @@ def _in_range(field, x):
 
 def check_value(field, value, path, problems):
     """Return the converted value, or ``None`` after appending a problem."""
-    bad = (path, f"got {value!r}; expected {field.accepted()}")
+    bad = (path, f"got {_short(value)}; expected {field.accepted()}")
     if field.kind is bool:
         if not isinstance(value, bool):
             problems.append(bad)
@@ -91,7 +102,8 @@ def check_value(field, value, path, problems):
     if field.kind is list and field.per_item:
         return _check_items(field, value, path, problems)
     if field.kind is list:
-        if not isinstance(value, list) or not all(_is_number(v) for v in value):
+        if (not isinstance(value, list) or len(value) > field.max_items
+                or not all(_is_number(v) for v in value)):
             problems.append(bad)
             return None
         values = [float(v) for v in value]
@@ -114,8 +126,8 @@ def _check_items(field, value, path, problems):
     A value that is not a list (a tuple is accepted, for Python callers) is one
     problem at ``path``; otherwise each bad item is one problem at ``path[i]``.
     """
-    if not isinstance(value, (list, tuple)):
-        problems.append((path, f"got {value!r}; expected {field.accepted()}"))
+    if not isinstance(value, (list, tuple)) or len(value) > field.max_items:
+        problems.append((path, f"got {_short(value)}; expected {field.accepted()}"))
         return None
     item = replace(field, kind=float, default=REQUIRED, per_item=False)
     values = [check_value(item, v, f"{path}[{i}]", problems) for i, v in enumerate(value)]

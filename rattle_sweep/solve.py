@@ -148,8 +148,8 @@ def settled(case, wheel, n_settle_samples, store_dt):
     differences) of the analysis window's cycle means (docs/numerics.md).
     """
     cycle = int(round(2.0 * 60.0 / case.idle_rpm / store_dt))  # engine cycle: two revs
-    if n_settle_samples < 2 * cycle:
-        return True, ""
+    if n_settle_samples < 2 * cycle:  # nothing to compare (budget.check_case refuses it)
+        return False, ""
     h_drive = wheel[:, :, layout.W_H_DRIVE]
     last_two = _cycle_means(h_drive, n_settle_samples - 2 * cycle, n_settle_samples, cycle)
     window = _cycle_means(h_drive, n_settle_samples, h_drive.shape[0], cycle)
@@ -233,10 +233,12 @@ def run(case: Case):
             good, worst = settled(case, out.wheel, n_settle // block, dt * block)
             if not good:
                 status = "not_settled"
-                where = f"wheel {worst}"
+                where = f"wheel {worst}" if worst else "settling"
                 message = (f"cycle-mean h_drive of {worst} still drifted at the end of settling "
                            f"(by more than 1 % of half the backlash, and away from its "
-                           f"stationary cycle means); raise settle_s")
+                           f"stationary cycle means); raise settle_s" if worst else
+                           "the settling span holds fewer than two engine cycles; raise "
+                           "settle_s")
     wheel, shaft, trackers = out.wheel, out.shaft, out.trackers
     return Raw(status, message, fail_time, where, wheel, shaft, trackers, x0, h_static, dt * block,
                n_settle // block, n_window, float(evals), time.perf_counter() - start)

@@ -20,6 +20,7 @@ code version.
 import json
 import os
 import tempfile
+import warnings
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -28,7 +29,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from . import __version__
-from .errors import InputError
+from .errors import InputError, StorageError
 from .model import MODEL_VERSION
 from .status import ANALYSED
 
@@ -107,6 +108,23 @@ def atomic_text(text, path):
     return atomic_file(path, lambda tmp: Path(tmp).write_text(text))
 
 
+def check_out_dir(out_dir):
+    """InputError unless results could be written into ``out_dir``; creates nothing.
+
+    No component of the path may be a file, its nearest existing folder must be
+    writable, and no sweep may hold it now (:func:`check_unlocked`).
+    """
+    out = Path(out_dir)
+    for parent in [out, *out.parents]:
+        if parent.exists() and not parent.is_dir():
+            raise InputError(("out", f"{parent} is a file; expected a directory for results"))
+    existing = next(p for p in [out, *out.parents] if p.exists())
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise InputError(("out", f"cannot write into {existing}: permission denied"))
+    check_unlocked(out)
+    return out
+
+
 def prepare_dir(out_dir):
     """Create the dataset folders; a clear error if a path component is a file."""
     out = Path(out_dir)
@@ -114,7 +132,7 @@ def prepare_dir(out_dir):
         if parent.exists() and not parent.is_dir():
             raise InputError(("out", f"{parent} is a file; expected a directory for results"))
     try:
-        for name in ("cases", *DATASETS):
+        for name in ("cases", *RESULT_DATASETS):  # timeseries/ when it gets a file
             (out / name).mkdir(parents=True, exist_ok=True)
     except OSError as err:
         raise InputError(("out", f"cannot create {out}: {err.strerror}")) from None
@@ -197,16 +215,23 @@ def write_case(out_dir, result, parameters):
     """Write one computed case (a :class:`rattle_sweep.compute.CaseResult`)."""
     out = Path(out_dir)
     case_id = result.case_id
-    for name in DATASETS:
-        cols = result.dataset(name)
-        target = out / name / f"{case_id}.parquet"
-        if cols is not None:
-            atomic_write(_table(cols, case_id, parameters), target)
-        else:  # a rerun that now fails (or runs without time series) leaves nothing stale
-            target.unlink(missing_ok=True)
-    row = {k: [v] for k, v in result.case.items()}
-    atomic_write(_table(row, case_id, parameters), out / "cases" / f"{case_id}.parquet")
-    _fsync(out / "cases")  # the directory entry too: the case row survives a crash
+    target = out
+    try:
+        for name in DATASETS:
+            cols = result.dataset(name)
+            target = out / name / f"{case_id}.parquet"
+            if cols is not None:
+                target.parent.mkdir(exist_ok=True)  # timeseries/ only once it has a file
+                atomic_write(_table(cols, case_id, parameters), target)
+            else:  # a rerun that now fails (or runs without time series) leaves nothing stale
+                target.unlink(missing_ok=True)
+        row = {k: [v] for k, v in result.case.items()}
+        target = out / "cases" / f"{case_id}.parquet"
+        atomic_write(_table(row, case_id, parameters), target)
+        _fsync(out / "cases")  # the directory entry too: the case row survives a crash
+    except OSError as err:
+        raise StorageError(("out", f"cannot write {target}: "
+                            f"{err.strerror or type(err).__name__}")) from None
 
 
 def finished_cases(out_dir, timeseries=False):
@@ -234,22 +259,54 @@ def finished_cases(out_dir, timeseries=False):
     return done
 
 
+class CorruptFileWarning(UserWarning):
+    """A result file that does not parse was left out of what :func:`load` returns."""
+
+
 def _dataset_frame(folder, columns=None, filters=None, case_ids=None):
     import pyarrow.compute as pc
-    import pyarrow.dataset as ds
 
     files = sorted(str(p) for p in Path(folder).glob("*.parquet"))
     if not files:
         return None
-    dataset = ds.dataset(files, format="parquet")
     expr = pq.filters_to_expression(filters) if filters else None
     if case_ids is not None:  # a typed array: an empty list must still be strings
         match = pc.field("case_id").isin(pa.array(case_ids, pa.string()))
         expr = match if expr is None else expr & match
+    try:
+        return _read(files, columns, expr)
+    except (OSError, pa.ArrowException):  # a corrupt file: find it, say so, read the rest
+        good = []
+        for name in files:
+            try:
+                pq.read_metadata(name)
+                good.append(name)
+            except (OSError, pa.ArrowException):
+                warnings.warn(f"{name} is not a readable Parquet file and was left out; "
+                              "delete it (a sweep rerun recomputes its case)",
+                              CorruptFileWarning, stacklevel=3)
+        return _read(good, columns, expr) if good else None
+
+
+def _read(files, columns, expr):
+    import pyarrow.dataset as ds
+
+    dataset = ds.dataset(files, format="parquet")
     names = None
     if columns is not None:
         names = [c for c in dict.fromkeys(["case_id", *columns]) if c in dataset.schema.names]
     return dataset.to_table(columns=names, filter=expr).to_pandas()
+
+
+def _columns_of(folder):
+    """Column names of a dataset folder (its first file's schema), or an empty set."""
+    first = next(iter(sorted(Path(folder).glob("*.parquet"))), None)
+    if first is None:
+        return set()
+    try:
+        return set(pq.read_schema(first).names)
+    except (OSError, pa.ArrowException):
+        return set()
 
 
 def load(out_dir, dataset="metrics", columns=None, filters=None):
@@ -258,19 +315,32 @@ def load(out_dir, dataset="metrics", columns=None, filters=None):
     Parameters
     ----------
     out_dir : path
-    dataset : {"metrics", "shafts", "spectra", "timeseries", "cases"}
+    dataset : {"metrics", "shafts", "spectra", "peaks", "modes", "lines", "timeseries", "cases"}
     columns : list of str, optional
         Columns to read (of the dataset or of ``cases``); ``case_id`` always.
     filters : list of tuples, optional
         pyarrow filters (``[("temperature_c", ">=", 40)]``) on the dataset's or on
         the cases' columns; only matching rows are read.
+
+    Raises InputError for an unknown dataset or column, or a directory without
+    finished cases; a corrupt file is left out with a :class:`CorruptFileWarning`
+    naming it (its case is unfinished: a rerun of the sweep recomputes it).
     """
     import pandas as pd
 
+    if dataset not in ("cases", *DATASETS):
+        raise InputError(("dataset", f"{dataset!r} is not a dataset; accepted: "
+                          + ", ".join(("cases", *DATASETS))))
     out = Path(out_dir)
     cases = _dataset_frame(out / "cases")
     if cases is None:
         raise InputError(("dir", f"{out} holds no finished case (no cases/*.parquet)"))
+    known = set(cases.columns) | (_columns_of(out / dataset) if dataset != "cases" else set())
+    asked = list(columns or []) + [f[0] for f in filters or []]
+    unknown = [c for c in dict.fromkeys(asked) if c not in known]
+    if unknown and (dataset == "cases" or known - set(cases.columns)):
+        raise InputError(("columns", f"{', '.join(map(repr, unknown))} not in {dataset} or "
+                          f"cases; accepted: {', '.join(sorted(known))}"))
     if filters:
         case_cols = set(cases.columns)
         case_filters = [f for f in filters if f[0] in case_cols and f[0] != "case_id"]

@@ -6,10 +6,13 @@ columns; the parent writes every file (no shared filesystem is needed on a
 cluster). Finished cases are skipped on a rerun by their case id, a content
 hash of the full resolved parameters.
 
-Faults: a case that fails numerically is a row (``compute``); a worker process
-that dies costs only its case (:func:`_results`, ``worker_died`` rows); Ctrl-C
-stops the workers and keeps every finished case; ``DIR/.lock`` keeps a second
-sweep out of a directory in use.
+Faults: a case that fails, numerically or otherwise, is a row (``compute``); a
+worker process that dies costs only its case (:func:`_results`, ``worker_died``
+rows), with ``--jobs 1`` too (its cases run in one worker process); Ctrl-C and
+SIGTERM stop the workers and keep every finished case; a worker whose sweep is
+killed exits by itself (:func:`rattle_sweep.worker.run_one`); ``DIR/.lock``
+keeps a second writer out of a directory in use; a result file that cannot be
+written stops the sweep with one line naming it (:class:`StorageError`).
 """
 
 import itertools
@@ -22,11 +25,16 @@ from contextlib import closing
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
+
 from .axes import AXES, KEYWORDS  # noqa: F401 - part of this module's interface
-from .errors import InputError
+from .budget import Budget
+from .compute import failed_result
+from .errors import InputError, StorageError, Terminated
 from .model import Solver, resolve_case
+from .solve import steps_of
 from .storage import atomic_text, check_unlocked, finished_cases, locked, prepare_dir, write_case
-from .worker import _failed_result, _worker_version, run_one
+from .worker import _worker_version, run_one
 
 CONFIRM_ABOVE = 1000
 RETRIES = 2  # reruns, alone, of a case whose joblib worker process died
@@ -44,6 +52,7 @@ class SweepSpec:
     journal: str | None = None
     mesh: str | None = None
     gearbox_overrides: dict = field(default_factory=dict)
+    budget: Budget = field(default_factory=Budget)  # per case; not part of the case ids
 
     def combinations(self):
         """Every point of the cartesian product, as keyword dicts."""
@@ -78,19 +87,27 @@ def plan(spec: SweepSpec):
     for point in spec.combinations():
         cases.append(resolve_case(spec.gearbox, solver=spec.solver, journal=spec.journal,
                                   mesh=spec.mesh, gearbox_overrides=spec.gearbox_overrides,
-                                  **point))
+                                  budget=spec.budget, **point))
     return cases
 
 
 def warm_up(case):
-    """Compile (or load from the on-disk cache) every kernel once, in the parent."""
+    """Compile (or load from the on-disk cache) every kernel once, in the parent.
+
+    A case that cannot even be packed fails here too; its worker then says why
+    in its row, so the warm-up never stops a sweep.
+    """
     from .kernels import newmark
     from .model import pack
     from .solve import allocate, static_state, step_settings
 
-    p = pack(case)
-    x0, _ = static_state(p, max_iter=1)
-    newmark.integrate(p, x0, step_settings(case.solver, 1e-6, 2, 0, 1), allocate(p, 2))
+    try:
+        with np.errstate(all="ignore"):
+            p = pack(case)
+            x0, _ = static_state(p, max_iter=1)
+            newmark.integrate(p, x0, step_settings(case.solver, 1e-6, 2, 0, 1), allocate(p, 2))
+    except Exception:  # noqa: BLE001 - the case's own row reports it
+        pass
 
 
 @dataclass
@@ -103,11 +120,17 @@ class Outcome:
     skipped: int
     statuses: dict  # case_id -> status over every planned case
     interrupted: bool = False
+    signal_name: str = ""  # what interrupted it: SIGINT, SIGTERM
 
     @property
     def failed(self):
-        """Case ids whose status is not ``ok``."""
-        return [c for c in self.case_ids if self.statuses.get(c) != "ok"]
+        """Case ids that ran and did not end ``ok`` (a case never run is not one)."""
+        return [c for c in self.case_ids if self.statuses.get(c, "ok") != "ok"]
+
+    @property
+    def not_run(self):
+        """Case ids without a status: an interrupted sweep never reached them."""
+        return [c for c in dict.fromkeys(self.case_ids) if c not in self.statuses]
 
 
 def _dask_client(scheduler, dask_local):
@@ -186,8 +209,11 @@ def _execute_locked(spec, cases, out, jobs, fresh, retry_failed, client, progres
 
     ids = [c.case_id for c in cases]
     # The case ids tell the report which files are this sweep's, without re-planning it.
-    atomic_text(tomli_w.dumps({**spec.as_table(), "case_ids": list(dict.fromkeys(ids))}),
-                out / "sweep.toml")
+    unique = list({c.case_id: c for c in cases}.values())
+    # The window each case analyses: the asked one rounded to whole revolutions.
+    windows = [round(steps_of(c)[2] * c.solver.dt_us * 1e-6, 9) for c in unique]
+    atomic_text(tomli_w.dumps({**spec.as_table(), "case_ids": [c.case_id for c in unique],
+                               "analysis_window_s": windows}), out / "sweep.toml")
     done = finished_cases(out, timeseries=spec.timeseries)
     keep = set() if fresh else {cid for cid, st in done.items()
                                 if st == "ok" or not retry_failed}
@@ -206,8 +232,13 @@ def _execute_locked(spec, cases, out, jobs, fresh, retry_failed, client, progres
             outcome.computed += 1
             if progress:
                 progress(outcome.computed, len(todo), result)
-    except KeyboardInterrupt:
+    except StorageError as err:  # one line naming the file; every finished case stays
+        kept = len(finished_cases(out, timeseries=spec.timeseries))
+        raise StorageError([(f, f"{m}; {kept} finished cases kept in {out}, rerun to resume")
+                            for f, m in err.problems]) from None
+    except KeyboardInterrupt as err:
         outcome.interrupted = True
+        outcome.signal_name = "SIGTERM" if isinstance(err, Terminated) else "SIGINT"
         # The interrupt may land between a case's last file and the count: count the disk.
         on_disk = finished_cases(out, timeseries=spec.timeseries)
         computed = [c.case_id for c in todo if c.case_id in on_disk]
@@ -221,7 +252,9 @@ def _execute_locked(spec, cases, out, jobs, fresh, retry_failed, client, progres
 
 
 def _results(cases, with_ts, jobs, client):
-    """Yield results as cases finish: serial, joblib processes, or Dask (``client``).
+    """Yield results as cases finish: loky processes (one for ``jobs=1``), or Dask.
+
+    A single case runs in this process (it has nothing to share a crash with).
 
     A joblib worker process that dies (killed, out of memory, a crash in
     compiled code) breaks the whole batch: loky raises ``TerminatedWorkerError``.
@@ -234,9 +267,8 @@ def _results(cases, with_ts, jobs, client):
         yield from _dask_results(cases, with_ts, client)
         return
     n_jobs = jobs or os.cpu_count() or 1
-    if n_jobs == 1 or len(cases) == 1:
-        for c in cases:  # in this process: a worker death here ends the sweep
-            yield run_one(c, with_ts)
+    if len(cases) == 1:
+        yield run_one(cases[0], with_ts)  # in this process: nothing else to lose
         return
     from joblib.externals.loky.process_executor import TerminatedWorkerError
 
@@ -262,16 +294,39 @@ def _batch(cases, with_ts, n_jobs, sent):
     """Run ``cases`` on loky processes, results as they finish; ``sent`` gets each id sent."""
     from joblib import Parallel, delayed
 
+    if n_jobs == 1:
+        yield from _serial_batch(cases, with_ts, sent)
+        return
+
     def tasks():
         for c in cases:
             sent.append(c.case_id)
-            yield delayed(run_one)(c, with_ts)
+            yield delayed(run_one)(c, with_ts, os.getpid())  # the worker watches us
 
     # One case a task, sent as workers free up: when a worker dies, the suspects
     # are the few cases in flight, not the backlog. Never n_jobs=1 here: joblib
     # would run the case in this process.
     yield from Parallel(n_jobs=max(2, min(n_jobs, len(cases))), backend="loky", batch_size=1,
                         pre_dispatch="n_jobs", return_as="generator_unordered")(tasks())
+
+
+def _serial_batch(cases, with_ts, sent):
+    """``--jobs 1``: one case at a time in one loky worker, so a crash costs one case.
+
+    (joblib runs ``n_jobs=1`` in this process, where a crash would end the sweep.)
+    """
+    from joblib.externals.loky import get_reusable_executor
+
+    executor = get_reusable_executor(max_workers=1)
+    finished = False
+    try:
+        for c in cases:
+            sent.append(c.case_id)
+            yield executor.submit(run_one, c, with_ts, os.getpid()).result()
+        finished = True
+    finally:
+        if not finished:  # interrupted, or the worker died: stop it now
+            executor.shutdown(wait=False, kill_workers=True)
 
 
 def _alone(case, with_ts, n_jobs):
@@ -288,7 +343,7 @@ def _alone(case, with_ts, n_jobs):
         except TerminatedWorkerError as err:
             codes = re.search(r"exit codes of the workers are \{([^}]*)\}", str(err))
     how = f" (exit code {codes.group(1)})" if codes else ""
-    return _failed_result(case, "worker_died", f"the worker process died running this case"
+    return failed_result(case, "worker_died", f"the worker process died running this case"
                          f"{how}; retried {RETRIES} times, alone, and it died every time",
                          time.perf_counter() - start)
 
@@ -315,7 +370,7 @@ def _dask_results(cases, with_ts, client):
             err = result[1] if isinstance(result, tuple) else result
             if not isinstance(err, KilledWorker):
                 raise err
-            yield _failed_result(case, "worker_died", f"Dask gave up on this case: "
+            yield failed_result(case, "worker_died", f"Dask gave up on this case: "
                                 f"{err.allowed_failures + 1} workers died running it "
                                 f"(distributed.scheduler.allowed-failures = "
                                 f"{err.allowed_failures})")

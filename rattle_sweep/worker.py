@@ -6,29 +6,48 @@ imports only this module and what it needs; memory is per process.
 
 import os
 import signal
+import threading
+import time
 
 from .compute import compute, strip_raw
 
 TEST_KILL_ENV = "RATTLE_SWEEP_TEST_KILL_CASE"
 
 
-def run_one(case, with_timeseries):
-    """Worker entry point: one case to plain columns. An unexpected error is a row."""
+def run_one(case, with_timeseries, parent_pid=None):
+    """Worker entry point: one case to plain columns (an unexpected error is a row).
+
+    ``parent_pid``: the sweep's process. A joblib worker whose parent it is
+    watches it, and exits within :data:`WATCH_S` once it is gone (killed), so
+    that no worker outlives its sweep.
+    """
+    _watch_parent(parent_pid)
     _test_kill_hook(case.case_id)
-    try:
-        return strip_raw(compute(case, with_timeseries))
-    except Exception as err:  # a bug must cost one case, not the sweep; said in the row
-        return _failed_result(case, "error", f"{type(err).__name__}: {err}")
+    return strip_raw(compute(case, with_timeseries))
 
 
-def _failed_result(case, status, message, wall_s=0.0):
-    """The result of a case that produced nothing but its ``cases`` row."""
-    from .compute import CaseResult, case_row
-    from .solve import Raw
+def _watch_parent(parent_pid):
+    """Start, once per process, a thread that exits the process when its parent dies.
 
-    raw = Raw(status, message, float("nan"), "", None, None, None, None, None, 0.0, 0, 0, 0.0,
-              wall_s)
-    return CaseResult(case.case_id, case_row(case, raw))
+    Only in a direct child of ``parent_pid`` (a loky worker); a Dask worker's
+    parent is its nanny, which already watches over it.
+    """
+    global _WATCHING
+    if _WATCHING or parent_pid is None or os.getppid() != parent_pid:
+        return
+    _WATCHING = True
+
+    def watch():
+        while os.getppid() == parent_pid:  # reparented to init or a subreaper when it dies
+            time.sleep(WATCH_S)
+        os._exit(EXIT_ORPHANED)
+
+    threading.Thread(target=watch, name="rattle-sweep-parent-watch", daemon=True).start()
+
+
+WATCH_S = 0.5
+EXIT_ORPHANED = 70  # EX_SOFTWARE: the parent sweep is gone
+_WATCHING = False
 
 
 def _test_kill_hook(case_id):

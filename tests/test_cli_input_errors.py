@@ -56,20 +56,20 @@ def assert_rejected(result, out, work, field, accepted, before=()):
 
 # ------------------------------------------------------------------- bad options
 BAD_OPTIONS = [
-    (["--journal-clearance-um", "-5"], "journal_clearance_um", "(0, inf)"),
-    (["--journal-clearance-um", "0"], "journal_clearance_um", "(0, inf)"),
+    (["--journal-clearance-um", "-5"], "journal_clearance_um", "[1, 2000] um"),
+    (["--journal-clearance-um", "0"], "journal_clearance_um", "[1, 2000] um"),
     (["--journal-clearance-um", "nan"], "journal_clearance_um", "finite"),
-    (["--backlash-um", "-79"], "backlash_um", "(0, inf)"),
-    (["--backlash-um", "0"], "backlash_um", "(0, inf)"),
+    (["--backlash-um", "-79"], "backlash_um", "[1, 2000] um"),
+    (["--backlash-um", "0"], "backlash_um", "[1, 2000] um"),
     (["--temperature-c", "200"], "temperature_c", "[-40, 150]"),
     (["--temperature-c", "-60"], "temperature_c", "[-40, 150]"),
     (["--temperature-c", "nan"], "temperature_c", "finite"),
     (["--temperature-c", "inf"], "temperature_c", "finite"),
-    (["--viscosity-pa-s", "0"], "viscosity_pa_s", "(0, inf)"),
-    (["--idle-rpm", "-800"], "idle_rpm", "(0, inf)"),
-    (["--dt-us", "50"], "dt_us", "(0, 20]"),
-    (["--dt-us", "0"], "dt_us", "(0, 20]"),
-    (["--dt-us", "nan"], "dt_us", "(0, 20]"),
+    (["--viscosity-pa-s", "0"], "viscosity_pa_s", "[0.0001, 1000] Pa s"),
+    (["--idle-rpm", "-800"], "idle_rpm", "[100, 10000] rpm"),
+    (["--dt-us", "50"], "dt_us", "[0.01, 20]"),
+    (["--dt-us", "0"], "dt_us", "[0.01, 20]"),
+    (["--dt-us", "nan"], "dt_us", "[0.01, 20]"),
     (["--settle-s", "0.1"], "settle_s", "0.6 to 60 s"),
     (["--duration-s", "0.001"], "duration_s", "0.05 to 600 s"),
     (["--journal", "W9", "--journal-clearance-um", "20"], "journal", "'W5'"),
@@ -91,7 +91,7 @@ def test_bad_option(work, args, field, accepted):
 
 def test_solver_problems_reported_together(work):
     result, out = run(work, "--gearbox", "pair", "--dt-us", "50", "--settle-s", "0.1")
-    assert_rejected(result, out, work, "dt_us", "(0, 20]")
+    assert_rejected(result, out, work, "dt_us", "[0.01, 20]")
     assert_rejected(result, out, work, "settle_s", "0.6 to 60 s")
 
 

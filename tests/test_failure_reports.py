@@ -2,12 +2,12 @@
 
 import numpy as np
 
+from rattle_sweep.compute import failed_result as _failed_result
 from rattle_sweep.gearbox import read_gearbox_table
 from rattle_sweep.kernels import layout, newmark
 from rattle_sweep.model import Solver, pack, resolve_case
 from rattle_sweep.solve import allocate, describe_failure, static_state, step_settings
 from rattle_sweep.storage import RESULT_DATASETS
-from rattle_sweep.worker import _failed_result
 
 
 def _fail_with(case, **broken):

@@ -265,7 +265,7 @@ def test_messages_say_what_is_accepted(tmp_path, runner):
     lines = {p: line for p, line in zip(problem_paths(result.stderr),
                                         result.stderr.splitlines(), strict=True)}
     assert "-80" in lines["meshes.5th.backlash_um"]
-    assert "(0, inf) um" in lines["meshes.5th.backlash_um"]
+    assert "[1, 2000] um" in lines["meshes.5th.backlash_um"]
     assert "an integer in [5, 500]" in lines["meshes.5th.teeth_driver"]
     assert "'paper'" in lines["model.friction"] and "'signed'" in lines["model.friction"]
 

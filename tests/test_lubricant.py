@@ -361,11 +361,11 @@ def test_defaults_are_the_declared_fields():
 
 
 @pytest.mark.parametrize(("bad", "path", "accepted"), [
-    (table(density_kg_m3=-870.0), "lubricant.density_kg_m3", "(0, inf) kg/m^3"),
-    (table(expansion_per_k=-1e-3), "lubricant.expansion_per_k", "[0, inf) 1/K"),
-    (table(min_temperature_c=-300.0), "lubricant.min_temperature_c", "(-273.15, inf) °C"),
+    (table(density_kg_m3=-870.0), "lubricant.density_kg_m3", "[500, 3000] kg/m^3"),
+    (table(expansion_per_k=-1e-3), "lubricant.expansion_per_k", "[0, 0.01] 1/K"),
+    (table(min_temperature_c=-300.0), "lubricant.min_temperature_c", "[-100, 400] °C"),
     (table(viscosities_pa_s=[0.0512, -0.0951]), "lubricant.viscosities_pa_s[1]",
-     "(0, inf) Pa s"),
+     "[0.0001, 1000] Pa s"),
 ])
 def test_messages_say_what_is_accepted(bad, path, accepted):
     with pytest.raises(InputError) as err:

@@ -171,6 +171,22 @@ def test_a_worker_that_dies_costs_only_its_case(reference, tmp_path):
     assert_same_results(out, ref, ids_of(reference, SHORT))
 
 
+def test_with_one_job_a_worker_that_dies_costs_only_its_case(reference, tmp_path):
+    """--jobs 1 runs its cases in one worker process, not in the sweep's own."""
+    ref, ids = reference
+    out = tmp_path / "out"
+    env = {**os.environ, TEST_KILL_ENV: ids[32.0]}
+    proc = subprocess.run(sweep_cmd(out, FEW, "--jobs", "1"), capture_output=True, text=True,
+                          env=env, cwd=tmp_path, timeout=TIMEOUT_S)
+    assert proc.returncode == 1, proc.stderr[-3000:]
+    assert "Traceback" not in proc.stderr
+    assert "3 cases (3 computed, 0 already done, 1 not ok)" in proc.stdout
+    cases = read(out, "cases").set_index("temperature_c")
+    assert cases.loc[32.0].status == "worker_died"
+    assert_equal_cases(out, ref, [cid for cid in ids_of(reference, FEW) if cid != ids[32.0]])
+    assert_clean(out)
+
+
 def test_a_dask_worker_that_dies_costs_only_its_case(reference, tmp_path):
     """Dask reschedules the case, then gives up on it: a row, and the sweep goes on."""
     ref, ids = reference
@@ -219,15 +235,13 @@ def test_ctrl_c_stops_promptly_keeps_finished_cases_and_resumes(reference, tmp_p
         with pytest.raises(InputError, match=rf"\(pid {proc.pid}\)"):
             check_unlocked(out)  # the running sweep holds the directory
         proc.send_signal(signal.SIGINT)  # to the sweep only; its workers are its business
-        sent = time.monotonic()
         stdout, stderr = proc.communicate(timeout=TIMEOUT_S)
-        took = time.monotonic() - sent
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
+    # Promptly: before the remaining cases finished (counted below), not within a time.
     assert proc.returncode == 130, stderr[-3000:]
-    assert took < 10, f"the sweep took {took:.1f} s to stop"
     assert "Traceback" not in stderr
     assert "rerun the same command to resume" in stderr
     deadline = time.monotonic() + 30  # killed workers may take a moment to be reaped
@@ -239,7 +253,7 @@ def test_ctrl_c_stops_promptly_keeps_finished_cases_and_resumes(reference, tmp_p
     assert 1 <= len(done) < 8, "the interrupt did not land part-way"
     assert set(done.values()) == {"ok"}
     assert_clean(out)
-    assert f"interrupted: {len(done)} cases finished" in stderr
+    assert f"interrupted (SIGINT): {len(done)} cases finished" in stderr
 
     result = invoke("temperature", LONG, *FAST, "--out", out, "--jobs", "2")
     assert result.exit_code == 0, result.output
@@ -247,6 +261,61 @@ def test_ctrl_c_stops_promptly_keeps_finished_cases_and_resumes(reference, tmp_p
             in result.stdout)
     assert_same_results(out, ref, list(ids.values()))
     assert_clean(out)
+
+
+def test_sigterm_stops_like_ctrl_c_and_releases_everything(reference, tmp_path):
+    """A batch scheduler's (or ``timeout``'s) SIGTERM: exit 143, workers gone, lock gone."""
+    ref, ids = reference
+    out = tmp_path / "out"
+    proc = subprocess.Popen(sweep_cmd(out, LONG, "--jobs", "2"), stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, cwd=tmp_path,
+                            start_new_session=True)
+    try:
+        wait_for_a_case(proc, out)
+        proc.terminate()  # SIGTERM to the sweep only
+        stdout, stderr = proc.communicate(timeout=TIMEOUT_S)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    assert proc.returncode == 143, stderr[-3000:]
+    assert "Traceback" not in stderr
+    assert "interrupted (SIGTERM)" in stderr and "rerun the same command to resume" in stderr
+    wait_until_gone(proc.pid)
+    done = finished_cases(out)
+    assert 1 <= len(done) < 8 and set(done.values()) == {"ok"}
+    assert_clean(out)
+    assert "not run" in stdout  # the summary does not count them as failed
+    assert_equal_cases(out, ref, list(done))
+
+
+def test_workers_exit_when_their_parent_is_killed(reference, tmp_path):
+    """SIGKILL of the sweep alone (no cleanup can run): its loky workers notice and exit."""
+    out = tmp_path / "out"
+    proc = subprocess.Popen(sweep_cmd(out, LONG, "--jobs", "2"), stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, cwd=tmp_path, start_new_session=True)
+    try:
+        wait_for_a_case(proc, out)
+        others = set(live_processes_in_session(proc.pid)) - {proc.pid}
+        assert others, "no worker process to orphan"
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait()
+        wait_until_gone(proc.pid)
+    finally:
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+    assert check_unlocked(out) is None  # the kernel dropped the lock with its owner
+
+
+def wait_until_gone(sid, hang_s=60):
+    """Block until no process of session ``sid`` is alive (``hang_s``: only a hang guard)."""
+    deadline = time.monotonic() + hang_s
+    while live_processes_in_session(sid):
+        assert time.monotonic() < deadline, (
+            f"processes outlived the sweep: {live_processes_in_session(sid)}")
+        time.sleep(0.05)
 
 
 # -------------------------------------------------------------- concurrency

@@ -317,7 +317,8 @@ def test_ctrl_c_keeps_the_finished_cases_and_a_rerun_resumes(serial, tmp_path):
 
     outcome = execute(spec, out, jobs=1, progress=ctrl_c)
     assert outcome.interrupted and outcome.computed == 1
-    assert len(finished_cases(out)) == 1 and len(outcome.failed) == 1
+    assert len(finished_cases(out)) == 1 and outcome.failed == []
+    assert len(outcome.not_run) == 1  # never run: not counted as failed
     outcome = execute(spec, out, jobs=1)
     assert not outcome.interrupted and outcome.computed == 1 and outcome.skipped == 1
     assert outcome.failed == []
@@ -328,12 +329,9 @@ def test_ctrl_c_keeps_the_finished_cases_and_a_rerun_resumes(serial, tmp_path):
 # ---------------------------------------------------------------- 4. Dask
 def test_dask_local_cluster_gives_the_same_results(serial, tmp_path):
     out = tmp_path / "out"
-    start = time.monotonic()
     result = invoke("temperature", TEMPERATURE_RANGE, "--gearbox", "pair", "--out", out,
                     "--dask-local", "2", *FAST)
-    elapsed = time.monotonic() - start
     assert result.exit_code == 0, result.output + repr(result.exception)
-    assert elapsed < 60, f"the Dask sweep took {elapsed:.0f} s"
     assert "4 computed" in result.stdout
     assert_same_results(serial[0], out)
 

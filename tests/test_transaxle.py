@@ -30,8 +30,11 @@ def subset(wheels, lateral=True, bearing_scale=1.0):
     t["shafts"] = {k: v for k, v in t["shafts"].items() if k in shafts}
     t["bearings"] = {k: v for k, v in t["bearings"].items() if v["shaft"] in shafts}
     for b in t["bearings"].values():
-        b["rollers"] = int(b["rollers"])
-        b["roller_length_mm"] *= bearing_scale
+        # K = n l^(8/9): the stiffness of rollers bearing_scale times longer, made of
+        # ten times the rollers beyond 20x (a roller stays below the 500 mm bound).
+        rollers = 10 if bearing_scale > 20 else 1
+        b["rollers"] = int(b["rollers"]) * rollers
+        b["roller_length_mm"] *= bearing_scale / rollers ** (9 / 8)
     if not lateral:
         for s in t["shafts"].values():
             s["kind"] = "fixed"

@@ -15,10 +15,13 @@ import numpy as np
 from ..errors import InputError
 from ..geometry import MeshGeometry
 from ..lubricant import lubricant_from_table
-from ..readers import read_toml
+from ..readers import MAX_TOML_DEPTH, read_toml, table_depth
 from ..schema import NAME_RULE, check_table, plain_name
 from .records import INPUT, Bearing, Gearbox, Journal, Mesh, ModelOptions, Shaft, Wheel
 from .schema import MODEL_FIELDS, SECTIONS, TOP_FIELDS
+
+MODULE_RANGE_MM = (0.3, 50.0)  # normal modules of power-transmission gears, with margin
+MAX_CONTACT_RATIO = 20.0  # a car gear has 2 to 5; the mesh tables' cost grows with it
 
 
 # ---------------------------------------------------------------------------- loading
@@ -68,6 +71,10 @@ def parse_gearbox(table, base_dir=None):
     """Validate a gearbox table and build the :class:`Gearbox` (raises InputError)."""
     from ..excitation import Excitation, check_excitation_table
 
+    if not isinstance(table, dict):
+        raise InputError(("gearbox", f"expected a table, got {type(table).__name__}"))
+    if table_depth(table) > MAX_TOML_DEPTH:
+        raise InputError(("gearbox", f"nested deeper than {MAX_TOML_DEPTH} levels"))
     problems = []
     for key in table:
         if key not in TOP_FIELDS:
@@ -165,7 +172,7 @@ def _build_shafts(entries, raw, problems):
     shafts = {}
     for name, e in entries.items():
         path = f"shafts.{name}"
-        if not _complete(e):
+        if not _complete(e) or e["centre_distance_mm"] is None:  # reported already
             continue
         lateral = e["kind"] == "lateral"
         if lateral and e["mass_kg"] is None:
@@ -246,6 +253,12 @@ def _build_meshes(entries, wheels, declared_wheels, shafts, problems):
         beta = math.radians(e["helix_angle_deg"])
         z_sum = e["teeth_driver"] + e["teeth_driven"]
         module = 2.0 * axes * math.cos(beta) / z_sum
+        if not MODULE_RANGE_MM[0] <= module * 1e3 <= MODULE_RANGE_MM[1]:
+            problems.append((f"{path}.teeth_driven", f"the shafts' {axes * 1e3:.4g} mm centre "
+                             f"distance and {z_sum} teeth give a normal module of "
+                             f"{module * 1e3:.4g} mm; expected {MODULE_RANGE_MM[0]:g} to "
+                             f"{MODULE_RANGE_MM[1]:g} mm"))
+            continue
         for key, given in (("centre_distance_mm", e["centre_distance_mm"]),
                            ("normal_module_mm",
                             None if e["normal_module_mm"] is None
@@ -294,9 +307,10 @@ def _check_geometry(geom, path, e, problems):
                          "tangent points); reduce the addendum or the profile shift"))
         return False
     total = geom.transverse_contact_ratio + geom.overlap_ratio
-    if not total >= 1.0:
+    if not 1.0 <= total <= MAX_CONTACT_RATIO:
         problems.append((f"{path}.face_width_mm", f"total contact ratio eps_alpha + eps_beta "
-                         f"= {total:.3f}; expected >= 1"))
+                         f"= {total:.4g}; expected 1 to {MAX_CONTACT_RATIO:g} (a wider face "
+                         "only multiplies the tooth pairs in contact, and their cost)"))
         return False
     if e["backlash_um"] * 1e-6 >= geom.base_pitch * 0.5:
         problems.append((f"{path}.backlash_um", f"expected below half the base pitch "

@@ -5,60 +5,74 @@ from it); :mod:`rattle_sweep.gearbox.reading` checks a file against it.
 """
 
 from ..kernels.bearings import EXPONENT as BEARING_EXPONENT
-from ..schema import Field, positive
+from ..schema import Field
 
 # Harris' roller-bearing constant [N/mm^1.11 per mm^(8/9)]: 0.2453 * 7.86e4 / 2^1.11.
 HARRIS_CONSTANT = 0.2453 * 7.86e4 / 2.0**1.11
 MM_TO_SI = 1000.0**BEARING_EXPONENT  # N/mm^1.11 -> N/m^1.11
 
+# Plausibility bounds (issue 13): far beyond any transaxle, but finite, so that
+# nothing a file can say overflows, allocates without end or loops for ever.
+WHY_SIZE = "a passenger-car transaxle's parts are well inside it; loop counts grow with it"
+WHY_GAP = ("films and gaps of a lubricated gear are microns to a fraction of a millimetre; "
+           "below 1 um a film is thinner than the teeth's roughness")
+WHY_INERTIA = ("a loose wheel's polar inertia; below 1e-7 its film modes outrun any "
+               "practical time step")
+WHY_MASS = "a shaft with what it carries"
+WHY_DRAG = "synchroniser and churning drag of a loose wheel are far below it"
+
 BODY_FIELDS = {
     "kind": Field(str, choices=("input", "wheel")),
     "shaft": Field(str, None),
-    "inertia_kg_m2": positive("kg m^2", default=None),
+    "inertia_kg_m2": Field(float, None, low=1e-7, high=1.0, unit="kg m^2",
+                           why=WHY_INERTIA),
 }
 SHAFT_FIELDS = {
     "kind": Field(str, "fixed", choices=("fixed", "lateral")),
     "angle_deg": Field(float, low=-360.0, high=360.0, unit="deg"),
-    "centre_distance_mm": positive("mm"),
-    "mass_kg": positive("kg", default=None),
+    "centre_distance_mm": Field(float, low=1.0, high=1000.0, unit="mm", why=WHY_SIZE),
+    "mass_kg": Field(float, None, low=0.01, high=500.0, unit="kg", why=WHY_MASS),
 }
 MESH_FIELDS = {
     "driver": Field(str),
     "driven": Field(str),
     "teeth_driver": Field(int, low=5, high=500),
     "teeth_driven": Field(int, low=5, high=500),
-    "normal_module_mm": positive("mm", default=None),
-    "centre_distance_mm": positive("mm", default=None),
+    "normal_module_mm": Field(float, None, low=0.3, high=50.0, unit="mm", why=WHY_SIZE),
+    "centre_distance_mm": Field(float, None, low=1.0, high=1000.0, unit="mm", why=WHY_SIZE),
     "normal_pressure_angle_deg": Field(float, 20.0, low=10.0, high=35.0, unit="deg"),
     "helix_angle_deg": Field(float, 0.0, low=0.0, high=45.0, unit="deg"),
-    "face_width_mm": positive("mm"),
+    "face_width_mm": Field(float, low=1.0, high=500.0, unit="mm", why=WHY_SIZE),
     "addendum_coefficient": Field(float, 1.0, low=0.5, high=1.5),
     "profile_shift_driver": Field(float, 0.0, low=-1.0, high=1.0),
     "profile_shift_driven": Field(float, 0.0, low=-1.0, high=1.0),
-    "backlash_um": positive("um"),
-    "phase_um": Field(float, 0.0, unit="um"),
+    "backlash_um": Field(float, low=1.0, high=2000.0, unit="um", why=WHY_GAP),
+    "phase_um": Field(float, 0.0, low=-1e5, high=1e5, unit="um",
+                      why="beyond a few base pitches a phase only repeats itself"),
 }
 JOURNAL_FIELDS = {
-    "radius_mm": positive("mm"),
-    "length_mm": positive("mm"),
-    "clearance_um": positive("um"),
-    "extra_drag_torque_n_m": Field(float, 0.0, low=0.0, unit="N m"),
-    "extra_drag_n_m_s": Field(float, 0.0, low=0.0, unit="N m s"),
+    "radius_mm": Field(float, low=1.0, high=500.0, unit="mm", why=WHY_SIZE),
+    "length_mm": Field(float, low=1.0, high=500.0, unit="mm", why=WHY_SIZE),
+    "clearance_um": Field(float, low=1.0, high=2000.0, unit="um", why=WHY_GAP),
+    "extra_drag_torque_n_m": Field(float, 0.0, low=0.0, high=100.0, unit="N m", why=WHY_DRAG),
+    "extra_drag_n_m_s": Field(float, 0.0, low=0.0, high=10.0, unit="N m s", why=WHY_DRAG),
 }
 BEARING_FIELDS = {
     "shaft": Field(str),
-    "roller_length_mm": positive("mm"),
+    "roller_length_mm": Field(float, low=1.0, high=500.0, unit="mm", why=WHY_SIZE),
     "rollers": Field(int, low=1, high=200),
     "contact_angle_deg": Field(float, 0.0, low=0.0, high=90.0, open_high=True, unit="deg"),
-    "radial_clearance_um": Field(float, 0.0, low=0.0, unit="um"),
-    "damping_n_s_m": Field(float, 0.0, low=0.0, unit="N s/m"),
+    "radial_clearance_um": Field(float, 0.0, low=0.0, high=2000.0, unit="um", why=WHY_GAP),
+    "damping_n_s_m": Field(float, 0.0, low=0.0, high=1e7, unit="N s/m",
+                           why="above it the damping, not the bearing, sets the shaft's motion"),
 }
 MODEL_FIELDS = {
     "far_flank": Field(str, "nearest", choices=("nearest", "both")),
     "friction": Field(str, "paper", choices=("paper", "signed")),
     "driver_friction_reaction": Field(bool, False),
-    "roughness_um": Field(float, 0.5, low=0.0, unit="um"),
-    "pressure_viscosity_per_pa": Field(float, 2e-8, low=0.0, unit="1/Pa"),
+    "roughness_um": Field(float, 0.5, low=0.0, high=100.0, unit="um", why=WHY_GAP),
+    "pressure_viscosity_per_pa": Field(float, 2e-8, low=0.0, high=1e-7, unit="1/Pa",
+                                       why="mineral oils have 1e-8 to 3e-8 per Pa"),
 }
 TOP_FIELDS = ("name", "description", "bodies", "shafts", "meshes", "journals", "bearings",
               "lubricant", "excitation", "model")

@@ -4,6 +4,7 @@ import math
 import shutil
 
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
 # At least 140 columns (the geometry table's width): a narrow terminal wraps
@@ -45,7 +46,10 @@ def print_case(case, result, out_dir):
                   f"({row['wall_s']:.1f} s wall, {row['evaluations_per_step']:.2f} force "
                   f"evaluations/step)")
     if row["message"]:
-        console.print(f"  {row['message']}")
+        console.print(f"  {escape(str(row['message']))}")
+    if row["duration_s"] > 0 and abs(row["duration_s"] - case.solver.duration_s) > 1e-9:
+        console.print(f"  analysis window {row['duration_s']:.6g} s ({case.solver.duration_s:g} s "
+                      f"asked, rounded to whole crank revolutions at {case.idle_rpm:g} rpm)")
     metrics = result.metrics
     if metrics:
         table = Table()
@@ -121,11 +125,17 @@ def print_sweep(spec, outcome):
     table = rr_table(f"{spec.name}: RR max per wheel (bold red: rattles, RR > 1)",
                      cases.sort_values(swept), swept, wheels, rr, case_column=False)
     console.print(table.rich())
-    failed = len(outcome.failed)
+    failed, not_run = len(outcome.failed), len(outcome.not_run)
+    never = f", {not_run} not run" if not_run else ""
     console.print(f"{len(set(outcome.case_ids))} cases ({outcome.computed} computed, "
-                  f"{outcome.skipped} already done, {failed} not ok) in {out}/")
+                  f"{outcome.skipped} already done, {failed} not ok{never}) in {out}/")
+    asked = spec.solver.duration_s
+    used = sorted(set(cases.duration_s[cases.duration_s > 0].round(9)))
+    if used and (len(used) > 1 or abs(used[0] - asked) > 1e-9):
+        console.print(f"analysis window: {asked:g} s asked, {', '.join(f'{u:.6g}' for u in used)}"
+                      " s used (whole crank revolutions at each case's speed)")
     for row in cases[cases.status != "ok"].itertuples():
-        console.print(f"  [red]{row.status}[/red] {row.case_id}: {row.message}")
+        console.print(f"  [red]{row.status}[/red] {row.case_id}: {escape(str(row.message))}")
 
 
 def print_modes(case, modes):
