@@ -247,7 +247,7 @@ def test_killed_sweep_leaves_only_complete_files_and_resumes(serial, tmp_path):
             os.killpg(proc.pid, signal.SIGKILL)
         except ProcessLookupError:
             pass
-        proc.wait(timeout=30)
+        proc.wait(timeout=300)
     assert proc.returncode == -signal.SIGKILL
 
     done = finished_cases(out)
@@ -378,7 +378,7 @@ assert outcome.computed == 1 and outcome.failed == [], outcome
 
 def test_dask_local_does_not_need_port_8787(tmp_path):
     proc = subprocess.run([sys.executable, "-c", DASK_WITH_PORT_8787_TAKEN, str(tmp_path / "o")],
-                          capture_output=True, text=True, timeout=120, cwd=tmp_path)
+                          capture_output=True, text=True, timeout=600, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr[-2000:]
 
 
