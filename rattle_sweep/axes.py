@@ -11,3 +11,22 @@ AXES = {
     "viscosity": ("viscosity_pa_s", "Pa s", "viscosity"),
 }
 KEYWORDS = {kw: axis for axis, (kw, *_) in AXES.items()}
+
+
+def axis_keyword(name, option="axis"):
+    """The case keyword of an axis name (InputError naming ``option`` if none).
+
+    A named axis (``temperature``), its keyword (``temperature_c``) or a dotted
+    gearbox path (``meshes.5th.backlash_um``) as it is. A path is only checked
+    for its form here; ``fields.expand`` checks it against the gearbox when the
+    cases are resolved.
+    """
+    from .errors import InputError
+
+    if name in AXES:
+        return AXES[name][0]
+    if name in KEYWORDS or ("." in name and all(name.split("."))):
+        return name
+    raise InputError((option, f"{name!r} is not an axis; expected one of "
+                      f"{', '.join(AXES)} or a gearbox field path such as "
+                      "meshes.5th.backlash_um, journals.*.clearance_um, excitation.scale"))

@@ -165,6 +165,8 @@ def report(
     channel: str = typer.Option(None, help="Simulated channel of the overlay (default "
                                 "<wheel>.accel_tangential)."),
     fmax_hz: float = typer.Option(1500.0, help="Top of the waterfall and Campbell plots [Hz]."),
+    map_axes: str = typer.Option(None, "--map", metavar="X,Y", help="The rattle map's two "
+                                 "axes (default: the first two swept axes)."),
     debug: bool = DebugOpt,
 ):
     """Summary table of a sweep (RR max and resonance band per wheel); figures, markdown."""
@@ -179,6 +181,7 @@ def report(
         results = collect(directory)
         # Every choice is checked before anything is printed or written.
         chosen_wheel = choose_wheel(results, wheel)
+        chosen_map = choose_map(results, map_axes)
         case_ids = choose_cases(results, cases)
         spectrum = overlay = None
         if measured is not None:
@@ -196,7 +199,8 @@ def report(
             figures, notes = write_figures(
                 results, results.directory / "figures", wheel=chosen_wheel, case_ids=case_ids,
                 measured=spectrum, channel=overlay,
-                measured_name=measured.name if measured else "", plots=plots, fmax_hz=fmax_hz)
+                measured_name=measured.name if measured else "", plots=plots, fmax_hz=fmax_hz,
+                map_axes=chosen_map)
             for _, path in figures:
                 typer.echo(f"wrote {path}")
             for note in notes:
@@ -205,6 +209,20 @@ def report(
             markdown.parent.mkdir(parents=True, exist_ok=True)
             atomic_text(to_markdown(results, figures, markdown.parent, notes), markdown)
             typer.echo(f"wrote {markdown}")
+
+
+def choose_map(results, text):
+    """The rattle map's two axes from ``X,Y`` (named axes or paths), checked against the sweep."""
+    if text is None:
+        return None
+    from .axes import axis_keyword
+
+    names = [t.strip() for t in text.split(",")]
+    keys = [axis_keyword(n, "map") for n in names if n]
+    if len(keys) != 2 or keys[0] == keys[1] or not set(keys) <= set(results.axes):
+        raise InputError(("map", f"got {text!r}; expected two different swept axes of this "
+                          f"sweep: {', '.join(results.axes) or 'none'}"))
+    return tuple(keys)
 
 
 @gearbox_app.command("list")
@@ -332,25 +350,214 @@ def grid(
     yes: bool = YesOpt,
     debug: bool = DebugOpt,
 ):
-    """Sweep the cartesian product of several axes."""
+    """Sweep the cartesian product of several axes (named, or gearbox fields by path).
+
+    AXIS is temperature, clearance, backlash, speed or viscosity, or a dotted
+    gearbox path: meshes.5th.backlash_um, bodies.W5.inertia_kg_m2,
+    journals.*.clearance_um (every journal), excitation.scale.
+    """
     with input_errors(debug):
+        from .axes import axis_keyword
         from .ranges import parse_range
-        from .sweep import AXES, SweepSpec
+        from .sweep import SweepSpec
 
         parsed = {}
         for item in axes:
             name, sep, text = item.partition("=")
-            if not sep or name not in AXES:
-                raise InputError(("grid", f"{item!r}: expected AXIS=RANGE with AXIS one of "
-                                  + ", ".join(AXES)))
-            if AXES[name][0] in parsed:
+            if not sep:
+                raise InputError(("grid", f"{item!r}: expected AXIS=RANGE (temperature=20:80:10, "
+                                  "meshes.5th.backlash_um=50:150:25)"))
+            keyword = axis_keyword(name.strip(), "grid")
+            if keyword in parsed:
                 raise InputError(("grid", f"axis {name!r} given twice"))
-            parsed[AXES[name][0]] = parse_range(text, name)
-        spec = SweepSpec(name=f"{Path(gearbox).stem}-grid-" + "-".join(
-            a.partition("=")[0] for a in axes), gearbox=gearbox, axes=parsed,
+            parsed[keyword] = parse_range(text, name.strip())
+        spec = SweepSpec(name=folder_name(f"{Path(gearbox).stem}-grid-" + "-".join(
+            a.partition("=")[0] for a in axes)), gearbox=gearbox, axes=parsed,
             solver=solver_from(duration_s, settle_s, dt_us), timeseries=timeseries)
         _sweep(spec, out or Path("results") / spec.name, jobs, fresh, retry_failed, scheduler,
                dask_local, yes)
+
+
+def folder_name(text):
+    """A default output folder name from axis names (``*`` and the like become ``_``)."""
+    import re
+
+    return re.sub(r"[^A-Za-z0-9_.+-]", "_", text)[:120]
+
+
+SetOpt = typer.Option(None, "--set", metavar="AXIS=VALUE",
+                      help="A fixed value for every case, repeatable: temperature=30, "
+                      "meshes.5th.backlash_um=90, excitation.scale=1.2.")
+TemperatureOpt = typer.Option(None, help="Fixed oil temperature [°C] (39.4).")
+
+
+def fixed_values(items, temperature_c=None):
+    """``--set AXIS=VALUE`` items (and ``--temperature-c``) as one point of case keywords."""
+    from .axes import axis_keyword
+    from .ranges import parse_range
+
+    fixed = {} if temperature_c is None else {"temperature_c": float(temperature_c)}
+    for item in items or []:
+        name, sep, text = item.partition("=")
+        values = parse_range(text, name.strip()) if sep else []
+        if len(values) != 1:
+            raise InputError(("set", f"{item!r}: expected AXIS=VALUE with one number"))
+        keyword = axis_keyword(name.strip(), "set")
+        if keyword in fixed:
+            raise InputError(("set", f"{name!r} given twice"))
+        fixed[keyword] = values[0]
+    return fixed
+
+
+def _study_outcome(run):
+    """Run a design study; Ctrl-C (Interrupted) keeps its cases and exits 130."""
+    from .design import Interrupted
+
+    try:
+        return run()
+    except Interrupted as stop:
+        typer.echo(f"interrupted: {stop.outcome.computed} cases finished and kept in "
+                   f"{stop.outcome.out_dir}; rerun the same command to resume", err=True)
+        raise typer.Exit(130) from None
+
+
+def _run_sample(spec, params, n, method, seed, out, jobs, options, plots):
+    from .design import run_sample
+    from .report.console import print_sample, sweep_progress
+
+    with sweep_progress(n) as advance:
+        result = _study_outcome(lambda: run_sample(spec, params, n, method, seed, out,
+                                                   jobs=jobs, progress=advance, **options))
+    print_sample(result)
+    if plots:
+        from .report.plots import histogram_figure
+
+        path, note = histogram_figure(result, out / "figures")
+        typer.echo(f"wrote {path}" if path else f"note: {note}")
+    return result
+
+
+def _run_onset(spec, key, low, high, tol, coarse, wheels, out, jobs, options, plots):
+    from .design import run_onset
+    from .report.console import print_onsets, sweep_progress
+
+    with sweep_progress(0) as advance:
+        result = _study_outcome(lambda: run_onset(spec, key, low, high, tol, coarse, wheels,
+                                                  out, jobs=jobs, progress=advance, **options))
+    print_onsets(result)
+    if plots:
+        from .report.plots import onset_figure
+
+        path, note = onset_figure(result.rows, out / "figures", result.key)
+        typer.echo(f"wrote {path}" if path else f"note: {note}")
+    return result
+
+
+def _wheels(text):
+    if text is None or text.strip() == "all":
+        return None
+    wheels = [w.strip() for w in text.split(",") if w.strip()]
+    if not wheels:
+        raise InputError(("wheel", f"got {text!r}; expected all or a comma list of wheels"))
+    return wheels
+
+
+@app.command()
+def sample(
+    n: int = typer.Argument(..., metavar="N", help="Number of cases."),
+    param: list[str] = typer.Option(..., "--param", help="PATH~uniform(low,high) or "
+                                    "PATH~normal(mean,sd), repeatable; truncated to the "
+                                    "field's valid range."),
+    method: str = typer.Option("sobol", help="sobol (scrambled Sobol'), lhs (Latin "
+                               "hypercube) or random."),
+    seed: int = typer.Option(0, help="Seed of the sampler: the same seed, the same cases."),
+    gearbox: str = GearboxOpt,
+    temperature_c: float = TemperatureOpt,
+    fixed: list[str] = SetOpt,
+    out: Path = typer.Option(None, help="Output directory (results/<gearbox>-sample-<method>"
+                             "-<seed>)."),
+    plots: bool = typer.Option(False, help="Draw the RR max histograms into DIR/figures/."),
+    jobs: int = JobsOpt,
+    duration_s: float = DurationOpt,
+    settle_s: float = SettleOpt,
+    dt_us: float = DtOpt,
+    fresh: bool = FreshOpt,
+    retry_failed: bool = RetryOpt,
+    scheduler: str = SchedulerOpt,
+    dask_local: int = DaskLocalOpt,
+    debug: bool = DebugOpt,
+):
+    """Tolerance Monte Carlo: N cases of sampled gearbox fields; P(RR max > 1) per wheel."""
+    with input_errors(debug):
+        from .sampling import parse_param
+        from .sweep import SweepSpec
+
+        params = [parse_param(p) for p in param]
+        point = fixed_values(fixed, temperature_c)
+        name = folder_name(f"{Path(gearbox).stem}-sample-{method}-{seed}")
+        spec = SweepSpec(name=name, gearbox=gearbox, axes={},
+                         solver=solver_from(duration_s, settle_s, dt_us),
+                         points=[point] if point else None)
+        out = out or Path("results") / name
+        _run_sample(spec, params, n, method, seed, out, jobs,
+                    {"fresh": fresh, "retry_failed": retry_failed, "scheduler": scheduler,
+                     "dask_local": dask_local}, plots)
+
+
+@app.command()
+def onset(
+    axis: str = typer.Argument(..., help="temperature, clearance, backlash, speed, "
+                               "viscosity or a gearbox path (excitation.scale, "
+                               "meshes.5th.backlash_um)."),
+    span: str = typer.Argument(..., metavar="LOW:HIGH", help="The range searched."),
+    wheel: str = typer.Option("all", help="all, or a comma list of wheels."),
+    tol: float = typer.Option(None, help="Bracket width to stop at (0.5 °C for temperature; "
+                              "1 % of the range for any other axis)."),
+    coarse: int = typer.Option(None, help="Points of the bracketing grid (7)."),
+    gearbox: str = GearboxOpt,
+    temperature_c: float = TemperatureOpt,
+    fixed: list[str] = SetOpt,
+    out: Path = typer.Option(None, help="Output directory (results/<gearbox>-onset-<axis>)."),
+    plots: bool = typer.Option(False, help="Draw the onset bars into DIR/figures/."),
+    jobs: int = JobsOpt,
+    duration_s: float = DurationOpt,
+    settle_s: float = SettleOpt,
+    dt_us: float = DtOpt,
+    fresh: bool = FreshOpt,
+    retry_failed: bool = RetryOpt,
+    scheduler: str = SchedulerOpt,
+    dask_local: int = DaskLocalOpt,
+    debug: bool = DebugOpt,
+):
+    """Rattle onset: where each wheel's RR max crosses 1 along AXIS (grid, then bisection)."""
+    with input_errors(debug):
+        from .axes import axis_keyword
+        from .sweep import SweepSpec
+
+        key = axis_keyword(axis, "axis")
+        low, high = parse_span(span)
+        point = fixed_values(fixed, temperature_c)
+        name = folder_name(f"{Path(gearbox).stem}-onset-{axis}")
+        spec = SweepSpec(name=name, gearbox=gearbox, axes={},
+                         solver=solver_from(duration_s, settle_s, dt_us),
+                         points=[point] if point else None)
+        out = out or Path("results") / name
+        _run_onset(spec, key, low, high, tol, coarse, _wheels(wheel), out, jobs,
+                   {"fresh": fresh, "retry_failed": retry_failed, "scheduler": scheduler,
+                    "dask_local": dask_local}, plots)
+
+
+def parse_span(text, option="range"):
+    """``LOW:HIGH`` as two floats (InputError naming ``option`` otherwise)."""
+    from .ranges import parse_range
+
+    parts = (text or "").split(":")
+    if len(parts) != 2:
+        raise InputError((option, f"{text!r}: expected LOW:HIGH, e.g. 20:80"))
+    low, high = (parse_range(p, option)[0] for p in parts)
+    if not low < high:
+        raise InputError((option, f"{text!r}: expected LOW < HIGH"))
+    return low, high
 
 
 @app.command()
@@ -364,15 +571,33 @@ def study(
     scheduler: str = SchedulerOpt,
     dask_local: int = DaskLocalOpt,
     yes: bool = YesOpt,
+    plots: bool = typer.Option(False, help="Sample and onset studies: draw their figure."),
     debug: bool = DebugOpt,
 ):
-    """Run a study file: gearbox, axes, solver settings, outputs and gearbox overrides."""
+    """Run a study file: a sweep ([axes]), a tolerance sample ([sample]) or an onset search."""
     with input_errors(debug):
         from .study import read_study
 
         spec = read_study(file)
-        _sweep(spec, out or Path("results") / spec.name, jobs, fresh, retry_failed, scheduler,
-               dask_local, yes)
+        out = out or Path("results") / spec.name
+        options = {"fresh": fresh, "retry_failed": retry_failed, "scheduler": scheduler,
+                   "dask_local": dask_local}
+        design = spec.design or {}
+        if design.get("kind") == "sample":
+            from .sampling import parse_param
+
+            params = [parse_param(p, "sample.params") for p in design["params"]]
+            _run_sample(spec, params, design["n"], design["method"], design["seed"], out, jobs,
+                        options, plots)
+        elif design.get("kind") == "onset":
+            from .axes import axis_keyword
+
+            key = axis_keyword(design["axis"], "onset.axis")
+            low, high = parse_span(design["range"], "onset.range")
+            _run_onset(spec, key, low, high, design["tol"], design["coarse"],
+                       _wheels(design["wheel"]), out, jobs, options, plots)
+        else:
+            _sweep(spec, out, jobs, fresh, retry_failed, scheduler, dask_local, yes)
 
 
 def main():

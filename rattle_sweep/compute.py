@@ -79,6 +79,8 @@ def case_row(case: Case, raw):
         "duration_s": raw.n_window_steps * case.solver.dt_us * 1e-6,
         "evaluations_per_step": raw.evaluations_per_step,
         "version": __version__,
+        # Gearbox fields swept by dotted path, named by their path (fields.py).
+        **{k: float(v) for k, v in case.swept.items() if "." in k},
     }
 
 

@@ -126,11 +126,15 @@ def _check_number(name, value):
 
 def resolve_case(gearbox="pair", *, temperature_c=None, viscosity_pa_s=None,
                  journal_clearance_um=None, backlash_um=None, idle_rpm=None, journal=None,
-                 mesh=None, solver=None, gearbox_overrides=None, gearbox_name=None):
+                 mesh=None, solver=None, gearbox_overrides=None, gearbox_name=None,
+                 field_values=None):
     """Resolve a gearbox (name, path or table) and overrides into a :class:`Case`.
 
     ``journal`` / ``mesh`` restrict the clearance / backlash override to one
     journal or mesh (default: all). ``temperature_c`` defaults to 39.4 °C.
+    ``field_values`` sets gearbox fields by dotted path (``{"meshes.5th.backlash_um":
+    90.0}``, :mod:`rattle_sweep.fields`), after the named overrides: merged into
+    the table and checked by ``parse_gearbox`` like a file.
     """
     solver = (solver or Solver()).check()
     if isinstance(gearbox, dict):
@@ -161,6 +165,11 @@ def resolve_case(gearbox="pair", *, temperature_c=None, viscosity_pa_s=None,
                               "it cannot be overridden or swept"))
         table = deep_merge(table, {"excitation": {"idle_rpm": rpm}})
         swept["idle_rpm"] = rpm
+    if field_values:
+        from .fields import overrides
+
+        table = deep_merge(table, overrides(table, field_values))
+        swept.update(field_values)
     gb = parse_gearbox(table, base_dir)
     if gearbox_name:
         gb = Gearbox(**{**gb.__dict__, "name": gearbox_name,

@@ -241,7 +241,10 @@ def _dataset_frame(folder, columns=None, filters=None, case_ids=None):
     files = sorted(str(p) for p in Path(folder).glob("*.parquet"))
     if not files:
         return None
-    dataset = ds.dataset(files, format="parquet")
+    schema = None
+    if Path(folder).name == "cases":  # a case of a sweep by gearbox path has its path columns
+        schema = pa.unify_schemas([pq.read_schema(f) for f in files])
+    dataset = ds.dataset(files, format="parquet", schema=schema)
     expr = pq.filters_to_expression(filters) if filters else None
     if case_ids is not None:  # a typed array: an empty list must still be strings
         match = pc.field("case_id").isin(pa.array(case_ids, pa.string()))

@@ -17,18 +17,46 @@
     [gearbox]                        # base gearbox, and fields deep-merged over it
     base = "pair"
     excitation.accel_rad_s2 = [7.2, 48.0, 14.4, 6.0, 3.0]
+
+An axis is a named one (``temperature_c``, ``backlash_um``, ... or ``temperature``)
+or a gearbox field by its dotted path, quoted (``"meshes.5th.backlash_um" =
+"50:150:25"``) or as nested keys (``journals.W1.clearance_um = [10, 20]``). A
+study file holds instead of ``[axes]`` one of:
+
+.. code-block:: toml
+
+    [sample]                         # rattle-sweep sample
+    n = 32
+    method = "sobol"                 # sobol, lhs or random
+    seed = 1
+    params = ["meshes.*.backlash_um~uniform(60,100)", "journals.W5.clearance_um~normal(35,5)"]
+    [onset]                          # rattle-sweep onset
+    axis = "temperature"             # or a path: "excitation.scale"
+    range = "20:80"
+    wheel = "all"                    # or a list of wheels
+    tol = 0.5                        # optional (default: 0.5 °C, else 1 % of the range)
+    coarse = 7                       # optional
+    [fixed]                          # optional, sample and onset: one value per axis
+    temperature_c = 30
 """
 
 from pathlib import Path
 
+from .axes import axis_keyword
 from .errors import InputError
 from .model import Solver
 from .ranges import parse_range
 from .readers import read_toml
-from .schema import NAME_RULE, Field, check_table, plain_name
+from .schema import NAME_RULE, Field, check_table, check_value, plain_name
 from .sweep import KEYWORDS, SweepSpec
 
-TOP = {"name", "description", "gearbox", "mesh", "journal", "axes", "solver", "outputs"}
+TOP = {"name", "description", "gearbox", "mesh", "journal", "axes", "solver", "outputs",
+       "sample", "onset", "fixed"}
+SAMPLE_FIELDS = {"n": Field(int, low=1, high=100_000), "method": Field(str, "sobol",
+                 choices=("sobol", "lhs", "random")), "seed": Field(int, 0, low=0)}
+ONSET_FIELDS = {"axis": Field(str), "range": Field(str), "wheel": Field(str, "all"),
+                "tol": Field(float, None, low=0.0, open_low=True),
+                "coarse": Field(int, None, low=2, high=1000)}
 SOLVER_FIELDS = {
     "dt_us": Field(float, None), "beta": Field(float, None), "gamma": Field(float, None),
     "tolerance": Field(float, None), "max_iterations": Field(int, None),
@@ -83,24 +111,26 @@ def read_study(path):
     else:
         gearbox = str((path.parent / gearbox).resolve())
     axes = {}
-    raw_axes = table.get("axes", {})
-    if not isinstance(raw_axes, dict) or not raw_axes:
+    kinds = [k for k in ("axes", "sample", "onset") if k in table]
+    if len(kinds) != 1:
+        problems.append(("axes", "expected exactly one of [axes] (a sweep), [sample] or "
+                         f"[onset]; found {', '.join(kinds) or 'none'}"))
+    raw_axes = _flatten(table.get("axes", {})) if kinds == ["axes"] else {}
+    if kinds == ["axes"] and not raw_axes:
         problems.append(("axes", "expected a table of at least one axis: "
-                         + ", ".join(KEYWORDS)))
-        raw_axes = {}
+                         + ", ".join(KEYWORDS) + " or a gearbox path"))
     for key, value in raw_axes.items():
-        if key not in KEYWORDS:
-            problems.append((f"axes.{key}", "unknown axis; accepted: " + ", ".join(KEYWORDS)))
-            continue
         try:
+            keyword = axis_keyword(key, f"axes.{key}")
             if isinstance(value, str):
-                axes[key] = parse_range(value, f"axes.{key}")
+                axes[keyword] = parse_range(value, f"axes.{key}")
             elif isinstance(value, list):
-                axes[key] = parse_range(",".join(str(v) for v in value), f"axes.{key}")
+                axes[keyword] = parse_range(",".join(str(v) for v in value), f"axes.{key}")
             else:
-                axes[key] = parse_range(str(value), f"axes.{key}")
+                axes[keyword] = parse_range(str(value), f"axes.{key}")
         except InputError as err:
             problems.extend(err.problems)
+    design, points = _design(table, problems)
     solver = check_table(table.get("solver", {}), SOLVER_FIELDS, "solver", problems)
     outputs = check_table(table.get("outputs", {}), OUTPUT_FIELDS, "outputs", problems)
     if problems:
@@ -112,4 +142,46 @@ def read_study(path):
         raise InputError([(f"solver.{f}", m) for f, m in err.problems]) from None
     return SweepSpec(name=name, gearbox=gearbox, axes=axes, solver=solver_obj,
                      timeseries=outputs["timeseries"], journal=table.get("journal"),
-                     mesh=table.get("mesh"), gearbox_overrides=overrides or {})
+                     mesh=table.get("mesh"), gearbox_overrides=overrides or {},
+                     points=points, design=design)
+
+
+def _flatten(table, prefix=""):
+    """``{"journals": {"W1": {"clearance_um": v}}}`` -> ``{"journals.W1.clearance_um": v}``."""
+    if not isinstance(table, dict):
+        return {}
+    out = {}
+    for key, value in table.items():
+        if isinstance(value, dict):
+            out.update(_flatten(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
+
+
+def _design(table, problems):
+    """The ``[sample]`` or ``[onset]`` table, checked, and the ``[fixed]`` point."""
+    fixed = {}
+    for key, value in _flatten(table.get("fixed", {})).items():
+        try:
+            number = check_value(Field(float), value, f"fixed.{key}", problems)
+            if number is not None:
+                fixed[axis_keyword(key, f"fixed.{key}")] = number
+        except InputError as err:
+            problems.extend(err.problems)
+    points = [fixed] if fixed else None
+    if "sample" in table:
+        raw = dict(table["sample"]) if isinstance(table["sample"], dict) else table["sample"]
+        params = raw.pop("params", None) if isinstance(raw, dict) else None
+        checked = check_table(raw, SAMPLE_FIELDS, "sample", problems)
+        if not (isinstance(params, list) and params and all(isinstance(p, str) for p in params)):
+            problems.append(("sample.params", "expected a list of 'PATH~DIST(a,b)' strings"))
+            params = []
+        return {"kind": "sample", **checked, "params": params}, points
+    if "onset" in table:
+        checked = check_table(table["onset"], ONSET_FIELDS, "onset", problems)
+        return {"kind": "onset", **checked}, points
+    if fixed:
+        problems.append(("fixed", "only for [sample] and [onset] studies; a sweep fixes a "
+                         "value with a one-value axis"))
+    return {}, None

@@ -24,6 +24,7 @@ from pathlib import Path
 
 from .axes import AXES, KEYWORDS  # noqa: F401 - part of this module's interface
 from .errors import InputError
+from .fields import is_path
 from .model import Solver, resolve_case
 from .storage import atomic_text, check_unlocked, finished_cases, locked, prepare_dir, write_case
 from .worker import _failed_result, _worker_version, run_one
@@ -44,15 +45,24 @@ class SweepSpec:
     journal: str | None = None
     mesh: str | None = None
     gearbox_overrides: dict = field(default_factory=dict)
+    # Explicit points (a Monte Carlo sample, an onset search) instead of the
+    # cartesian product of ``axes``; ``design`` records which, for sweep.toml.
+    points: list | None = None
+    design: dict = field(default_factory=dict)
 
     def combinations(self):
-        """Every point of the cartesian product, as keyword dicts."""
+        """Every point of the sweep (the cartesian product, or ``points``), as dicts."""
+        if self.points is not None:
+            yield from (dict(p) for p in self.points)
+            return
         keys = list(self.axes)
         for values in itertools.product(*(self.axes[k] for k in keys)):
             yield dict(zip(keys, values))
 
     def count(self):
         """Number of cases."""
+        if self.points is not None:
+            return len(self.points)
         n = 1
         for values in self.axes.values():
             n *= len(values)
@@ -69,17 +79,27 @@ class SweepSpec:
             table["mesh"] = self.mesh
         if self.gearbox_overrides:
             table["gearbox_overrides"] = self.gearbox_overrides
+        if self.points is not None:  # the report reads axes as the values each key takes
+            keys = dict.fromkeys(k for p in self.points for k in p)
+            table["axes"] = {k: list(dict.fromkeys(p[k] for p in self.points if k in p))
+                             for k in keys}
+        if self.design:
+            table["design"] = self.design
         return table
+
+
+def resolve_point(spec, point):
+    """The Case of one point of ``spec``: named axes as keywords, dotted paths as fields."""
+    named = {k: v for k, v in point.items() if not is_path(k)}
+    paths = {k: v for k, v in point.items() if is_path(k)}
+    return resolve_case(spec.gearbox, solver=spec.solver, journal=spec.journal, mesh=spec.mesh,
+                        gearbox_overrides=spec.gearbox_overrides, field_values=paths or None,
+                        **named)
 
 
 def plan(spec: SweepSpec):
     """Resolve every case (validates all input before anything runs)."""
-    cases = []
-    for point in spec.combinations():
-        cases.append(resolve_case(spec.gearbox, solver=spec.solver, journal=spec.journal,
-                                  mesh=spec.mesh, gearbox_overrides=spec.gearbox_overrides,
-                                  **point))
-    return cases
+    return [resolve_point(spec, point) for point in spec.combinations()]
 
 
 def warm_up(case):

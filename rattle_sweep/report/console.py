@@ -162,3 +162,25 @@ def print_verdicts(verdicts, note):
     counts = {k: sum(v.verdict == k for v in verdicts) for k in ("holds", "fragile", "differs")}
     console.print(f"{counts['holds']} hold, {counts['fragile']} fragile, {counts['differs']} "
                   f"differ, of {len(verdicts)} claims judged.")
+
+
+def print_sample(result):
+    """P(RR max > 1) per wheel with its 95 % Wilson interval, and the parameter ranking."""
+    from .tables import influence_table, probability_table
+
+    console.print(probability_table(result).rich())
+    console.print(influence_table(result).rich())
+    for note in result.notes:
+        console.print(f"note: {note}")
+    console.print(f"{len(result.frame)} cases in {result.out_dir}/ (summary in "
+                  f"{result.out_dir}/sample/)")
+
+
+def print_onsets(result):
+    """The onsets table: one row per crossing of RR max = 1 (or per wheel that never crosses)."""
+    from .tables import onset_table
+
+    console.print(onset_table(result.rows, result.key).rich())
+    console.print(f"{len(result.evaluated)} cases of the search ({result.computed} computed, "
+                  f"{result.skipped} already in the directory) in {result.out_dir}/; onsets in "
+                  f"{result.out_dir}/onsets/{result.search_id}.parquet")

@@ -8,6 +8,9 @@ waterfall_<wheel>.png     swept parameter against frequency, amplitude (dB) as c
                           mesh harmonics, orders, resonance band and film mode overlaid
 history_<case_id>.png     film thicknesses, RR and input acceleration (paper figs. 6-8)
 rattle_map_<wheel>.png    RR max over two swept axes with the RR = 1 contour
+                          (``--map X,Y``: any two of them, ``..._<X>_<Y>.png``)
+onsets.png                each wheel's rattle onset with its bracket (``onset --plots``)
+rr_histogram.png          RR max per wheel over a tolerance sample (``sample --plots``)
 campbell.png              linearised natural frequencies against oil temperature,
                           with the mesh and engine-order lines
 measured_<channel>.png    a measured spectrum (CSV) over the simulated one
@@ -240,8 +243,8 @@ def history_figure(results, case_id, wheel, out_dir, span_s=HISTORY_SPAN_S):
 
 
 # ------------------------------------------------------------------------ rattle map
-def rattle_map_figure(results, wheel, out_dir):
-    """RR max of one wheel over the first two swept axes, with the RR = 1 contour.
+def rattle_map_figure(results, wheel, out_dir, axes=None):
+    """RR max of one wheel over two swept axes (``axes``, default the first two), RR = 1 contour.
 
     The grid is drawn cell by cell (one cell per case, the swept values as tick
     labels); the colour scale is logarithmic and symmetric about RR = 1 (white),
@@ -251,7 +254,7 @@ def rattle_map_figure(results, wheel, out_dir):
 
     if len(results.axes) < 2:
         return None, "rattle map skipped: the sweep has fewer than two swept axes"
-    x_axis, y_axis = results.axes[:2]
+    x_axis, y_axis = axes or results.axes[:2]
     rows = results.slice_cases({x_axis, y_axis})
     rows = rows.assign(rr=results.rr.loc[rows.case_id, wheel].to_numpy())
     grid = rows.pivot_table(index=y_axis, columns=x_axis, values="rr", aggfunc="first")
@@ -297,7 +300,8 @@ def rattle_map_figure(results, wheel, out_dir):
                  "RR = 1)" + (f"\n({where})" if where else "")
                  + ("\n(a status in brackets: the case did not finish ok)" if flagged else ""),
                  fontsize="medium")
-    return _save(fig, Path(out_dir) / f"rattle_map_{_safe(wheel)}.png"), None
+    suffix = f"_{_safe(x_axis)}_{_safe(y_axis)}" if axes else ""
+    return _save(fig, Path(out_dir) / f"rattle_map_{_safe(wheel)}{suffix}.png"), None
 
 
 # -------------------------------------------------------------------------- Campbell
@@ -411,7 +415,7 @@ def measured_figure(results, measured, channel, case_ids, out_dir, name="measure
 
 # ---------------------------------------------------------------------------- all
 def write_figures(results, out_dir, wheel=None, case_ids=(), measured=None, channel=None,
-                  measured_name="measured", plots=True, fmax_hz=FMAX_HZ):
+                  measured_name="measured", plots=True, fmax_hz=FMAX_HZ, map_axes=None):
     """Write the report's figures into ``out_dir``.
 
     Returns
@@ -439,10 +443,83 @@ def write_figures(results, out_dir, wheel=None, case_ids=(), measured=None, chan
             add(f"Time history of {wheel} at {case_text(results, cid)} (case {cid})",
                 history_figure(results, cid, wheel, out))
         if len(results.axes) >= 2:
-            add(f"Rattle map of {wheel}", rattle_map_figure(results, wheel, out))
+            add(f"Rattle map of {wheel}", rattle_map_figure(results, wheel, out, map_axes))
         add("Campbell plot: natural frequencies against oil temperature",
             campbell_figure(results, out, fmax_hz))
     if measured is not None:
         add(f"Measured spectrum over {channel}",
             measured_figure(results, measured, channel, case_ids, out, measured_name, fmax_hz))
     return figures, notes
+
+
+# ---------------------------------------------------------------- design studies
+def onset_figure(rows, out_dir, key):
+    """Each wheel's onset along ``key`` as a bar from the range's start, bracket as error bar.
+
+    A wheel that never crosses is a hatched bar over the whole range, labelled
+    rattling or quiet throughout; one that crosses more than once has a marker
+    per crossing.
+    """
+    if not rows:
+        return None, "onset figure skipped: no onsets"
+    Path(out_dir).mkdir(parents=True, exist_ok=True)
+    wheels = list(dict.fromkeys(r["wheel"] for r in rows))
+    low = min(r["bracket_low"] for r in rows if r["status"] == "never crosses") if any(
+        r["status"] == "never crosses" for r in rows) else None
+    starts = [r["bracket_low"] for r in rows]
+    start = min(starts) if low is None else min(low, *starts)
+    fig, ax = _figure(7.5, 0.6 * len(wheels) + 1.8)
+    for y, wheel in enumerate(wheels):
+        mine = [r for r in rows if r["wheel"] == wheel]
+        if mine[0]["status"] == "never crosses":
+            r = mine[0]
+            rattles = r["direction"] == "rattles throughout"
+            ax.barh(y, r["bracket_high"] - r["bracket_low"], left=r["bracket_low"],
+                    color="tab:red" if rattles else "lightgrey", alpha=0.4, hatch="//")
+            ax.text(r["bracket_low"], y, f" {r['direction']}", va="center", fontsize="small")
+            continue
+        for k, r in enumerate(mine):
+            if k == 0:
+                ax.barh(y, r["onset"] - start, left=start, color="tab:blue", alpha=0.6)
+            err = [[r["onset"] - r["bracket_low"]], [r["bracket_high"] - r["onset"]]]
+            ax.errorbar(r["onset"], y, xerr=err, fmt="D" if len(mine) > 1 else "|",
+                        color="k", capsize=4)
+            ax.text(r["onset"], y + 0.3, f"{r['onset']:.4g} ({r['direction']})",
+                    ha="center", fontsize="x-small")
+    ax.set_yticks(range(len(wheels)), labels=wheels)
+    ax.invert_yaxis()
+    ax.set_xlabel(axis_label(key))
+    ax.set_title("rattle onset (RR max = 1) per wheel; bar: to the first crossing, "
+                 "error bar: the final bracket", fontsize="medium")
+    return _save(fig, Path(out_dir) / "onsets.png"), None
+
+
+def histogram_figure(result, out_dir):
+    """RR max per wheel over a tolerance sample: one histogram per wheel, RR = 1 marked."""
+    wheels = result.wheels
+    frame = result.frame
+    if frame.empty or not wheels:
+        return None, "histogram skipped: no finished case"
+    Path(out_dir).mkdir(parents=True, exist_ok=True)
+    fig, axes = _figure(7.5, 1.6 * len(wheels) + 1.0, rows=len(wheels), sharex=True)
+    axes = np.atleast_1d(axes)
+    values = frame[wheels].to_numpy(float)
+    finite = values[np.isfinite(values) & (values > 0)]
+    if finite.size == 0:
+        return None, "histogram skipped: no RR values"
+    lo, hi = min(finite.min(), 0.5), max(finite.max(), 2.0)
+    bins = np.geomspace(lo, hi, 25)
+    probability = {p["wheel"]: p for p in result.probabilities}
+    for ax, wheel in zip(axes, wheels):
+        rr = frame[wheel].to_numpy(float)
+        rr = rr[np.isfinite(rr) & (rr > 0)]
+        ax.hist(rr, bins=bins, color="tab:blue", alpha=0.7)
+        ax.axvline(1.0, color="tab:red", lw=1.5)
+        p = probability.get(wheel)
+        text = (f"{wheel}: P(RR > 1) = {p['p_rattle']:.2f} [{p['p_low']:.2f}, "
+                f"{p['p_high']:.2f}]" if p and p["cases"] else wheel)
+        ax.set_title(text, fontsize="small", loc="left")
+        ax.set_xscale("log")
+        ax.set_ylabel("cases")
+    axes[-1].set_xlabel("RR max [-] (log scale; red line: RR = 1)")
+    return _save(fig, Path(out_dir) / "rr_histogram.png"), None

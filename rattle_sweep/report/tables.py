@@ -72,8 +72,10 @@ def rr_table(title, cases, axes, wheels, rr, case_column=True):
     header = [SHORT.get(c, c) for c in axes] + [f"{w} RR max" for w in wheels] + [
         "rattling", "status"] + (["case"] if case_column else [])
     rows, emphasis = [], {}
+    # By column, not itertuples: a gearbox path (meshes.5th.backlash_um) is no attribute name.
+    values = {c: cases[c].tolist() for c in axes}
     for r, row in enumerate(cases.itertuples()):
-        cells = [f"{getattr(row, c):g}" for c in axes]
+        cells = [f"{values[c][r]:g}" for c in axes]
         for w in wheels:
             value = rr.get((row.case_id, w))
             if value is not None and value > 1.0:
@@ -104,8 +106,9 @@ def band_table(results):
     """The resonance-band table: swept values, ``band / film mode`` Hz per wheel."""
     cols = [*results.axes] or [results.primary]
     rows = []
-    for row in results.cases.itertuples():
-        cells = [f"{getattr(row, c):g}" for c in cols]
+    values = {c: results.cases[c].tolist() for c in cols}
+    for r, row in enumerate(results.cases.itertuples()):
+        cells = [f"{values[c][r]:g}" for c in cols]
         for wheel in results.wheels:
             band = results.bands.loc[(row.case_id, wheel)]
             cells.append(_fmt_band(float(band.band_hz), float(band.film_mode_hz)))
@@ -164,3 +167,52 @@ def markdown(results, figures=(), base_dir=None, figure_notes=()):
     if notes:
         parts += ["## Notes", ""] + [f"* {n}" for n in notes] + [""]
     return "\n".join(parts)
+
+
+def _g(value, fmt="{:.3g}"):
+    return "-" if value is None or (isinstance(value, float) and math.isnan(value)) else (
+        fmt.format(value))
+
+
+def probability_table(result):
+    """Per wheel: rattling cases, P(RR max > 1) and its 95 % Wilson interval."""
+    rows, emphasis = [], {}
+    for r, p in enumerate(result.probabilities):
+        if p["rattling"]:
+            emphasis[(r, 2)] = RATTLES
+        rows.append([p["wheel"], str(p["cases"]), str(p["rattling"]), _g(p["p_rattle"]),
+                     f"{_g(p['p_low'])} - {_g(p['p_high'])}"])
+    return TableModel("P(RR max > 1) per wheel (95 % Wilson interval)",
+                      ["wheel", "cases", "rattling", "P(rattle)", "95 % interval"], rows, emphasis)
+
+
+def influence_table(result):
+    """Per wheel, the parameters by |Spearman rank correlation| of RR max, with Sobol' S1."""
+    rows = []
+    for wheel in result.wheels:
+        mine = [i for i in result.influence if i["wheel"] == wheel]
+        mine.sort(key=lambda i: -abs(i["spearman"]) if not math.isnan(i["spearman"]) else 0.0)
+        for rank, i in enumerate(mine, 1):
+            s1 = "-" if math.isnan(i["sobol_s1"]) else (
+                f"{i['sobol_s1']:.2f} ± {i['sobol_s1_conf']:.2f}")
+            rows.append([wheel, str(rank), i["param"], _g(i["spearman"], "{:+.2f}"),
+                         _g(i["p_value"], "{:.2g}"), s1])
+    return TableModel("influence on RR max: Spearman rank correlation; first-order Sobol' "
+                      "index (RBD-FAST)", ["wheel", "rank", "parameter", "Spearman ρ", "p",
+                                           "Sobol' S1"], rows, left=0)
+
+
+def onset_table(rows, key):
+    """The onsets: wheel, onset value, its bracket, status and direction."""
+    label = SHORT.get(key, key)
+    cells, emphasis = [], {}
+    for r, row in enumerate(rows):
+        if row["status"] != "crosses":
+            emphasis[(r, 3)] = NOT_OK
+        crossing = (f"{row['crossing']} of {row['crossings']}" if row["crossings"] else "-")
+        cells.append([row["wheel"], _g(row["onset"], "{:.4g}"),
+                      f"{row['bracket_low']:.4g} - {row['bracket_high']:.4g}", row["status"],
+                      crossing, row["direction"], row.get("note", "")])
+    return TableModel(f"rattle onset along {label}: RR max = 1",
+                      ["wheel", f"onset {label}", "bracket", "status", "crossing", "direction",
+                       "note"], cells, emphasis, left=2)
