@@ -169,8 +169,13 @@ def run_onset(spec, key, low, high, tol=None, coarse=None, wheels=None, out_dir=
     if key in fixed:
         raise InputError(("set", f"{key} is the searched axis; it cannot also be fixed"))
     design = {"kind": "onset", "axis": key, "range": [low, high], "tol": tol, "coarse": coarse}
-    prepare(replace(spec, points=[{**fixed, key: low}]), run_options.get("jobs"), yes=True,
-            out_dir=out_dir)  # every input error (and a busy directory) before any case
+    (base,) = prepare(replace(spec, points=[{**fixed, key: low}]), run_options.get("jobs"),
+                      yes=True, out_dir=out_dir)  # input errors, a busy folder: before any case
+    known = [w.name for w in base.gearbox.wheels]
+    unknown = [w for w in wheels or () if w not in known]
+    if unknown:
+        raise InputError(("wheel", f"{', '.join(unknown)}: not a wheel of this gearbox; "
+                          f"accepted: all, {', '.join(known)}"))
     prepare_dir(out_dir)
     cases = {}  # axis value -> Case, in the order they were planned
     totals = {"computed": 0, "skipped": 0}
