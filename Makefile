@@ -6,7 +6,8 @@ STAMP  := $(VENV)/.installed-stamp
 
 FIGURES := fig06-07 fig08 fig09 fig10 fig11 fig12 fig14-15 fig16 fig18-19
 
-.PHONY: run test lint bench studies readme-figures clean $(FIGURES)
+.PHONY: run test lint bench studies readme-figures clean $(FIGURES) grid-example \
+	sample-example onset-example
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -30,6 +31,17 @@ $(FIGURES): $(STAMP)
 	$(BIN)/rattle-sweep study studies/$@.toml
 
 studies: $(FIGURES)
+
+# One example of each design study (studies/design-*.toml, short windows).
+grid-example: $(STAMP)
+	$(BIN)/rattle-sweep study studies/design-grid.toml
+	$(BIN)/rattle-sweep report results/design-grid --plots
+
+sample-example: $(STAMP)
+	$(BIN)/rattle-sweep study studies/design-sample.toml --plots
+
+onset-example: $(STAMP)
+	$(BIN)/rattle-sweep study studies/design-onset.toml --plots
 
 # The figures shown in the README (docs/figures/), drawn from two sweeps.
 readme-figures: $(STAMP)

@@ -353,3 +353,67 @@ def test_onset_cli_with_a_path_axis_and_plots(onset_run, tmp_path):
     bad = invoke("onset", "temperature", "70:80", "--gearbox", "pair", "--wheel", "W9",
                  "--out", out, *FAST)
     assert bad.exit_code == 2 and "W9" in bad.stderr, bad.output
+
+
+def test_report_of_a_path_grid_draws_the_rattle_map_over_the_chosen_axes(tmp_path):
+    out = tmp_path / "grid"
+    result = invoke("grid", "meshes.5th.backlash_um=60,100", "excitation.scale=1,3",
+                    "--gearbox", "pair", "--out", out, *FAST)
+    assert result.exit_code == 0, result.output
+    report = invoke("report", out, "--plots", "--map", "excitation.scale,meshes.5th.backlash_um")
+    assert report.exit_code == 0, report.output
+    assert (out / "figures" / "rattle_map_W5_excitation.scale_meshes.5th.backlash_um.png"
+            ).is_file()
+    bad = invoke("report", out, "--plots", "--map", "temperature,excitation.scale")
+    assert bad.exit_code == 2 and "expected two different swept axes" in bad.stderr
+
+
+# ------------------------------------------------------------ study files
+def study_file(tmp_path, body):
+    path = tmp_path / "study.toml"
+    path.write_text('gearbox = "pair"\n[solver]\nduration_s = 0.1\nsettle_s = 0.6\n'
+                    'dt_us = 1.0\n' + body)
+    return path
+
+
+def test_sample_and_onset_study_files(tmp_path):
+    spec = read_study(study_file(tmp_path, '[sample]\nn = 4\nseed = 3\nparams = '
+                                 '["excitation.scale~uniform(1,3)"]\n[fixed]\n'
+                                 "temperature_c = 30\n"))
+    assert spec.design == {"kind": "sample", "n": 4, "method": "sobol", "seed": 3,
+                           "params": ["excitation.scale~uniform(1,3)"]}
+    assert spec.points == [{"temperature_c": 30.0}]
+    spec = read_study(study_file(tmp_path, '[onset]\naxis = "excitation.scale"\n'
+                                 'range = "0.5:2"\n'))
+    assert (spec.design["axis"], spec.design["range"], spec.design["tol"]) == (
+        "excitation.scale", "0.5:2", None)
+    for body, field in (('[axes]\ntemperature_c = [20]\n[onset]\naxis = "temperature"\n'
+                         'range = "20:80"\n', "axes"),
+                        ('[sample]\nn = 0\nparams = ["excitation.scale~uniform(1,3)"]\n',
+                         "sample.n"),
+                        ('[axes]\ntemperature_c = [20]\n[fixed]\ntemperature_c = 30\n',
+                         "fixed")):
+        with pytest.raises(InputError) as err:
+            read_study(study_file(tmp_path, body))
+        assert [f for f, _ in err.value.problems] == [field]
+
+
+def test_onset_study_resumes_the_cli_search(onset_run, tmp_path):
+    out = tmp_path / "copy"
+    shutil.copytree(onset_run.out_dir, out)
+    study = study_file(tmp_path, '[onset]\naxis = "temperature"\nrange = "70:80"\n'
+                       "coarse = 5\n")
+    result = invoke("study", study, "--out", out, "--jobs", 1)
+    assert result.exit_code == 0, result.output
+    assert "0 computed" in result.output
+
+
+def test_sobol_indices_skip_cleanly_without_salib(monkeypatch):
+    import sys
+
+    monkeypatch.setitem(sys.modules, "SALib", None)  # import SALib... raises ImportError
+    monkeypatch.setitem(sys.modules, "SALib.analyze", None)
+    params = [Param("a.x", "uniform", 0.0, 1.0)]
+    x = unit_points(64, 1, "random", seed=0)
+    indices, note = first_order_indices(params, x, x[:, 0])
+    assert indices is None and "SALib is not installed" in note
