@@ -23,7 +23,12 @@ spectra           anti-alias decimation and amplitude spectra
 modes             linearised natural frequencies about the static state
 peaks             peak labels by source, the maximum order, the resonance band
 ranges            the ``start:stop:step`` range grammar
+axes              the named sweep axes (keyword, unit) and axis-name lookup
+fields            gearbox fields by dotted path (``meshes.5th.backlash_um``, ``*``)
 sweep             sweep planning and parallel execution (joblib / Dask)
+sampling          tolerance Monte Carlo: qmc points, truncated ppf, Wilson, ranks
+onset             the onset search: bracketing grid, bisection, crossing rows
+design            sample and onset studies run in a directory on the sweep engine
 worker            what a sweep worker runs (no pandas, no pyarrow in workers)
 study             study TOML files, the built-in studies (package data)
 storage           the atomic writer, Parquet datasets, resume, ``load()``

@@ -89,6 +89,9 @@ def plan_sample(spec, params, n, method="sobol", seed=0):
     table = _base_table(spec)
     params = [bounded(p, table) for p in params]
     fixed = dict(spec.points[0]) if spec.points else {}
+    both = [k for k in keys if k in fixed]
+    if both:
+        raise InputError(("set", f"{', '.join(both)}: sampled and fixed at once; expected one"))
     points = [{**fixed, **p} for p in sample_points(params, n, method, seed)]
     design = {"kind": "sample", "params": [p.text for p in params], "n": n, "method": method,
               "seed": seed}

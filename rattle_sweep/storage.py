@@ -243,7 +243,9 @@ def _dataset_frame(folder, columns=None, filters=None, case_ids=None):
         return None
     schema = None
     if Path(folder).name == "cases":  # a case of a sweep by gearbox path has its path columns
-        schema = pa.unify_schemas([pq.read_schema(f) for f in files])
+        schemas = [pq.read_schema(f) for f in files]
+        if any(s.names != schemas[0].names for s in schemas):  # else as before: the first's
+            schema = pa.unify_schemas(schemas, promote_options="permissive")
     dataset = ds.dataset(files, format="parquet", schema=schema)
     expr = pq.filters_to_expression(filters) if filters else None
     if case_ids is not None:  # a typed array: an empty list must still be strings

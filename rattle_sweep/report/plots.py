@@ -296,7 +296,7 @@ def rattle_map_figure(results, wheel, out_dir, axes=None):
     ax.set_xlabel(axis_label(x_axis))
     ax.set_ylabel(axis_label(y_axis))
     where = results.slice_note({x_axis, y_axis})
-    ax.set_title(f"{results.name}: rattle map of {wheel} (red: rattles, RR > 1; black line: "
+    ax.set_title(f"{results.name}:\nrattle map of {wheel} (red: rattles, RR > 1; black line: "
                  "RR = 1)" + (f"\n({where})" if where else "")
                  + ("\n(a status in brackets: the case did not finish ok)" if flagged else ""),
                  fontsize="medium")
