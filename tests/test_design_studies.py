@@ -295,7 +295,9 @@ def fine_grid(tmp_path_factory):
                       solver=SOLVER), out, jobs=1)
     cases = pd.read_parquet(out / "cases")[["case_id", "temperature_c"]]
     metrics = pd.read_parquet(out / "metrics")[["case_id", "rr_max"]]
-    return cases.merge(metrics).sort_values("temperature_c").reset_index(drop=True)
+    grid = cases.merge(metrics).sort_values("temperature_c").reset_index(drop=True)
+    grid.attrs["out"] = out
+    return grid
 
 
 def test_onset_matches_a_fine_grid_within_the_tolerance(onset_run, fine_grid):
@@ -417,3 +419,16 @@ def test_sobol_indices_skip_cleanly_without_salib(monkeypatch):
     x = unit_points(64, 1, "random", seed=0)
     indices, note = first_order_indices(params, x, x[:, 0])
     assert indices is None and "SALib is not installed" in note
+
+
+def test_onset_reuses_the_cases_of_a_temperature_sweep_in_the_folder(onset_run, fine_grid,
+                                                                      tmp_path):
+    """The fine grid's folder (a plain temperature sweep) already holds the coarse points."""
+    out = tmp_path / "over-sweep"
+    shutil.copytree(fine_grid.attrs["out"], out)
+    result = run_onset(onset_spec(), "temperature_c", *ONSET_RANGE, tol=ONSET_TOL, coarse=5,
+                       out_dir=out, jobs=1)
+    assert result.rows == onset_run.rows
+    on_grid = [v for v in result.evaluated if (v * 2.0).is_integer()]  # on the 0.5 °C grid
+    assert len(on_grid) >= 5  # at least the coarse grid 70, 72.5, ..., 80
+    assert result.computed == len(result.evaluated) - len(on_grid)
