@@ -27,6 +27,6 @@ def axis_keyword(name, option="axis"):
         return AXES[name][0]
     if name in KEYWORDS or ("." in name and all(name.split("."))):
         return name
-    raise InputError((option, f"{name!r} is not an axis; expected one of "
-                      f"{', '.join(AXES)} or a gearbox field path such as "
+    raise InputError((option, f"unknown axis {name!r}; accepted: {', '.join(AXES)}, "
+                      f"{', '.join(KEYWORDS)} or a gearbox field path such as "
                       "meshes.5th.backlash_um, journals.*.clearance_um, excitation.scale"))

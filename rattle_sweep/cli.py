@@ -357,7 +357,7 @@ def grid(
     journals.*.clearance_um (every journal), excitation.scale.
     """
     with input_errors(debug):
-        from .axes import axis_keyword
+        from .axes import AXES, axis_keyword
         from .ranges import parse_range
         from .sweep import SweepSpec
 
@@ -365,8 +365,9 @@ def grid(
         for item in axes:
             name, sep, text = item.partition("=")
             if not sep:
-                raise InputError(("grid", f"{item!r}: expected AXIS=RANGE (temperature=20:80:10, "
-                                  "meshes.5th.backlash_um=50:150:25)"))
+                raise InputError(("grid", f"{item!r}: expected AXIS=RANGE with AXIS one of "
+                                  f"{', '.join(AXES)} or a gearbox field path "
+                                  "(meshes.5th.backlash_um=50:150:25)"))
             keyword = axis_keyword(name.strip(), "grid")
             if keyword in parsed:
                 raise InputError(("grid", f"axis {name!r} given twice"))
