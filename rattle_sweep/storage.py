@@ -41,6 +41,7 @@ except ImportError:  # not POSIX: sweeps run without the directory lock
 # cases/ is written last; a case is finished only with all its result datasets.
 RESULT_DATASETS = ("metrics", "shafts", "spectra", "peaks", "modes", "lines")
 DATASETS = (*RESULT_DATASETS, "timeseries")
+SUMMARIES = ("sample", "onsets")  # written by the design studies, one file per study
 META_KEY = b"rattle_sweep"
 LOCK_NAME = ".lock"
 
@@ -291,7 +292,12 @@ def _dataset_frame(folder, columns=None, filters=None, case_ids=None):
 def _read(files, columns, expr):
     import pyarrow.dataset as ds
 
-    dataset = ds.dataset(files, format="parquet")
+    schema = None
+    if Path(files[0]).parent.name == "cases":  # a sweep by gearbox path has its path columns
+        schemas = [pq.read_schema(f) for f in files]
+        if any(s.names != schemas[0].names for s in schemas):  # else as before: the first's
+            schema = pa.unify_schemas(schemas, promote_options="permissive")
+    dataset = ds.dataset(files, format="parquet", schema=schema)
     names = None
     if columns is not None:
         names = [c for c in dict.fromkeys(["case_id", *columns]) if c in dataset.schema.names]
@@ -315,7 +321,9 @@ def load(out_dir, dataset="metrics", columns=None, filters=None):
     Parameters
     ----------
     out_dir : path
-    dataset : {"metrics", "shafts", "spectra", "peaks", "modes", "lines", "timeseries", "cases"}
+    dataset : {"metrics", "shafts", "spectra", "peaks", "modes", "lines", "timeseries", "cases",
+               "sample", "onsets"}
+        The last two are the design studies' summaries (no join to ``cases``).
     columns : list of str, optional
         Columns to read (of the dataset or of ``cases``); ``case_id`` always.
     filters : list of tuples, optional
@@ -328,10 +336,13 @@ def load(out_dir, dataset="metrics", columns=None, filters=None):
     """
     import pandas as pd
 
-    if dataset not in ("cases", *DATASETS):
+    if dataset not in ("cases", *DATASETS, *SUMMARIES):
         raise InputError(("dataset", f"{dataset!r} is not a dataset; accepted: "
-                          + ", ".join(("cases", *DATASETS))))
+                          + ", ".join(("cases", *DATASETS, *SUMMARIES))))
     out = Path(out_dir)
+    if dataset in SUMMARIES:  # tables over many cases: nothing to join
+        frame = _dataset_frame(out / dataset, columns=columns, filters=filters)
+        return pd.DataFrame() if frame is None else frame
     cases = _dataset_frame(out / "cases")
     if cases is None:
         raise InputError(("dir", f"{out} holds no finished case (no cases/*.parquet)"))
