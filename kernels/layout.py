@@ -56,3 +56,24 @@ INFO_SIZE = 5
 
 # Status codes returned by the time loop (names and messages: rattle_sweep.status).
 OK, FILM_COLLAPSE, NO_CONVERGENCE, NON_FINITE = range(4)
+
+# Driveline parameters (MODEL.md §2 v3), the slots of ``Params.driveline`` [SI].
+DRIVELINE_PARAMS = ("inertia", "k1", "theta1", "k2", "hyst1", "hyst2", "c_in", "t0_in",
+                    "omega_eps")
+(D_INERTIA,  # I_in [kg m^2]: input shaft, its pinions and the clutch hub
+ D_K1,  # pre-damper stiffness [N m/rad] over |θ| <= θ_1
+ D_THETA1,  # pre-damper travel θ_1 [rad]
+ D_K2,  # main-stage stiffness [N m/rad] beyond θ_1
+ D_HYST1, D_HYST2,  # hysteresis friction torque of each stage [N m]
+ D_C_IN,  # viscous drag of the input shaft [N m s/rad]
+ D_T0_IN,  # constant drag of the input shaft [N m]
+ D_OMEGA_EPS,  # regularisation speed of the friction [rad/s]
+ ) = range(len(DRIVELINE_PARAMS))
+
+# Stored driveline channels (block means): the input shaft and the clutch damper.
+DRIVELINE_CHANNELS = ("input_accel", "damper_angle", "damper_torque", "damper_rate")
+(DL_INPUT_ACCEL,  # absolute input-shaft angular acceleration [rad/s^2]
+ DL_ANGLE,  # damper wind-up θ = φ_f − φ_in [rad]
+ DL_TORQUE,  # damper torque T_d on the input shaft [N m]
+ DL_RATE,  # θ̇ [rad/s]
+ ) = range(len(DRIVELINE_CHANNELS))

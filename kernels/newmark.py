@@ -13,6 +13,8 @@ from typing import NamedTuple
 import numpy as np
 
 from .bearings import bearing_force
+from .casing_loads import record_casing_loads
+from .driveline import input_shaft, record_driveline
 from .excitation import input_motion
 from .films import flank_friction_torques, flank_loads, petrov_drag
 from .jit import kernel
@@ -106,6 +108,9 @@ class Params(NamedTuple):
     signed_friction: bool
     driver_reaction: bool
     pv_coeff: float  # pressure-viscosity coefficient [1/Pa]
+    # driveline (MODEL.md §2 v3): input-shaft DOF index (-1: prescribed input)
+    input_dof: int
+    driveline: np.ndarray  # (len(DRIVELINE_PARAMS),) damper and input shaft [SI]
 
 
 class StepSettings(NamedTuple):
@@ -128,6 +133,8 @@ class Outputs(NamedTuple):
     shaft: np.ndarray  # (n_steps // block, 2 ns, len(SHAFT_CHANNELS)) block means
     trackers: np.ndarray  # (nw, len(TRACKERS)) over the window, every step
     info: np.ndarray  # (INFO_SIZE,) fail step and index, evaluations, fail iteration, on mesh
+    driveline: np.ndarray  # (n_steps // block, len(DRIVELINE_CHANNELS)) block means
+    casing: np.ndarray  # (n_steps // block, 2 nb + 2) bearing loads on the casing [N]
 
 
 class Work(NamedTuple):
@@ -146,6 +153,9 @@ class Work(NamedTuple):
     bearing: np.ndarray  # (ndof,) bearing force per lateral DOF [N]
     t_passed: np.ndarray  # (nw,) Σ r_bp cos β_b |W_d − W_c| over the meshes a wheel drives
     length: np.ndarray  # (nm,) contact-line length of the flank carrying the larger load [m]
+    damper: np.ndarray  # (3,) damper torque [N m], wind-up θ [rad], θ̇ [rad/s]
+    bearing_each: np.ndarray  # (nb, 2) each bearing's restoring force, shaft frame [N]
+    input_reaction: np.ndarray  # (2,) input bearings' load −Σ F_m, global frame [N]
 
 
 @kernel
@@ -153,10 +163,11 @@ def make_work(p):
     """Allocate the scratch arrays for ``p``."""
     nw = p.inertia.size
     nm = p.driver.size
-    ndof = nw + 2 * p.mass.size
+    ndof = nw + 2 * p.mass.size + (1 if p.input_dof >= 0 else 0)
     return Work(np.zeros(ndof), np.zeros(ndof), np.zeros((nm, 2)), np.zeros((nm, 2)),
                 np.zeros((nm, 2)), np.zeros((nm, 2)), np.zeros(nm), np.zeros(nw),
-                np.zeros(nw), np.zeros(nw), np.zeros(ndof), np.zeros(nw), np.zeros(nm))
+                np.zeros(nw), np.zeros(nw), np.zeros(ndof), np.zeros(nw), np.zeros(nm),
+                np.zeros(3), np.zeros((p.bearing_dof.size, 2)), np.zeros(2))
 
 
 @kernel
@@ -192,8 +203,8 @@ def films(x, v, p, h, hdot):
     for m in range(p.driver.size):
         d = p.driver[m]
         w = p.driven[m]
-        qp = x[d] if d >= 0 else 0.0
-        qpd = v[d] if d >= 0 else 0.0
+        qp = x[d] if d >= 0 else (x[p.input_dof] if p.input_dof >= 0 else 0.0)
+        qpd = v[d] if d >= 0 else (v[p.input_dof] if p.input_dof >= 0 else 0.0)
         tors = p.r_bp[m] * qp - p.r_bw[m] * x[w]
         tors_d = p.r_bp[m] * qpd - p.r_bw[m] * v[w]
         upx, upy = _global_disp(x, p, p.driver_dof[m])
@@ -241,6 +252,9 @@ def mesh_loads(x, v, p, wk, phi_in, w_in):
         if d >= 0:
             phi_p = p.kin_ratio[d] * phi_in + x[d]
             om_p = p.kin_ratio[d] * w_in + v[d]
+        elif p.input_dof >= 0:  # the input shaft as a DOF: its deviation from the flywheel
+            phi_p = phi_in + x[p.input_dof]
+            om_p = w_in + v[p.input_dof]
         else:
             phi_p = phi_in
             om_p = w_in
@@ -284,8 +298,15 @@ def mesh_loads(x, v, p, wk, phi_in, w_in):
             wk.t_passed[d] += p.r_bp[m] * cb * abs(wd - wc)
             if p.driver_reaction:
                 wk.force[d] += t_p
+        elif p.input_dof >= 0:  # the mesh's reaction on the input shaft (MODEL.md §2)
+            wk.force[p.input_dof] -= p.r_bp[m] * cb * (wd - wc)
+            if p.driver_reaction:
+                wk.force[p.input_dof] += t_p
         fx = cb * (wd * p.n_drive[m, 0] + wc * p.n_coast[m, 0])
         fy = cb * (wd * p.n_drive[m, 1] + wc * p.n_coast[m, 1])
+        if d < 0:  # the input's bearings take −Σ F_m (MODEL.md §12)
+            wk.input_reaction[0] -= fx
+            wk.input_reaction[1] -= fy
         for dof, sign in ((p.driven_dof[m], 1.0), (p.driver_dof[m], -1.0)):
             if dof >= 0:
                 k = (dof - nw) // 2
@@ -325,6 +346,7 @@ def shaft_forces(x, v, p, wk):
             lam = bearing_force(x[dof + j], p.bearing_k[b], p.bearing_gap[b])
             lam += p.bearing_c[b] * v[dof + j]
             wk.bearing[dof + j] += lam
+            wk.bearing_each[b, j] = lam
             wk.force[dof + j] -= lam
     for s in range(p.mass.size):
         for j in range(2):
@@ -344,9 +366,11 @@ def forces(t, x, v, p, wk):
     films(x, v, p, wk.h, wk.hdot)
     wk.force[:] = 0.0
     wk.t_passed[:] = 0.0
+    wk.input_reaction[:] = 0.0
     mesh_loads(x, v, p, wk, phi_in, w_in)
     wheel_drag(v, p, wk, w_in, a_in)
     shaft_forces(x, v, p, wk)
+    input_shaft(x, v, p, wk, w_in, a_in)
     return phi_in, w_in, a_in
 
 
@@ -422,16 +446,19 @@ def integrate(p, x0, settings, out):
     for m in range(nm):
         mesh_of[p.driven[m]] = m
     evaluations = 0
-    u_old = np.empty(ndof - nw)
+    u_old = np.empty(ndof - nw)  # lateral DOFs, then the input shaft's (if a DOF)
+    acc_block_d = np.zeros(out.driveline.shape[1])
+    acc_block_c = np.zeros(out.casing.shape[1])
     for n in range(n_steps):
         t1 = (n + 1) * dt
         # Predictor: linear extrapolation of the acceleration.
         for i in range(ndof):
             a_new[i] = 2.0 * a[i] - a_prev[i]
         converged = False
+        a_f = 0.0
         for _ in range(max_iter):
             place(x, v, a, a_new, dt, beta, gamma, x_new, v_new)
-            forces(t1, x_new, v_new, p, wk)
+            a_f = forces(t1, x_new, v_new, p, wk)[2]
             evaluations += 1
             h_old[:, :] = wk.h  # films at the trial state, as the forces saw them
             for i in range(ndof):
@@ -470,6 +497,8 @@ def integrate(p, x0, settings, out):
             info[INFO_EVALUATIONS], info[INFO_FAIL_ITER] = evaluations, max_iter
             return NO_CONVERGENCE
         _record(n, settings, p, wk, a, mesh_of, acc_block_w, acc_block_s, out, x)
+        record_driveline(n, settings.block, p, wk, a, a_f, acc_block_d, out.driveline)
+        record_casing_loads(n, settings.block, wk, acc_block_c, out.casing)
     info[INFO_EVALUATIONS] = evaluations
     return OK
 
@@ -488,6 +517,8 @@ def _record(n, settings, p, wk, a, mesh_of, acc_w, acc_s, out, x):
         d = p.driver[m]
         drv_acc = abs(wk.wheel_acc_abs[d]) if d >= 0 else abs(
             wk.wheel_acc_abs[i] - a[i]) / p.kin_ratio[i]
+        if d < 0 and p.input_dof >= 0:  # the input shaft's own acceleration
+            drv_acc = abs((wk.wheel_acc_abs[i] - a[i]) / p.kin_ratio[i] + a[p.input_dof])
         load_d = wk.w_roll[m, DRIVE] + wk.w_sq[m, DRIVE]
         load_c = wk.w_roll[m, COAST] + wk.w_sq[m, COAST]
         # Squeeze-to-roll on the flank carrying the larger load (eq. 16).

@@ -8,6 +8,7 @@ import math
 from dataclasses import dataclass, replace
 
 from . import __version__
+from .casing import sensor_accelerations
 from .metrics import expected_lines, peaks, shaft_metrics, spectra, timeseries, wheel_metrics
 from .model import Case
 from .modes import modes_columns, natural_modes
@@ -95,12 +96,13 @@ def compute(case: Case, with_timeseries=False):
     if raw.status not in ANALYSED:
         return CaseResult(case.case_id, row, raw=raw)
     metrics = wheel_metrics(case, raw)
-    spectra_cols = spectra(case, raw)
+    casing = sensor_accelerations(case, raw)  # MODEL.md §12, after the time loop
+    spectra_cols = spectra(case, raw, casing)
     modes = natural_modes(case, x0=raw.x0)
     peak_cols, bands = peaks(case, spectra_cols, modes)
     metrics.update(bands)
     return CaseResult(case.case_id, row, metrics, shaft_metrics(case, raw), spectra_cols,
-                      peak_cols, timeseries(case, raw) if with_timeseries else None,
+                      peak_cols, timeseries(case, raw, casing) if with_timeseries else None,
                       modes_columns(modes), expected_lines(case), raw)
 
 

@@ -144,8 +144,13 @@ def shaft_metrics(case, raw):
     return rows
 
 
-def spectra(case, raw):
-    """Amplitude spectra of every wheel and shaft channel (long format columns)."""
+def spectra(case, raw, casing=((), None)):
+    """Amplitude spectra of every wheel and shaft channel (long format columns).
+
+    Then the input shaft's (``input.accel``, with a clutch damper: MODEL.md §2)
+    and the casing sensors' (``casing.<sensor>.accel``; ``casing`` is
+    :func:`rattle_sweep.casing.sensor_accelerations`'s ``(sensors, (n, ns))``).
+    """
     rate = 1.0 / raw.store_dt_s
     channels, units, series = [], [], []
     for i, wheel in enumerate(case.gearbox.wheels):
@@ -158,6 +163,15 @@ def spectra(case, raw):
         channels.append(f"{name}.{axis}.accel")
         units.append("m/s^2")
         series.append(raw.shaft[:, j, L.S_ACCEL])
+    if case.gearbox.driveline is not None:
+        channels.append("input.accel")
+        units.append("rad/s^2")
+        series.append(raw.driveline[:, L.DL_INPUT_ACCEL])
+    sensors, acc = casing
+    for s, sensor in enumerate(sensors):
+        channels.append(f"casing.{sensor}.accel")
+        units.append("m/s^2")
+        series.append(acc[:, s])
     if not series:
         return {"channel": [], "freq_hz": [], "amplitude": [], "unit": []}
     # Decimate the whole record (settling included) so the filter's edge effects
@@ -176,8 +190,13 @@ def spectra(case, raw):
     }
 
 
-def timeseries(case, raw):
-    """Stored block means over the analysis window, one row per sample and wheel."""
+def timeseries(case, raw, casing=((), None)):
+    """Stored block means over the analysis window, one row per sample and wheel.
+
+    With a casing (MODEL.md §12), one row per sample and sensor too (``wheel`` =
+    ``casing.<sensor>``, the wheel columns NaN) and a column ``accel_m_s2``: the
+    sensor's acceleration, and for a wheel its tangential acceleration.
+    """
     w0 = raw.window
     n = raw.wheel.shape[0] - w0
     t = (np.arange(n) + w0 + 0.5) * raw.store_dt_s
@@ -193,6 +212,17 @@ def timeseries(case, raw):
         cols["accel_rad_s2"].append(ch[:, L.W_ACCEL])
         cols["rr"].append(wheel.inertia * ch[:, L.W_ABS_ACCEL] / drag)
         cols["sr"].append(ch[:, L.W_SR])
+    sensors, acc = casing
+    if sensors:
+        cols["accel_m_s2"] = [a * case.gearbox.mesh_driving(w.name).geometry.pitch_radius_driven
+                              for a, w in zip(cols["accel_rad_s2"], case.gearbox.wheels)]
+        nan = np.full(n, np.nan)
+        for s, sensor in enumerate(sensors):
+            for key in ("h_drive_um", "h_coast_um", "accel_rad_s2", "rr", "sr"):
+                cols[key].append(nan)
+            cols["time_s"].append(t)
+            cols["wheel"].append(np.full(n, f"casing.{sensor}", dtype=object))
+            cols["accel_m_s2"].append(acc[w0:, s])
     return {k: np.concatenate(v) for k, v in cols.items()}
 
 

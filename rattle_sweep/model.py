@@ -16,6 +16,7 @@ import numpy as np
 from .errors import InputError
 from .excitation import HarmonicSeries, build_series
 from .gearbox import INPUT, Gearbox, deep_merge, load_gearbox, parse_gearbox, read_gearbox_table
+from .kernels.layout import DRIVELINE_PARAMS
 from .kernels.newmark import Params
 from .schema import check_value, positive
 
@@ -282,6 +283,10 @@ def pack(case):
         signed_friction=gb.model.friction == "signed",
         driver_reaction=gb.model.driver_friction_reaction,
         pv_coeff=gb.model.pressure_viscosity_per_pa,
+        # the input shaft's DOF comes after the lateral DOFs (MODEL.md §2 driveline)
+        input_dof=(len(gb.wheels) + 2 * len(lateral)) if gb.driveline is not None else -1,
+        driveline=(gb.driveline.params if gb.driveline is not None
+                   else np.zeros(len(DRIVELINE_PARAMS))),
     )
 
 

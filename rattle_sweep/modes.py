@@ -40,21 +40,24 @@ class Mode:
 
 
 def dof_names(case):
-    """Wheel names, then ``S1.x, S1.y, ...`` for the lateral shafts."""
+    """Wheel names, then ``S1.x, S1.y, ...`` for the lateral shafts, then ``input`` (damper)."""
     return [w.name for w in case.gearbox.wheels] + [
-        f"{s.name}.{ax}" for s in case.gearbox.shafts if s.lateral for ax in "xy"]
+        f"{s.name}.{ax}" for s in case.gearbox.shafts if s.lateral for ax in "xy"] + (
+        ["input"] if case.gearbox.driveline is not None else [])
 
 
 def _gradients(p):
     """Per mesh and flank, the vector ``g`` with ``δh = −cos β_b g·δx``."""
     nw = p.inertia.size
-    ndof = nw + 2 * p.mass.size
+    ndof = nw + 2 * p.mass.size + (1 if p.input_dof >= 0 else 0)
     grads = np.zeros((p.driver.size, 2, ndof))
     for m in range(p.driver.size):
         for f, (sign, n) in enumerate(((1.0, p.n_drive[m]), (-1.0, p.n_coast[m]))):
             g = grads[m, f]
             if p.driver[m] >= 0:
                 g[p.driver[m]] += sign * p.r_bp[m]
+            elif p.input_dof >= 0:  # the input shaft as a DOF (clutch damper)
+                g[p.input_dof] += sign * p.r_bp[m]
             g[p.driven[m]] -= sign * p.r_bw[m]
             for dof, s in ((p.driver_dof[m], 1.0), (p.driven_dof[m], -1.0)):
                 if dof >= 0:
@@ -70,7 +73,9 @@ def matrices(case, p=None, x0=None):
         x0, _ = static_state(p)
     nw = p.inertia.size
     ndof = x0.size
-    mass = np.diag(np.concatenate([p.inertia, np.repeat(p.mass, 2)]))
+    n_in = 1 if p.input_dof >= 0 else 0
+    mass = np.diag(np.concatenate([p.inertia, np.repeat(p.mass, 2),
+                                   p.driveline[:1] if n_in else np.zeros(0)]))
     stiff = np.zeros((ndof, ndof))
     damp = np.zeros((ndof, ndof))
     _, h, _ = evaluate(p, x0)  # films of the static state; input speed at t = 0:
@@ -94,6 +99,8 @@ def matrices(case, p=None, x0=None):
             dw_dv = np.zeros(ndof)  # ∂W_roll/∂(wheel speed deviations)
             if d >= 0:
                 dw_dv[d] += 2.0 * p.eta * s_rp / hf
+            elif n_in:
+                dw_dv[p.input_dof] += 2.0 * p.eta * s_rp / hf
             dw_dv[p.driven[m]] += 2.0 * p.eta * s_rw / hf
             damp += cb * np.outer(g, dw_dv)
     for i in range(nw):
@@ -104,6 +111,14 @@ def matrices(case, p=None, x0=None):
             stiff[dof + j, dof + j] += bearing_tangent_stiffness(x0[dof + j], p.bearing_k[b],
                                                                  p.bearing_gap[b])
             damp[dof + j, dof + j] += p.bearing_c[b]
+    if n_in:  # the damper's stage stiffness at the static wind-up; c_in. The dry
+        # hysteresis friction sticks about a static state: it has no linear damping.
+        k = p.input_dof
+        from .kernels.layout import D_C_IN, D_K1, D_K2, D_THETA1
+
+        dl = p.driveline
+        stiff[k, k] += dl[D_K1] if abs(x0[k]) <= dl[D_THETA1] else dl[D_K2]
+        damp[k, k] += dl[D_C_IN]
     return mass, stiff, damp
 
 

@@ -91,3 +91,35 @@ def read_measured(path):
         raise InputError((field, f"{path}: negative frequencies or amplitudes"))
     order = np.argsort(freq, kind="stable")
     return freq[order], amp[order]
+
+
+def read_frf(path, field="casing.file"):
+    """An accelerance FRF CSV: ``(freq_hz, {column: values})``; InputError if unusable.
+
+    ``freq_hz`` and any number of ``<sensor>.<bearing>.<x|y>.re`` / ``.im``
+    columns [m/s^2/N] (checked against the gearbox by the caller).
+    """
+    import pandas as pd
+
+    path = Path(path)
+    if not path.is_file():
+        raise InputError((field, f"{path}: no such file; expected a CSV with freq_hz and "
+                          "<sensor>.<bearing>.<x|y>.re/.im columns"))
+    try:
+        frame = pd.read_csv(path, skipinitialspace=True)
+    except Exception as err:  # any parser error is the user's file, said in one line
+        first = str(err).splitlines()[0] if str(err) else ""
+        raise InputError((field, f"{path}: unreadable CSV ({type(err).__name__}: "
+                          f"{first})")) from None
+    frame.columns = [str(c).strip() for c in frame.columns]
+    if "freq_hz" not in frame.columns or frame.shape[1] < 2:
+        raise InputError((field, f"{path}: columns {list(frame.columns)}; expected freq_hz and "
+                          "accelerance columns"))
+    names = list(frame.columns)
+    arrays = _numeric(frame, names, path, field, "values")
+    _finite(arrays, path, field, "values")
+    freq = arrays[0]
+    if freq.size < 2 or np.any(freq < 0) or not np.all(np.diff(freq) > 0):
+        raise InputError((field, f"{path}: freq_hz must be >= 0 and increase strictly (at "
+                          "least 2 rows)"))
+    return freq, dict(zip(names[1:], arrays[1:]))

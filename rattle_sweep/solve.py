@@ -20,7 +20,9 @@ class Raw:
     """Raw kernel output of one case (SI). Block means at ``store_dt_s``.
 
     ``wheel`` (n, nw, len(WHEEL_CHANNELS)), ``shaft`` (n, 2 ns, len(SHAFT_CHANNELS)),
-    ``trackers`` (nw, len(TRACKERS)), layouts in :mod:`rattle_sweep.kernels.layout`.
+    ``trackers`` (nw, len(TRACKERS)), ``driveline`` (n, len(DRIVELINE_CHANNELS)),
+    ``casing`` (n, 2 nb + 2) the bearing loads on the casing (MODEL.md §12), layouts
+    in :mod:`rattle_sweep.kernels.layout`.
     ``window`` is the first stored sample of the analysis window.
     """
 
@@ -38,6 +40,8 @@ class Raw:
     n_window_steps: int
     evaluations_per_step: float
     wall_s: float
+    driveline: np.ndarray | None = None
+    casing: np.ndarray | None = None
 
 
 def evaluate(p, x, t=0.0, v=None):
@@ -53,18 +57,26 @@ def _residual(p, x):
     """Generalised force residual of the static state [N m | N]."""
     acc, h, _ = evaluate(p, x)
     nw = p.inertia.size
-    mass = np.concatenate([p.inertia, np.repeat(p.mass, 2)])
+    mass = np.concatenate([p.inertia, np.repeat(p.mass, 2), _input_inertia(p)])
     return acc * mass, h, nw
+
+
+def _input_inertia(p):
+    """``[I_in]`` when the input shaft is a DOF (MODEL.md §2 driveline), else ``[]``."""
+    return p.driveline[layout.D_INERTIA:layout.D_INERTIA + 1] if p.input_dof >= 0 else np.zeros(0)
 
 
 def static_state(p, max_iter=60):
     """Newton solution of every wheel's torque and shaft's force balance at ``t = 0``.
 
     The wheels move at their kinematic speeds with ``q̈ = 0`` (so ``ḣ = 0``), the
-    shafts are at rest with ``ü = 0``. Returns ``(x0, ok)``.
+    shafts are at rest with ``ü = 0``. With a clutch damper the input shaft's
+    torque balance joins them: the damper winds up by the mean drag of the whole
+    gearbox. Returns ``(x0, ok)``.
     """
     nw = p.inertia.size
-    ndof = nw + 2 * p.mass.size
+    n_in = 1 if p.input_dof >= 0 else 0
+    ndof = nw + 2 * p.mass.size + n_in
     x = np.zeros(ndof)
     # Guess: every driving flank closed to half its gap, driver first.
     for m in range(p.driver.size):
@@ -81,12 +93,14 @@ def static_state(p, max_iter=60):
             x[nw + 2 * s + j] = math.copysign((abs(f) / k_total) ** (1 / 1.11), f)
     scale = np.concatenate([
         [p.half_backlash[list(p.driven).index(i)] / p.r_bw[list(p.driven).index(i)]
-         for i in range(nw)], np.full(2 * p.mass.size, 1e-9)])
+         for i in range(nw)], np.full(2 * p.mass.size, 1e-9),
+        np.full(n_in, np.min(p.half_backlash / p.r_bp))])
     r, h, _ = _residual(p, x)
     for _ in range(max_iter):
         jac = np.empty((ndof, ndof))
         for k in range(ndof):
-            step = 1e-7 * scale[k] + (1e-6 * abs(x[k]) if k >= nw else 0.0)
+            step = 1e-7 * scale[k] + (1e-6 * abs(x[k]) if nw <= k < nw + 2 * p.mass.size
+                                      else 0.0)
             xp, xm = x.copy(), x.copy()
             xp[k] += step
             xm[k] -= step
@@ -105,8 +119,10 @@ def static_state(p, max_iter=60):
         if np.all(np.abs(lam * dx) <= 1e-12 * scale):
             break
     torque_scale = np.max(np.abs(p.petrov)) * p.eta * p.mean_speed
+    lat = slice(nw, nw + 2 * p.mass.size)
     ok = bool(np.all(np.abs(r[:nw]) <= 1e-9 * torque_scale)
-              and np.all(np.abs(r[nw:]) <= 1e-9 * max(1.0, torque_scale / np.min(p.r_bw))))
+              and np.all(np.abs(r[lat]) <= 1e-9 * max(1.0, torque_scale / np.min(p.r_bw)))
+              and np.all(np.abs(r[nw + 2 * p.mass.size:]) <= 1e-9 * max(torque_scale, 1e-6)))
     return x, ok
 
 
@@ -115,7 +131,9 @@ def allocate(p, n_store):
     nw, ns2 = p.inertia.size, 2 * p.mass.size
     return newmark.Outputs(np.zeros((n_store, nw, len(layout.WHEEL_CHANNELS))),
                            np.zeros((n_store, ns2, len(layout.SHAFT_CHANNELS))),
-                           np.zeros((nw, len(layout.TRACKERS))), np.zeros(layout.INFO_SIZE))
+                           np.zeros((nw, len(layout.TRACKERS))), np.zeros(layout.INFO_SIZE),
+                           np.zeros((n_store, len(layout.DRIVELINE_CHANNELS))),
+                           np.zeros((n_store, 2 * p.bearing_dof.size + 2)))
 
 
 def step_settings(solver, dt, n_steps, n_settle, block):
@@ -188,6 +206,8 @@ def describe_failure(case, code, info, dt):
     meshes = [m.name for m in case.gearbox.meshes]
     dofs = [w.name for w in case.gearbox.wheels] + [
         f"{sh.name}.{ax}" for sh in case.gearbox.shafts if sh.lateral for ax in "xy"]
+    if case.gearbox.driveline is not None:
+        dofs.append("input")  # the input shaft's torsional DOF, last
     if code == layout.FILM_COLLAPSE:
         return fail_time, f"mesh {meshes[index]}", (
             f"film closed (h <= 0) in mesh {meshes[index]} at t = {fail_time:.6f} s: the time "
@@ -239,4 +259,5 @@ def run(case: Case):
                            f"stationary cycle means); raise settle_s")
     wheel, shaft, trackers = out.wheel, out.shaft, out.trackers
     return Raw(status, message, fail_time, where, wheel, shaft, trackers, x0, h_static, dt * block,
-               n_settle // block, n_window, float(evals), time.perf_counter() - start)
+               n_settle // block, n_window, float(evals), time.perf_counter() - start,
+               out.driveline, out.casing)

@@ -17,8 +17,18 @@ from ..geometry import MeshGeometry
 from ..lubricant import lubricant_from_table
 from ..readers import read_toml
 from ..schema import NAME_RULE, check_table, plain_name
-from .records import INPUT, Bearing, Gearbox, Journal, Mesh, ModelOptions, Shaft, Wheel
-from .schema import MODEL_FIELDS, SECTIONS, TOP_FIELDS
+from .records import (
+    INPUT,
+    Bearing,
+    Driveline,
+    Gearbox,
+    Journal,
+    Mesh,
+    ModelOptions,
+    Shaft,
+    Wheel,
+)
+from .schema import DRIVELINE_FIELDS, MODEL_FIELDS, SECTIONS, TOP_FIELDS
 
 
 # ---------------------------------------------------------------------------- loading
@@ -108,8 +118,20 @@ def parse_gearbox(table, base_dir=None):
     journals = _build_journals(sections["journals"], wheels, declared_wheels, problems)
     bearings = _build_bearings(sections["bearings"], shafts, set(raw["shafts"]), problems)
     order = _driver_order(meshes, raw["meshes"], wheels, problems)
+    driveline, driveline_resolved = _check_driveline(table.get("driveline"), problems)
+    from ..casing import check_casing_table
+
+    casing, casing_resolved = check_casing_table(table.get("casing"), list(raw["bearings"]),
+                                                 base_dir, problems)
     if problems:
         raise InputError(problems)
+    resolved = _resolved_table(name, sections, model, table.get("lubricant", {}), excitation)
+    # Only a damper or a casing enters the canonical table: a gearbox without them
+    # (or with kind = "input") keeps the case ids it had before they existed.
+    if driveline_resolved:
+        resolved["driveline"] = driveline_resolved
+    if casing_resolved:
+        resolved["casing"] = casing_resolved
     return Gearbox(
         name=name,
         description=str(table.get("description", "")),
@@ -122,9 +144,32 @@ def parse_gearbox(table, base_dir=None):
         excitation=Excitation.of(excitation),
         model=ModelOptions.from_table(model),
         source=copy.deepcopy(table),
-        resolved=_resolved_table(name, sections, model, table.get("lubricant", {}), excitation),
+        resolved=resolved,
         base_dir=base_dir,
+        driveline=driveline,
+        casing=casing,
     )
+
+
+def _check_driveline(raw, problems):
+    """A ``[driveline]`` table: ``(Driveline or None, resolved table or None)``.
+
+    ``kind = "input"`` (the default) is the paper's prescribed input shaft: the
+    damper's keys are then not used, and saying them is an error.
+    """
+    if raw is None:
+        return None, None
+    checked = check_table(raw, DRIVELINE_FIELDS, "driveline", problems)
+    if checked["kind"] == INPUT:
+        for key in raw:
+            if key != "kind":
+                problems.append((f"driveline.{key}", "not used with kind = 'input' (the "
+                                 "prescribed input shaft); set kind = 'damper'"))
+        return None, None
+    if any(v is None for v in checked.values()):
+        return None, None
+    return Driveline.from_table(checked), {k: (float(v) if k != "kind" else v)
+                                           for k, v in checked.items()}
 
 
 def _resolved_table(name, sections, model, lubricant, excitation):

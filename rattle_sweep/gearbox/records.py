@@ -113,6 +113,44 @@ class ModelOptions:
 
 
 @dataclass(frozen=True)
+class Driveline:
+    """Flywheel -> clutch damper -> input shaft (MODEL.md §2 v3), in SI."""
+
+    input_inertia: float  # I_in [kg m^2]
+    k1: float  # pre-damper stiffness [N m/rad]
+    theta1: float  # pre-damper travel [rad]
+    k2: float  # main-stage stiffness [N m/rad]
+    hysteresis1: float  # pre-damper friction torque [N m]
+    hysteresis2: float  # main-stage friction torque [N m]
+    damping: float  # c_in [N m s/rad]
+    drag: float  # T_0,in [N m]
+    friction_speed: float  # ω_ε [rad/s]
+
+    @classmethod
+    def from_table(cls, checked):
+        """From a table checked against ``DRIVELINE_FIELDS`` (user units)."""
+        per_deg = 180.0 / math.pi
+        return cls(checked["input_inertia_kg_m2"],
+                   checked["pre_damper_stiffness_n_m_deg"] * per_deg,
+                   math.radians(checked["pre_damper_angle_deg"]),
+                   checked["main_stiffness_n_m_deg"] * per_deg,
+                   checked["pre_damper_hysteresis_n_m"], checked["main_hysteresis_n_m"],
+                   checked["input_damping_n_m_s"], checked["input_drag_n_m"],
+                   checked["friction_speed_rad_s"])
+
+    @property
+    def params(self):
+        """The kernel's ``Params.driveline`` array (``layout.DRIVELINE_PARAMS`` order)."""
+        return np.array([self.input_inertia, self.k1, self.theta1, self.k2, self.hysteresis1,
+                         self.hysteresis2, self.damping, self.drag, self.friction_speed])
+
+    @property
+    def pre_damper_hz(self):
+        """Pre-damper resonance ``√(k_1/I_in)/2π`` [Hz] (input shaft on the flywheel)."""
+        return math.sqrt(self.k1 / self.input_inertia) / (2.0 * math.pi)
+
+
+@dataclass(frozen=True)
 class Gearbox:
     """A validated gearbox. ``wheels`` and ``meshes`` are in driver-first order."""
 
@@ -129,6 +167,8 @@ class Gearbox:
     source: dict = field(repr=False, compare=False)  # the raw table, as read
     resolved: dict = field(repr=False, compare=False)  # canonical table, hashed into case ids
     base_dir: Path | None = field(default=None, compare=False)
+    driveline: "Driveline | None" = None  # None: the paper's prescribed input shaft
+    casing: object = field(default=None, compare=False)  # casing.Casing or None (§12)
 
     def shaft(self, name):
         """The shaft called ``name``."""

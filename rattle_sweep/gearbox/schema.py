@@ -67,3 +67,31 @@ SECTIONS = {"bodies": BODY_FIELDS, "shafts": SHAFT_FIELDS, "meshes": MESH_FIELDS
 INPUT = "input"
 
 
+
+# --- Driveline and casing (MODEL.md §2 v3 driveline, §12 casing) -------------------
+# Defaults: assumed passenger-car clutch disc (MODEL.md §2), documented as assumed
+# in docs/gearbox-format.md; ``kind = "input"`` is the paper's prescribed input shaft.
+DAMPER = "damper"
+DRIVELINE_FIELDS = {
+    "kind": Field(str, INPUT, choices=(INPUT, DAMPER)),
+    "input_inertia_kg_m2": positive("kg m^2", default=4e-3),
+    "pre_damper_stiffness_n_m_deg": positive("N m/deg", default=0.5),
+    "pre_damper_angle_deg": Field(float, 4.0, low=0.0, unit="deg"),
+    "main_stiffness_n_m_deg": positive("N m/deg", default=15.0),
+    "pre_damper_hysteresis_n_m": Field(float, 0.2, low=0.0, unit="N m"),
+    "main_hysteresis_n_m": Field(float, 3.0, low=0.0, unit="N m"),
+    "input_damping_n_m_s": Field(float, 1e-4, low=0.0, unit="N m s/rad"),
+    "input_drag_n_m": Field(float, 0.0, low=0.0, unit="N m"),
+    "friction_speed_rad_s": positive("rad/s", default=0.01),
+}
+CASING_KINDS = ("modal", "frf")
+CASING_FIELDS = {
+    "kind": Field(str, "modal", choices=CASING_KINDS),
+    "file": Field(str, None),  # kind = "frf": accelerance CSV, relative to the gearbox file
+    "description": Field(str, ""),
+}
+CASING_MODE_FIELDS = {
+    "freq_hz": positive("Hz"),
+    "damping_ratio": Field(float, 0.02, low=0.0, high=1.0, open_low=True),
+}
+TOP_FIELDS = (*TOP_FIELDS, "driveline", "casing")
