@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .peaks import labelled_peaks, line_tolerance_hz
+from .peaks import labelled_peaks, line_tolerance_hz, strongest_peaks
 from .study import builtin_study, read_study
 from .sweep import SweepSpec, execute
 
@@ -32,6 +32,9 @@ CLAIM9_WINDOW_S = 4.8
 CLAIM9_TOP = 10  # the mesh line must be among this many strongest peaks
 BAND_TOLERANCE = 0.3  # claim 3: band centre within ±30 % of the film mode
 PRESENT_DB_RATIO = 0.01  # claim 4: a line is present within 40 dB of its reference
+CLAIM10_TOP = 20  # claim 10: a line is among this many strongest casing peaks
+CLAIM10_TOLERANCE = 0.05  # ... within 5 % of its frequency
+CLAIM10_SENSORS = ("in_bearing", "s2_bearing")  # the paper's accelerometers (1), (2)
 
 
 @dataclass(frozen=True)
@@ -389,6 +392,71 @@ def _claim9(dirs):
          "lowest lateral mode > 1 kHz": bool(lateral > 1000)})}
 
 
+def claim10_lines(dirs, key):
+    """The lines claim 10 looks for in one study's casing spectra: ``[(name, Hz, paper)]``.
+
+    ``key`` is ``"39.4"`` (the paper's fig. 13) or ``"24.2"`` (fig. 17). Engine
+    orders 2, 4, 6; the 4th wheel's line: its linearised film mode (the paper
+    explains its 240 Hz line by the 4th wheel's response and its 350 Hz line at
+    24.2 °C by the 4th pair's natural frequency; the model's W4 mode is
+    calibrated to the paper's 266 Hz, claim 9); at 39.4 °C the 1st mesh's 2nd
+    harmonic and the 4th-6th mesh lines, at 24.2 °C the 1st mesh's 4th harmonic
+    (the paper's 684 Hz).
+    """
+    d = dirs[f"transaxle-{key}"]
+    lines = _load(d, "lines")
+    mesh = lines[lines.kind == "mesh"].set_index("label").freq_hz
+    crank = float(lines.freq_hz[lines.kind == "crank"].iloc[0])
+    w4_hz = _own_modes(d).get("W4", math.nan)
+    out = [(f"order {k}", k * crank, f"{p} Hz") for k, p in ((2, 26), (4, 52), (6, 80))]
+    if key == "39.4":
+        out.append(("W4's mode", w4_hz, "240 Hz"))
+        out.append(("1st mesh × 2", 2 * mesh["1st"], "≈ 347-350 Hz"))
+        out.append(("5th mesh", mesh["5th"], "466 Hz"))
+        out.append(("4th/6th mesh", mesh["4th"], "506 Hz"))
+    else:
+        out.append(("W4's mode", w4_hz, "350 Hz"))
+        out.append(("1st mesh × 4", 4 * mesh["1st"], "684 Hz"))
+    return out
+
+
+def casing_peaks(directory, sensor, count=CLAIM10_TOP):
+    """``(freq, amplitude, peak indices)`` of a study's casing spectrum at ``sensor``."""
+    f, a = _spectrum(directory, [], f"casing.{sensor}.accel")
+    return f, a, strongest_peaks(f, a, count, fmin=5.0)
+
+
+def line_rank(freq_hz, peak_idx, line_hz, tolerance=CLAIM10_TOLERANCE):
+    """Rank (1 = strongest) of the first peak within ``tolerance`` of ``line_hz``, or None."""
+    if not line_hz > 0:
+        return None
+    near = np.nonzero(np.abs(freq_hz[peak_idx] - line_hz) <= tolerance * line_hz)[0]
+    return int(near[0]) + 1 if near.size else None
+
+
+def _claim10(dirs):
+    checks, found = {}, []
+    for key, figure in (("39.4", "fig. 13"), ("24.2", "fig. 17")):
+        lines = claim10_lines(dirs, key)
+        d = dirs[f"transaxle-{key}"]
+        every = {s: casing_peaks(d, s, count=10**6) for s in CLAIM10_SENSORS}
+        ranks = []
+        for name, hz, _ in lines:
+            rank = {s: line_rank(f, idx, hz) for s, (f, _, idx) in every.items()}
+            missing = [s for s, r in rank.items() if r is None or r > CLAIM10_TOP]
+            checks[f"{key} °C: {name} ({_hz(hz)})"
+                   + (f" not at {', '.join(missing)}" if missing else "")] = not missing
+            ranks.append(f"{name} " + "/".join("-" if r is None else str(r)
+                                               for r in rank.values()))
+        high = [s for s, (f, _, idx) in every.items() if not np.any(f[idx[:CLAIM10_TOP]] > 1e3)]
+        checks[f"{key} °C: content > 1 kHz" + (f" not at {', '.join(high)}" if high else "")
+               ] = not high
+        present = sum(ok for k, ok in checks.items() if k.startswith(key))
+        found.append(f"{key} °C ({figure}): {present}/{len(lines) + 1} present at both sensors; "
+                     "peak rank at in_bearing/s2_bearing: " + ", ".join(ranks))
+    return {"10": Outcome(" | ".join(found), checks)}
+
+
 # claim -> (paper, criterion); the order of the table.
 CLAIM_TEXT = {
     "1": ("pair RR vs temperature", "RR < 1 at 20 °C, > 1 at 80 °C, rising",
@@ -417,6 +485,13 @@ CLAIM_TEXT = {
           "266 -> 352 Hz at 24.2 °C; shaft modes > 1 kHz",
           f"mesh line among the {CLAIM9_TOP} strongest peaks ({CLAIM9_WINDOW_S:g} s window); "
           "W2, W4 in 100-600 Hz, W2 < W4, W4 rises; lowest lateral > 1 kHz"),
+    "10": ("transaxle casing spectra (assumed casing)",
+           "39.4 °C (fig. 13): orders 26, 52, 80 Hz, W4's line (240 Hz; ours: its film "
+           "mode), 1st mesh × 2 (≈ 347 Hz), mesh lines 466, 506 Hz, content > 1 kHz; "
+           "24.2 °C (fig. 17): orders, W4's line (350 Hz), 1st mesh × 4 (684 Hz), content > 1 kHz",
+           f"each line among the {CLAIM10_TOP} strongest peaks of both sensors' casing "
+           f"spectra (in_bearing, s2_bearing) within {CLAIM10_TOLERANCE:.0%}; a peak "
+           "> 1 kHz among them"),
 }
 def _claims_3_4(dirs):
     return _claim3(dirs) | _claim4(dirs)
@@ -431,12 +506,9 @@ CLAIMS = (
     (("pair-clearance",), _claim6, ("6",)),
     (("transaxle-39.4", "transaxle-24.2"), _claims_7_8, ("7", "8")),
     (("transaxle-39.4-long", "transaxle-24.2"), _claim9, ("9",)),
+    (("transaxle-39.4", "transaxle-24.2"), _claim10, ("10",)),
 )
-NOT_MODELLED = (
-    ("10 transaxle casing spectra", "engine orders, W4's line, mesh lines and casing modes at "
-     "the two accelerometers (figs. 13, 17)",
-     "not judged: the casing model (MODEL.md §12) is not built yet"),
-)
+NOT_MODELLED = ()
 
 
 def _not_ok(directories):
@@ -471,7 +543,7 @@ def evaluate_claims(dirs):
 
 
 def markdown(verdicts, note=""):
-    """The verdict table as markdown (claim 10 listed as not judged)."""
+    """The verdict table as markdown (and any claim not modelled, as not judged)."""
     lines = ["| claim | paper | ours (1.0×) | criterion | 0.9× / 1.0× / 1.1× | verdict | "
              "what stands in the way |", "|---|---|---|---|---|---|---|"]
 

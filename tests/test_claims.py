@@ -15,7 +15,7 @@ from rattle_sweep.validation import evaluate_claims, run_cases
 
 # The table of README.md and docs/calibration.md (why each miss is a miss: there).
 DOCUMENTED = {"1": "fragile", "2": "differs", "3": "holds", "4": "holds", "5": "holds",
-              "6": "holds", "7": "fragile", "8": "fragile", "9": "differs"}
+              "6": "holds", "7": "fragile", "8": "fragile", "9": "differs", "10": "differs"}
 
 
 @pytest.fixture(scope="session")
@@ -42,3 +42,10 @@ def test_what_stands_in_the_way_of_each_miss(verdicts):
     assert verdicts["9"].nominal.failed == ["mesh line in the top 10 of every wheel (not WR)"]
     assert all(len(o.failed) == 1 and "WR" in o.failed[0]
                for o in verdicts["9"].outcomes.values())
+    # Claim 10 (assumed casing, modes 1.25-3.4 kHz): the casing modes' content > 1 kHz
+    # is all the 20 strongest casing peaks hold; every line below 1 kHz is missed at
+    # both sensors (a grounded modal casing's accelerance falls as (f / f_r)²).
+    for o in verdicts["10"].outcomes.values():
+        assert not any("content > 1 kHz" in f for f in o.failed)
+        assert len(o.failed) == 12 and all("not at in_bearing, s2_bearing" in f
+                                           for f in o.failed)

@@ -167,3 +167,30 @@ def test_an_explicit_input_kind_is_the_same_case_as_none():
     c = resolve_case("pair", gearbox_overrides={"driveline": DAMPER})
     assert a.case_id == b.case_id != c.case_id
     assert pack(b).input_dof == -1 and pack(c).input_dof == 2 * 0 + 1
+
+
+def test_cli_run_accepts_a_transaxle_with_a_damper_and_writes_casing_channels(tmp_path):
+    import pandas as pd
+    from typer.testing import CliRunner
+
+    from rattle_sweep.cli import app
+    from rattle_sweep.gearbox import builtin_text
+
+    path = tmp_path / "transaxle-damper.toml"
+    path.write_text(builtin_text("transaxle").replace('name = "transaxle"',
+                                                      'name = "transaxle-damper"')
+                    + '\n[driveline]\nkind = "damper"\npre_damper_stiffness_n_m_deg = 0.8\n')
+    out = tmp_path / "out"
+    result = CliRunner().invoke(app, ["run", "--gearbox", str(path), "--duration-s", "0.1",
+                                      "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    channels = set(pd.read_parquet(out / "spectra").channel)
+    assert {"casing.in_bearing.accel", "casing.s2_bearing.accel", "input.accel"} <= channels
+    ts = pd.read_parquet(out / "timeseries")
+    sensor = ts[ts.wheel == "casing.in_bearing"]
+    assert len(sensor) > 0 and np.all(np.isfinite(sensor.accel_m_s2))
+    bad = tmp_path / "bad.toml"
+    bad.write_text(path.read_text().replace("= 0.8", "= -0.8"))
+    result = CliRunner().invoke(app, ["run", "--gearbox", str(bad), "--duration-s", "0.1",
+                                      "--out", str(tmp_path / "o2")])
+    assert result.exit_code == 2 and "driveline.pre_damper_stiffness_n_m_deg" in result.output
