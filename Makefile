@@ -6,7 +6,7 @@ STAMP  := $(VENV)/.installed-stamp
 
 FIGURES := fig06-07 fig08 fig09 fig10 fig11 fig12 fig14-15 fig16 fig18-19
 
-.PHONY: run test lint bench studies readme-figures clean $(FIGURES)
+.PHONY: run test lint bench studies readme-figures damper-study clean $(FIGURES)
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -34,6 +34,10 @@ studies: $(FIGURES)
 # The figures shown in the README (docs/figures/), drawn from two sweeps.
 readme-figures: $(STAMP)
 	$(BIN)/python scripts/readme_figures.py
+
+# Clutch pre-damper study (MODEL.md §2 driveline): RR max against k1 and T_h,1 at 39.4 °C.
+damper-study: $(STAMP)
+	$(BIN)/python scripts/damper_study.py
 
 clean:
 	rm -rf $(VENV) build *.egg-info

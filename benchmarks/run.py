@@ -23,6 +23,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
 from baseline import integrate_direct, lines_of  # noqa: E402
+from driveline_casing import casing_cost, driveline_cost  # noqa: E402
 from scipy_compare import compare  # noqa: E402
 
 from rattle_sweep.kernels import newmark  # noqa: E402
@@ -148,6 +149,9 @@ def main():
     for gearbox in ("pair", "transaxle"):
         rows[gearbox] = kernel_speed(gearbox, steps if gearbox == "pair" else steps // 3)
         print(gearbox, rows[gearbox], flush=True)
+    driveline = driveline_cost(steps // 3)
+    casing = casing_cost()
+    print("driveline", driveline, "casing", casing, flush=True)
     scipy_rows = []
     for temperature in (20.0, 80.0):
         for target in (1e-2, 1e-3):
@@ -182,11 +186,11 @@ def main():
     finally:
         shutil.rmtree(work, ignore_errors=True)
     write_readme(rows, scipy_rows, cold, warm, make_run, mem_duration, mem_cases, scaling,
-                 n_cases, duration, args.quick)
+                 n_cases, duration, args.quick, driveline, casing)
 
 
 def write_readme(rows, scipy_rows, cold, warm, make_run, mem_duration, mem_cases, scaling,
-                 n_cases, duration, quick):
+                 n_cases, duration, quick, driveline, casing):
     cpu = platform.processor() or platform.machine()
     try:
         with open("/proc/cpuinfo") as fh:
@@ -237,6 +241,13 @@ def write_readme(rows, scipy_rows, cold, warm, make_run, mem_duration, mem_cases
                      f"{cells['LSODA']} | {cells['Radau']} | {ratios['LSODA']} | "
                      f"{ratios['Radau']} |")
     lines += [
+        "", "## Driveline DOF and casing response (issue 15)", "",
+        f"Transaxle kernel, one core: {driveline[0]:.2f} µs/step with the prescribed input "
+        f"shaft, {driveline[1]:.2f} µs/step with the clutch damper's input-shaft DOF "
+        f"(`[driveline] kind = \"damper\"`): {driveline[2]:+.1%}. Casing post-processing "
+        f"(modal response of the bearing loads, the two casing channels' decimation and "
+        f"spectra): {casing[1] * 1e3:.0f} ms of a {casing[0]:.1f} s transaxle case "
+        f"(default 0.6 + 1.2 s): {casing[2]:.1%}.",
         "",
         "## Sweeps and start-up", "",
         "| what | wall s | peak RSS of the process tree MiB |", "|---|---|---|",
@@ -267,6 +278,10 @@ def write_readme(rows, scipy_rows, cold, warm, make_run, mem_duration, mem_cases
         ("2-worker sweep efficiency >= 90 %", f"{s1 / s2 / 2:.0%}", s1 / s2 / 2 >= 0.9),
         ("`make run` <= 30 s warm", f"{make_run[0]:.1f} s", make_run[0] <= 30),
         ("`make run` peak memory <= 1 GiB", f"{make_run[1]:.0f} MiB", make_run[1] <= 1024),
+        ("driveline DOF <= 15 % of a transaxle step", f"{driveline[2]:+.1%}",
+         driveline[2] <= 0.15),
+        ("casing post-processing <= 10 % of a case's time", f"{casing[2]:.1%}",
+         casing[2] <= 0.10),
     ]
     lines += ["## Targets", "", "| target | measured | met |", "|---|---|---|"]
     lines += [f"| {t} | {m} | {'yes' if ok else '**no**'} |" for t, m, ok in checks]

@@ -155,7 +155,7 @@ def test_casing_input_errors_name_the_field(tmp_path):
 
     assert problems_of({"kind": "modal"})[0][0] == "casing.modes"
     p = problems_of({"kind": "modal", "modes": [{"freq_hz": -5.0, "sensors": {"s": 1.0}}]})
-    assert p[0][0] == "casing.modes[0].freq_hz" and "(0, inf) Hz" in p[0][1]
+    assert p[0][0] == "casing.modes[0].freq_hz" and "(0, 20000] Hz" in p[0][1]
     p = problems_of({"kind": "modal", "modes": [{"freq_hz": 1e3, "sensors": {"s": 1.0},
                                                  "bearings": {"zz": [1.0, 0.0]}}]})
     assert p[0][0] == "casing.modes[0].bearings.zz" and "a, b, input" in p[0][1]

@@ -154,7 +154,7 @@ def test_prescribed_kind_rejects_damper_keys_and_bad_values_name_the_field():
     with pytest.raises(InputError, match="driveline.pre_damper_stiffness_n_m_deg.*kind"):
         resolve_case("pair", gearbox_overrides={"driveline": {
             "pre_damper_stiffness_n_m_deg": 1.0}})
-    with pytest.raises(InputError, match=r"driveline.input_inertia_kg_m2.*\(0, inf\)"):
+    with pytest.raises(InputError, match=r"driveline.input_inertia_kg_m2.*\(0, 1\]"):
         resolve_case("pair", gearbox_overrides={"driveline": {**DAMPER,
                                                               "input_inertia_kg_m2": -1.0}})
     with pytest.raises(InputError, match="driveline.kind"):

@@ -72,17 +72,21 @@ INPUT = "input"
 # Defaults: assumed passenger-car clutch disc (MODEL.md §2), documented as assumed
 # in docs/gearbox-format.md; ``kind = "input"`` is the paper's prescribed input shaft.
 DAMPER = "damper"
+# Upper bounds: plausibility (a clutch disc, not a flywheel), not physics limits.
 DRIVELINE_FIELDS = {
     "kind": Field(str, INPUT, choices=(INPUT, DAMPER)),
-    "input_inertia_kg_m2": positive("kg m^2", default=4e-3),
-    "pre_damper_stiffness_n_m_deg": positive("N m/deg", default=0.5),
-    "pre_damper_angle_deg": Field(float, 4.0, low=0.0, unit="deg"),
-    "main_stiffness_n_m_deg": positive("N m/deg", default=15.0),
-    "pre_damper_hysteresis_n_m": Field(float, 0.2, low=0.0, unit="N m"),
-    "main_hysteresis_n_m": Field(float, 3.0, low=0.0, unit="N m"),
-    "input_damping_n_m_s": Field(float, 1e-4, low=0.0, unit="N m s/rad"),
-    "input_drag_n_m": Field(float, 0.0, low=0.0, unit="N m"),
-    "friction_speed_rad_s": positive("rad/s", default=0.01),
+    "input_inertia_kg_m2": Field(float, 4e-3, low=0.0, high=1.0, open_low=True, unit="kg m^2"),
+    "pre_damper_stiffness_n_m_deg": Field(float, 0.5, low=0.0, high=1e4, open_low=True,
+                                          unit="N m/deg"),
+    "pre_damper_angle_deg": Field(float, 4.0, low=0.0, high=45.0, unit="deg"),
+    "main_stiffness_n_m_deg": Field(float, 15.0, low=0.0, high=1e4, open_low=True,
+                                    unit="N m/deg"),
+    "pre_damper_hysteresis_n_m": Field(float, 0.2, low=0.0, high=100.0, unit="N m"),
+    "main_hysteresis_n_m": Field(float, 3.0, low=0.0, high=100.0, unit="N m"),
+    "input_damping_n_m_s": Field(float, 1e-4, low=0.0, high=10.0, unit="N m s/rad"),
+    "input_drag_n_m": Field(float, 0.0, low=0.0, high=100.0, unit="N m"),
+    "friction_speed_rad_s": Field(float, 0.01, low=0.0, high=10.0, open_low=True,
+                                  unit="rad/s"),
 }
 CASING_KINDS = ("modal", "frf")
 CASING_FIELDS = {
@@ -91,7 +95,7 @@ CASING_FIELDS = {
     "description": Field(str, ""),
 }
 CASING_MODE_FIELDS = {
-    "freq_hz": positive("Hz"),
+    "freq_hz": Field(float, low=0.0, high=20_000.0, open_low=True, unit="Hz"),
     "damping_ratio": Field(float, 0.02, low=0.0, high=1.0, open_low=True),
 }
 TOP_FIELDS = (*TOP_FIELDS, "driveline", "casing")

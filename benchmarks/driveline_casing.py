@@ -1,0 +1,66 @@
+"""Cost of the clutch damper's input-shaft DOF and of the casing response (issue 15).
+
+Both as ratios measured in the same run: the transaxle kernel's time per step
+with ``[driveline] kind = "damper"`` against the prescribed input shaft, and
+the casing post-processing (the modal response of the bearing loads and the
+two casing channels' decimation and spectra) against the whole case's time.
+"""
+
+import time
+
+from rattle_sweep.kernels import newmark
+from rattle_sweep.model import Solver, pack, resolve_case
+from rattle_sweep.solve import allocate, static_state, step_settings
+
+DT = 2e-6
+DAMPER = {"driveline": {"kind": "damper"}}
+
+
+def _best(func, repeat=3):
+    times = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        func()
+        times.append(time.perf_counter() - start)
+    return min(times)
+
+
+def _step_time(overrides, n_steps):
+    case = resolve_case("transaxle", temperature_c=39.4, gearbox_overrides=overrides)
+    p = pack(case)
+    x0, _ = static_state(p)
+
+    def go(n=n_steps):
+        out = allocate(p, n // 10)
+        newmark.integrate(p, x0, step_settings(Solver(), DT, n, 0, 10), out)
+
+    go(100)
+    return _best(go) / n_steps
+
+
+def driveline_cost(n_steps):
+    """``(µs/step prescribed, µs/step with damper, extra fraction)``, interleaved runs."""
+    prescribed = _step_time({}, n_steps)
+    damper = _step_time(DAMPER, n_steps)
+    prescribed = min(prescribed, _step_time({}, n_steps))  # the same number of tries each
+    damper = min(damper, _step_time(DAMPER, n_steps))
+    return prescribed * 1e6, damper * 1e6, damper / prescribed - 1.0
+
+
+def casing_cost():
+    """``(case s, casing s, fraction)`` of one default transaxle case (1.8 s simulated)."""
+    from rattle_sweep.casing import sensor_accelerations
+    from rattle_sweep.compute import compute
+    from rattle_sweep.metrics import spectra
+
+    case = resolve_case("transaxle", temperature_c=39.4)
+    start = time.perf_counter()
+    result = compute(case)
+    total = time.perf_counter() - start
+    raw = result.raw
+    acc = sensor_accelerations(case, raw)
+    t_response = _best(lambda: sensor_accelerations(case, raw))
+    t_with = _best(lambda: spectra(case, raw, acc))
+    t_without = _best(lambda: spectra(case, raw))
+    casing = t_response + max(0.0, t_with - t_without)
+    return total, casing, casing / total
