@@ -9,6 +9,10 @@ Parquet dataset (cases, metrics, shafts, spectra, peaks, timeseries) row by
 row and bit by bit, but for ``wall_s``, the only column allowed to differ
 between reruns. ``--ignore-ids`` also leaves ``case_id`` out and matches rows
 by their swept values (for a change that rehashes case ids on purpose).
+``--only-old`` compares only what the first capture has: channels (``channel``,
+``wheel`` values) and columns new in the second are left out (for a change
+that adds outputs, e.g. the casing channels, and must leave the old ones as
+they were).
 Exit code 0 when identical, 1 with the first differences listed.
 """
 
@@ -55,7 +59,16 @@ def _read(directory, dataset, ignore_ids):
     return frame.sort_values(sort, kind="stable").reset_index(drop=True)
 
 
-def compare(before, after, ignore_ids=False):
+def _old_only(a, b):
+    """``b`` restricted to the columns and the channel/wheel values ``a`` has."""
+    b = b[[c for c in b.columns if c in a.columns]]
+    for key in ("channel", "wheel"):
+        if key in a.columns:
+            b = b[b[key].isin(set(a[key]))]
+    return b.reset_index(drop=True)
+
+
+def compare(before, after, ignore_ids=False, only_old=False):
     """List the differences between two captures (empty when bit-identical)."""
     problems = []
     for name in SWEEPS:
@@ -67,6 +80,8 @@ def compare(before, after, ignore_ids=False):
                 if (a is None) != (b is None):
                     problems.append(f"{where}: present in only one capture")
                 continue
+            if only_old:
+                b = _old_only(a, b)
             if list(a.columns) != list(b.columns):
                 problems.append(f"{where}: columns {list(a.columns)} != {list(b.columns)}")
                 continue
@@ -91,13 +106,14 @@ def main():
     parser.add_argument("action", choices=("capture", "compare"))
     parser.add_argument("directory", type=Path)
     parser.add_argument("--ignore-ids", action="store_true")
+    parser.add_argument("--only-old", action="store_true")
     args = parser.parse_args()
     if args.action == "capture":
         capture(args.directory)
         return 0
     after = args.directory.with_name(args.directory.name + "-after")
     capture(after)
-    problems = compare(args.directory, after, args.ignore_ids)
+    problems = compare(args.directory, after, args.ignore_ids, args.only_old)
     for p in problems:
         print("DIFFERS:", p)
     print("identical" if not problems else f"{len(problems)} differences")
