@@ -17,15 +17,16 @@ DAMPER = {"driveline": {"kind": "damper"}}
 
 
 def _best(func, repeat=3):
+    """Smallest CPU time of ``repeat`` calls [s] (CPU time: robust to a loaded machine)."""
     times = []
     for _ in range(repeat):
-        start = time.perf_counter()
+        start = time.process_time()
         func()
-        times.append(time.perf_counter() - start)
+        times.append(time.process_time() - start)
     return min(times)
 
 
-def _step_time(overrides, n_steps):
+def _stepper(overrides, n_steps):
     case = resolve_case("transaxle", temperature_c=39.4, gearbox_overrides=overrides)
     p = pack(case)
     x0, _ = static_state(p)
@@ -35,15 +36,21 @@ def _step_time(overrides, n_steps):
         newmark.integrate(p, x0, step_settings(Solver(), DT, n, 0, 10), out)
 
     go(100)
-    return _best(go) / n_steps
+    return go
 
 
-def driveline_cost(n_steps):
-    """``(µs/step prescribed, µs/step with damper, extra fraction)``, interleaved runs."""
-    prescribed = _step_time({}, n_steps)
-    damper = _step_time(DAMPER, n_steps)
-    prescribed = min(prescribed, _step_time({}, n_steps))  # the same number of tries each
-    damper = min(damper, _step_time(DAMPER, n_steps))
+def driveline_cost(n_steps, rounds=10):
+    """``(µs/step prescribed, µs/step with damper, extra fraction)``.
+
+    Short runs alternated ``rounds`` times, the smallest CPU time of each kept:
+    on a shared machine the minimum is the run that was least disturbed.
+    """
+    runs = {"prescribed": _stepper({}, n_steps), "damper": _stepper(DAMPER, n_steps)}
+    best = {k: float("inf") for k in runs}
+    for _ in range(rounds):
+        for name, go in runs.items():
+            best[name] = min(best[name], _best(go, 1))
+    prescribed, damper = best["prescribed"] / n_steps, best["damper"] / n_steps
     return prescribed * 1e6, damper * 1e6, damper / prescribed - 1.0
 
 

@@ -2,8 +2,12 @@
 
 The prescribed motion is the flywheel's ``φ_f``; the input shaft is the DOF
 ``q_in = φ_in − φ_f = −θ`` (its deviation from the flywheel), appended after
-the lateral shaft DOFs. Its pinions' kinematic angle is the flywheel's, so the
-wheels' ``q_i`` stay deviations from ``κ_i φ_f``.
+the lateral shaft DOFs. The wheels' ``q_i`` stay deviations from ``κ_i φ_f``
+(their drag and accelerations need nothing new); the meshes driven by the input
+take its angle ``φ_f + q_in`` (``Params.input_on · x[input_slot]``, branch-free).
+The input shaft's own balance is applied after ``forces()`` by the time loop,
+not inside it: any new branch inside ``forces()`` made the transaxle step ~50 %
+slower (measured: 1.1 -> 1.65 µs/step; Numba's reference-count pruning).
 """
 
 import math
@@ -44,40 +48,39 @@ def damper_torque(theta, theta_dot, d):
     return spring + hyst * math.tanh(theta_dot / d[D_OMEGA_EPS])
 
 
-@kernel(inline="always")
-def input_shaft(x, v, p, wk, w_f, a_f):
-    """The input shaft's acceleration ``q̈_in`` into ``wk.acc`` (no-op when prescribed).
+@kernel(inline="always")  # called by the time loop, guarded: inlined there
+def input_shaft(k, d, x, v, w_f, a_f, driver, r_bp, cos_bb, w_roll, w_sq, force, acc, damper):
+    """The input shaft's acceleration ``q̈_in`` into ``acc[k]`` (nothing when prescribed).
 
-    ``wk.force[in]`` already holds ``−Σ r_bp cos β_b (W_d − W_c)`` of its meshes;
-    add the damper, ``−c_in φ̇_in − T_0,in sgn φ̇_in``, then
-    ``q̈_in = T / I_in − φ̈_f``. ``wk.damper`` gets ``(T_d, θ, θ̇)``.
+    ``I_in φ̈_in = T_d − Σ_{m driven by the input} r_bp cos β_b (W_d − W_c)
+    − c_in φ̇_in − T_0,in sgn φ̇_in``, ``q̈_in = φ̈_in − φ̈_f``; ``damper`` gets
+    ``(T_d, θ, θ̇)``.
     """
-    k = p.input_dof
     if k < 0:
         return
-    d = p.driveline
+    torque = 0.0
+    for m in range(driver.size):
+        if driver[m] < 0:
+            torque -= r_bp[m] * cos_bb[m] * (w_roll[m, 0] + w_sq[m, 0] - w_roll[m, 1]
+                                             - w_sq[m, 1])
     theta, theta_dot = -x[k], -v[k]
     td = damper_torque(theta, theta_dot, d)
     om = w_f + v[k]
     sense = 1.0 if om >= 0.0 else -1.0
-    wk.force[k] += td - d[D_C_IN] * om - d[D_T0_IN] * sense
-    wk.acc[k] = wk.force[k] / d[D_INERTIA] - a_f
-    wk.damper[0] = td
-    wk.damper[1] = theta
-    wk.damper[2] = theta_dot
+    force[k] = torque + td - d[D_C_IN] * om - d[D_T0_IN] * sense
+    acc[k] = force[k] / d[D_INERTIA] - a_f
+    damper[0] = td
+    damper[1] = theta
+    damper[2] = theta_dot
 
 
-@kernel
-def record_driveline(n, block, p, wk, a, a_f, acc, out):
-    """Accumulate the driveline channels of step ``n``; store block means (``layout``)."""
-    k = p.input_dof
-    if k >= 0:
-        acc[DL_INPUT_ACCEL] += a_f + a[k]
-        acc[DL_TORQUE] += wk.damper[0]
-        acc[DL_ANGLE] += wk.damper[1]
-        acc[DL_RATE] += wk.damper[2]
-    else:
-        acc[DL_INPUT_ACCEL] += a_f
+@kernel(inline="always")  # once per step, on arrays: no copy of the Params/Work tuples
+def record_driveline(n, block, k, damper, a, a_f, acc, out):
+    """Accumulate the driveline channels of step ``n`` (input DOF ``k``); store block means."""
+    acc[DL_INPUT_ACCEL] += a_f + a[k]
+    acc[DL_TORQUE] += damper[0]
+    acc[DL_ANGLE] += damper[1]
+    acc[DL_RATE] += damper[2]
     if (n + 1) % block == 0:
         j = (n + 1) // block - 1
         if j < out.shape[0]:

@@ -13,7 +13,6 @@ from typing import NamedTuple
 import numpy as np
 
 from .bearings import bearing_force
-from .casing_loads import record_casing_loads
 from .driveline import input_shaft, record_driveline
 from .excitation import input_motion
 from .films import flank_friction_torques, flank_loads, petrov_drag
@@ -111,6 +110,8 @@ class Params(NamedTuple):
     # driveline (MODEL.md §2 v3): input-shaft DOF index (-1: prescribed input)
     input_dof: int
     driveline: np.ndarray  # (len(DRIVELINE_PARAMS),) damper and input shaft [SI]
+    input_slot: int  # max(input_dof, 0) ...
+    input_on: float  # ... and 1.0 with a damper, else 0.0: q_in = input_on x[input_slot]
 
 
 class StepSettings(NamedTuple):
@@ -134,7 +135,6 @@ class Outputs(NamedTuple):
     trackers: np.ndarray  # (nw, len(TRACKERS)) over the window, every step
     info: np.ndarray  # (INFO_SIZE,) fail step and index, evaluations, fail iteration, on mesh
     driveline: np.ndarray  # (n_steps // block, len(DRIVELINE_CHANNELS)) block means
-    casing: np.ndarray  # (n_steps // block, 2 nb + 2) bearing loads on the casing [N]
 
 
 class Work(NamedTuple):
@@ -154,8 +154,6 @@ class Work(NamedTuple):
     t_passed: np.ndarray  # (nw,) Σ r_bp cos β_b |W_d − W_c| over the meshes a wheel drives
     length: np.ndarray  # (nm,) contact-line length of the flank carrying the larger load [m]
     damper: np.ndarray  # (3,) damper torque [N m], wind-up θ [rad], θ̇ [rad/s]
-    bearing_each: np.ndarray  # (nb, 2) each bearing's restoring force, shaft frame [N]
-    input_reaction: np.ndarray  # (2,) input bearings' load −Σ F_m, global frame [N]
 
 
 @kernel
@@ -167,7 +165,7 @@ def make_work(p):
     return Work(np.zeros(ndof), np.zeros(ndof), np.zeros((nm, 2)), np.zeros((nm, 2)),
                 np.zeros((nm, 2)), np.zeros((nm, 2)), np.zeros(nm), np.zeros(nw),
                 np.zeros(nw), np.zeros(nw), np.zeros(ndof), np.zeros(nw), np.zeros(nm),
-                np.zeros(3), np.zeros((p.bearing_dof.size, 2)), np.zeros(2))
+                np.zeros(3))
 
 
 @kernel
@@ -200,11 +198,13 @@ def _global_disp(x, p, dof):
 @kernel
 def films(x, v, p, h, hdot):
     """Drive and coast film thickness and rate of every mesh (MODEL.md §4)."""
+    q_in = p.input_on * x[p.input_slot]  # the input shaft's deviation (0: prescribed)
+    qd_in = p.input_on * v[p.input_slot]
     for m in range(p.driver.size):
         d = p.driver[m]
         w = p.driven[m]
-        qp = x[d] if d >= 0 else (x[p.input_dof] if p.input_dof >= 0 else 0.0)
-        qpd = v[d] if d >= 0 else (v[p.input_dof] if p.input_dof >= 0 else 0.0)
+        qp = x[d] if d >= 0 else q_in
+        qpd = v[d] if d >= 0 else qd_in
         tors = p.r_bp[m] * qp - p.r_bw[m] * x[w]
         tors_d = p.r_bp[m] * qpd - p.r_bw[m] * v[w]
         upx, upy = _global_disp(x, p, p.driver_dof[m])
@@ -246,18 +246,17 @@ def mesh_loads(x, v, p, wk, phi_in, w_in):
     nw = p.inertia.size
     eta = p.eta
     tab = p.table
+    q_in = p.input_on * x[p.input_slot]  # the input shaft's deviation (0: prescribed)
+    qd_in = p.input_on * v[p.input_slot]
     for m in range(p.driver.size):
         d = p.driver[m]
         w = p.driven[m]
         if d >= 0:
             phi_p = p.kin_ratio[d] * phi_in + x[d]
             om_p = p.kin_ratio[d] * w_in + v[d]
-        elif p.input_dof >= 0:  # the input shaft as a DOF: its deviation from the flywheel
-            phi_p = phi_in + x[p.input_dof]
-            om_p = w_in + v[p.input_dof]
         else:
-            phi_p = phi_in
-            om_p = w_in
+            phi_p = phi_in + q_in
+            om_p = w_in + qd_in
         om_w = p.kin_ratio[w] * w_in + v[w]
         pitch = p.base_pitch[m]
         off_d = (p.r_bp[m] * phi_p + p.phase[m]) % pitch
@@ -298,15 +297,8 @@ def mesh_loads(x, v, p, wk, phi_in, w_in):
             wk.t_passed[d] += p.r_bp[m] * cb * abs(wd - wc)
             if p.driver_reaction:
                 wk.force[d] += t_p
-        elif p.input_dof >= 0:  # the mesh's reaction on the input shaft (MODEL.md §2)
-            wk.force[p.input_dof] -= p.r_bp[m] * cb * (wd - wc)
-            if p.driver_reaction:
-                wk.force[p.input_dof] += t_p
         fx = cb * (wd * p.n_drive[m, 0] + wc * p.n_coast[m, 0])
         fy = cb * (wd * p.n_drive[m, 1] + wc * p.n_coast[m, 1])
-        if d < 0:  # the input's bearings take −Σ F_m (MODEL.md §12)
-            wk.input_reaction[0] -= fx
-            wk.input_reaction[1] -= fy
         for dof, sign in ((p.driven_dof[m], 1.0), (p.driver_dof[m], -1.0)):
             if dof >= 0:
                 k = (dof - nw) // 2
@@ -346,7 +338,6 @@ def shaft_forces(x, v, p, wk):
             lam = bearing_force(x[dof + j], p.bearing_k[b], p.bearing_gap[b])
             lam += p.bearing_c[b] * v[dof + j]
             wk.bearing[dof + j] += lam
-            wk.bearing_each[b, j] = lam
             wk.force[dof + j] -= lam
     for s in range(p.mass.size):
         for j in range(2):
@@ -366,12 +357,17 @@ def forces(t, x, v, p, wk):
     films(x, v, p, wk.h, wk.hdot)
     wk.force[:] = 0.0
     wk.t_passed[:] = 0.0
-    wk.input_reaction[:] = 0.0
     mesh_loads(x, v, p, wk, phi_in, w_in)
     wheel_drag(v, p, wk, w_in, a_in)
     shaft_forces(x, v, p, wk)
-    input_shaft(x, v, p, wk, w_in, a_in)
     return phi_in, w_in, a_in
+
+
+@kernel(inline="always")
+def _input_shaft(x, v, w_f, a_f, p, wk):
+    """The clutch damper's input shaft (MODEL.md §2 driveline), after ``forces()``."""
+    input_shaft(p.input_dof, p.driveline, x, v, w_f, a_f, p.driver, p.r_bp, p.cos_bb,
+                wk.w_roll, wk.w_sq, wk.force, wk.acc, wk.damper)
 
 
 @kernel
@@ -431,7 +427,9 @@ def integrate(p, x0, settings, out):
     wk = make_work(p)
     x = x0.copy()
     v = np.zeros(ndof)
-    forces(0.0, x, v, p, wk)
+    _, w_f, a_f = forces(0.0, x, v, p, wk)
+    if p.input_dof >= 0:
+        _input_shaft(x, v, w_f, a_f, p, wk)
     a = wk.acc.copy()
     a_prev = a.copy()
     x_new = np.empty(ndof)
@@ -448,7 +446,6 @@ def integrate(p, x0, settings, out):
     evaluations = 0
     u_old = np.empty(ndof - nw)  # lateral DOFs, then the input shaft's (if a DOF)
     acc_block_d = np.zeros(out.driveline.shape[1])
-    acc_block_c = np.zeros(out.casing.shape[1])
     for n in range(n_steps):
         t1 = (n + 1) * dt
         # Predictor: linear extrapolation of the acceleration.
@@ -458,7 +455,9 @@ def integrate(p, x0, settings, out):
         a_f = 0.0
         for _ in range(max_iter):
             place(x, v, a, a_new, dt, beta, gamma, x_new, v_new)
-            a_f = forces(t1, x_new, v_new, p, wk)[2]
+            _, w_f, a_f = forces(t1, x_new, v_new, p, wk)
+            if p.input_dof >= 0:  # here, not in forces(): see driveline.py
+                _input_shaft(x_new, v_new, w_f, a_f, p, wk)
             evaluations += 1
             h_old[:, :] = wk.h  # films at the trial state, as the forces saw them
             for i in range(ndof):
@@ -497,8 +496,9 @@ def integrate(p, x0, settings, out):
             info[INFO_EVALUATIONS], info[INFO_FAIL_ITER] = evaluations, max_iter
             return NO_CONVERGENCE
         _record(n, settings, p, wk, a, mesh_of, acc_block_w, acc_block_s, out, x)
-        record_driveline(n, settings.block, p, wk, a, a_f, acc_block_d, out.driveline)
-        record_casing_loads(n, settings.block, wk, acc_block_c, out.casing)
+        if p.input_dof >= 0:
+            record_driveline(n, settings.block, p.input_dof, wk.damper, a, a_f, acc_block_d,
+                             out.driveline)
     info[INFO_EVALUATIONS] = evaluations
     return OK
 
@@ -578,7 +578,9 @@ def evaluate(t, x, v, p, acc, h, loads):
     loads ``loads`` (nm, 2) = rolling + squeeze [N].
     """
     wk = make_work(p)
-    forces(t, x, v, p, wk)
+    _, w_f, a_f = forces(t, x, v, p, wk)
+    if p.input_dof >= 0:
+        _input_shaft(x, v, w_f, a_f, p, wk)
     acc[:] = wk.acc
     h[:, :] = wk.h
     for m in range(h.shape[0]):

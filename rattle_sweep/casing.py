@@ -11,11 +11,12 @@ applied in the frequency domain to the whole stored record (settling included):
 the casing's impulse response (≈ 1/(ζ ω) ≈ 10 ms) is far shorter than the
 settling time, so the circular wrap of the FFT touches only the discarded start.
 
-The loads (``Outputs.casing``): each output-shaft bearing's ``Λ`` (eq. 15) in its
-shaft's frame, and the input shaft's bearings' ``F_in = −Σ_{m driven by the input}
-F_m`` in the global frame. The bearing key ``input`` is the input shaft's two
-bearings together: each takes ``F_in / 2`` (no positions are modelled), both with
-the participation given, so ``ψ_input`` multiplies ``F_in``.
+The loads (:func:`bearing_loads`, from the stored shaft channels, so the kernel
+records nothing more): each output-shaft bearing's ``Λ`` (eq. 15) in its shaft's
+frame, and the input shaft's bearings' ``F_in = −Σ_{m driven by the input} F_m``
+in the global frame. The bearing key ``input`` is the input shaft's two bearings
+together: each takes ``F_in / 2`` (no positions are modelled), both with the
+participation given, so ``ψ_input`` multiplies ``F_in``.
 """
 
 import math
@@ -209,9 +210,41 @@ def check_casing_table(raw, bearing_names, base_dir, problems):
     return Casing("frf", sensors, keys, frf_hz=freq, frf=frf, file=str(file)), resolved
 
 
+def bearing_loads(case, raw):
+    """The casing's loads (n, 2 nb + 2) [N] from the stored shaft channels (block means).
+
+    Columns: each bearing's ``Λ_k`` (x, y in its shaft's frame), then the input
+    shaft's bearings' ``F_in`` (global x, y). Every bearing of a shaft sees the
+    shaft's displacement (no rocking, eq. 14), so the shaft's stored bearing force
+    splits in proportion to ``K_k`` (exact for equal clearances and damping
+    proportional to ``K``; docs/model-notes.md). ``F_in`` from the shafts' force
+    balance (eqs. 8, 9) summed over the lateral shafts: every mesh between two
+    lateral shafts cancels, leaving ``Σ_{m driven by the input} F_m =
+    Σ_s Rᵀ_s (M_s ü_s + Λ_s)``, exact in block means (linear).
+    """
+    from .kernels import layout as L
+
+    gb = case.gearbox
+    lateral = [s for s in gb.shafts if s.lateral]
+    row = {s.name: j for j, s in enumerate(lateral)}
+    n = raw.shaft.shape[0]
+    loads = np.zeros((n, 2 * len(gb.bearings) + 2))
+    k_total = {s.name: sum(b.stiffness for b in gb.bearings if b.shaft == s.name)
+               for s in lateral}
+    for b, bearing in enumerate(gb.bearings):
+        j = row[bearing.shaft]
+        share = bearing.stiffness / k_total[bearing.shaft]
+        loads[:, 2 * b:2 * b + 2] = share * raw.shaft[:, 2 * j:2 * j + 2, L.S_BEARING_FORCE]
+    for j, s in enumerate(lateral):
+        local = (s.mass * raw.shaft[:, 2 * j:2 * j + 2, L.S_ACCEL]
+                 + raw.shaft[:, 2 * j:2 * j + 2, L.S_BEARING_FORCE])
+        loads[:, -2:] -= local @ s.frame  # rows of frame: the shaft's x, y in global
+    return loads
+
+
 def sensor_accelerations(case, raw):
     """``(sensors, accelerations (n, ns) [m/s²])`` of a case's casing; ``((), None)`` if none."""
     casing = case.gearbox.casing
-    if casing is None or raw.casing is None:
+    if casing is None:
         return (), None
-    return casing.sensors, casing.response(raw.casing, raw.store_dt_s)
+    return casing.sensors, casing.response(bearing_loads(case, raw), raw.store_dt_s)

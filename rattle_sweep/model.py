@@ -287,6 +287,8 @@ def pack(case):
         input_dof=(len(gb.wheels) + 2 * len(lateral)) if gb.driveline is not None else -1,
         driveline=(gb.driveline.params if gb.driveline is not None
                    else np.zeros(len(DRIVELINE_PARAMS))),
+        input_slot=(len(gb.wheels) + 2 * len(lateral)) if gb.driveline is not None else 0,
+        input_on=1.0 if gb.driveline is not None else 0.0,
     )
 
 

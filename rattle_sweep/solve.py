@@ -20,9 +20,8 @@ class Raw:
     """Raw kernel output of one case (SI). Block means at ``store_dt_s``.
 
     ``wheel`` (n, nw, len(WHEEL_CHANNELS)), ``shaft`` (n, 2 ns, len(SHAFT_CHANNELS)),
-    ``trackers`` (nw, len(TRACKERS)), ``driveline`` (n, len(DRIVELINE_CHANNELS)),
-    ``casing`` (n, 2 nb + 2) the bearing loads on the casing (MODEL.md §12), layouts
-    in :mod:`rattle_sweep.kernels.layout`.
+    ``trackers`` (nw, len(TRACKERS)), ``driveline`` (n, len(DRIVELINE_CHANNELS)) with
+    a clutch damper (no rows without), layouts in :mod:`rattle_sweep.kernels.layout`.
     ``window`` is the first stored sample of the analysis window.
     """
 
@@ -40,8 +39,7 @@ class Raw:
     n_window_steps: int
     evaluations_per_step: float
     wall_s: float
-    driveline: np.ndarray | None = None
-    casing: np.ndarray | None = None
+    driveline: np.ndarray | None = None  # (n, len(DRIVELINE_CHANNELS)); 0 rows: prescribed
 
 
 def evaluate(p, x, t=0.0, v=None):
@@ -132,8 +130,8 @@ def allocate(p, n_store):
     return newmark.Outputs(np.zeros((n_store, nw, len(layout.WHEEL_CHANNELS))),
                            np.zeros((n_store, ns2, len(layout.SHAFT_CHANNELS))),
                            np.zeros((nw, len(layout.TRACKERS))), np.zeros(layout.INFO_SIZE),
-                           np.zeros((n_store, len(layout.DRIVELINE_CHANNELS))),
-                           np.zeros((n_store, 2 * p.bearing_dof.size + 2)))
+                           np.zeros((n_store if p.input_dof >= 0 else 0,
+                                     len(layout.DRIVELINE_CHANNELS))))
 
 
 def step_settings(solver, dt, n_steps, n_settle, block):
@@ -260,4 +258,4 @@ def run(case: Case):
     wheel, shaft, trackers = out.wheel, out.shaft, out.trackers
     return Raw(status, message, fail_time, where, wheel, shaft, trackers, x0, h_static, dt * block,
                n_settle // block, n_window, float(evals), time.perf_counter() - start,
-               out.driveline, out.casing)
+               out.driveline)

@@ -46,6 +46,7 @@ def main():
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from rattle_sweep.casing import bearing_loads
     from rattle_sweep.compute import compute
     from rattle_sweep.peaks import strongest_peaks
     from rattle_sweep.spectra import amplitude_spectrum, decimate, to_db
@@ -79,8 +80,7 @@ def main():
         axes[row, 0].legend(fontsize=8, loc="lower left")
         # Flat-casing view: the input shaft's bearing load (global x) itself.
         raw = res.raw
-        nb = len(case.gearbox.bearings)
-        low, rate = decimate(raw.casing[:, 2 * nb:2 * nb + 2], 1.0 / raw.store_dt_s)
+        low, rate = decimate(bearing_loads(case, raw)[:, -2:], 1.0 / raw.store_dt_s)
         start = int(np.ceil(raw.window / (1.0 / raw.store_dt_s / rate)))
         freq, amp = amplitude_spectrum(low[start:], rate)
         mag = np.hypot(amp[:, 0], amp[:, 1])

@@ -13,7 +13,13 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from rattle_sweep.casing import DIRECTIONS, Casing, check_casing_table, sensor_accelerations
+from rattle_sweep.casing import (
+    DIRECTIONS,
+    Casing,
+    bearing_loads,
+    check_casing_table,
+    sensor_accelerations,
+)
 from rattle_sweep.errors import InputError
 from rattle_sweep.gearbox import read_gearbox_table
 from rattle_sweep.metrics import spectra
@@ -112,7 +118,8 @@ def test_an_frf_csv_equal_to_the_modal_casing_gives_the_same_spectra(transaxle_r
                                        problems)
     assert not problems and frf.sensors == modal.sensors and resolved["kind"] == "frf"
     a = spectra(case, raw, sensor_accelerations(case, raw))
-    b = spectra(case, raw, (frf.sensors, frf.response(raw.casing, raw.store_dt_s)))
+    b = spectra(case, raw, (frf.sensors, frf.response(bearing_loads(case, raw),
+                                                      raw.store_dt_s)))
     for sensor in modal.sensors:
         sel = np.asarray(a["channel"]) == f"casing.{sensor}.accel"
         amp_a, amp_b = np.asarray(a["amplitude"])[sel], np.asarray(b["amplitude"])[sel]
@@ -122,7 +129,7 @@ def test_an_frf_csv_equal_to_the_modal_casing_gives_the_same_spectra(transaxle_r
         assert np.max(np.abs(amp_a - amp_b)) < 1e-4 * amp_a.max()
 
 
-def test_the_transaxle_has_casing_channels_and_the_input_bearings_carry_the_mesh_reaction(
+def test_the_transaxle_has_casing_channels_and_the_bearing_loads_split_by_stiffness(
         transaxle_run):
     case, raw = transaxle_run
     sensors, acc = sensor_accelerations(case, raw)
@@ -130,21 +137,53 @@ def test_the_transaxle_has_casing_channels_and_the_input_bearings_carry_the_mesh
     assert acc.shape == (raw.wheel.shape[0], 2) and np.all(np.isfinite(acc))
     cols = spectra(case, raw, (sensors, acc))
     assert {"casing.in_bearing.accel", "casing.s2_bearing.accel"} <= set(cols["channel"])
+    assert np.abs(bearing_loads(case, raw)[raw.window:, -2:]).mean() > 1.0
     # Λ of each bearing (block means) sums to the shaft's stored bearing force.
+    from rattle_sweep.kernels import layout as L
+
+    loads = bearing_loads(case, raw)
     nb = len(case.gearbox.bearings)
     shaft_of = [b.shaft for b in case.gearbox.bearings]
     lateral = [s.name for s in case.gearbox.shafts if s.lateral]
-    from rattle_sweep.kernels import layout as L
-
     for j, name in enumerate(lateral):
         for d in range(2):
-            total = sum(raw.casing[:, 2 * b + d] for b in range(nb) if shaft_of[b] == name)
+            total = sum(loads[:, 2 * b + d] for b in range(nb) if shaft_of[b] == name)
             stored = raw.shaft[:, 2 * j + d, L.S_BEARING_FORCE]
             assert np.allclose(total, stored, rtol=1e-12, atol=1e-12 * np.abs(stored).max())
-    # The input's bearings: −Σ F_m of its meshes, here the static balance ≈ the
-    # film forces of the input meshes (nonzero, finite).
-    f_in = raw.casing[raw.window:, 2 * nb:]
-    assert np.all(np.isfinite(f_in)) and np.abs(f_in).mean() > 1.0
+
+
+def test_the_input_bearings_carry_minus_the_sum_of_the_input_meshes_forces():
+    """``F_in`` from the shafts' balance equals ``−Σ F_m`` of the input's meshes, at any state."""
+    from types import SimpleNamespace
+
+    from rattle_sweep.kernels import layout as L
+    from rattle_sweep.kernels.bearings import bearing_force
+    from rattle_sweep.model import pack
+    from rattle_sweep.solve import evaluate, static_state
+
+    case = resolve_case("transaxle", temperature_c=39.4)
+    p = pack(case)
+    x0, ok = static_state(p)
+    assert ok
+    rng = np.random.default_rng(3)
+    nw, ns = p.inertia.size, p.mass.size
+    for x in (x0, x0 + np.concatenate([np.zeros(nw), rng.normal(0, 2e-9, 2 * ns)])):
+        v = np.concatenate([np.zeros(nw), rng.normal(0, 1e-5, 2 * ns)])
+        acc, _, loads = evaluate(p, x, v=v)
+        shaft = np.zeros((1, 2 * ns, len(L.SHAFT_CHANNELS)))
+        shaft[0, :, L.S_ACCEL] = acc[nw:]
+        for b in range(p.bearing_dof.size):
+            dof = p.bearing_dof[b]
+            for d in range(2):
+                shaft[0, dof - nw + d, L.S_BEARING_FORCE] += (
+                    bearing_force(x[dof + d], p.bearing_k[b], p.bearing_gap[b])
+                    + p.bearing_c[b] * v[dof + d])
+        f_in = bearing_loads(case, SimpleNamespace(shaft=shaft))[0, -2:]
+        inp = p.driver < 0
+        direct = -np.sum(p.cos_bb[inp, None] * (loads[inp, 0, None] * p.n_drive[inp]
+                                                + loads[inp, 1, None] * p.n_coast[inp]), axis=0)
+        assert np.abs(direct).max() > 10.0  # the drag's mesh forces, tens of newtons
+        assert np.allclose(f_in, direct, rtol=1e-9, atol=1e-9 * np.abs(direct).max())
 
 
 def test_casing_input_errors_name_the_field(tmp_path):
@@ -166,3 +205,9 @@ def test_casing_input_errors_name_the_field(tmp_path):
     assert p[0][0] == "casing.file" and "6000" in p[0][1]
     with pytest.raises(InputError, match="casing.kind"):
         resolve_case("pair", gearbox_overrides={"casing": {"kind": "fem"}})
+
+
+def test_a_casing_needs_every_wheel_on_a_lateral_shaft():
+    casing = {"kind": "modal", "modes": [{"freq_hz": 1500.0, "sensors": {"s": 1.0}}]}
+    with pytest.raises(InputError, match="casing.*lateral shaft.*fixed: S2"):
+        resolve_case("pair", gearbox_overrides={"casing": casing})

@@ -40,7 +40,8 @@ def _bare_input(k_n_m_rad, hyst_n_m, c_in, omega, accel, mean_speed=83.78):
         n_coast=np.zeros((0, 2)), driver_dof=zi, driven_dof=zi, r_eq_pitch=z, mass=z,
         frame=np.zeros((0, 2, 2)), bearing_dof=zi, bearing_k=z, bearing_gap=z, bearing_c=z,
         mean_speed=mean_speed, exc_omega=np.array([omega]), exc_accel=np.array([accel]),
-        exc_phase=np.zeros(1), exc_offset=0.0, input_dof=0, driveline=dl)
+        exc_phase=np.zeros(1), exc_offset=0.0, input_dof=0, driveline=dl, input_slot=0,
+        input_on=1.0)
 
 
 def _run_bare(p, t_end_s, dt=2e-6, block=10):

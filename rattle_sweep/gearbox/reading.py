@@ -123,6 +123,11 @@ def parse_gearbox(table, base_dir=None):
 
     casing, casing_resolved = check_casing_table(table.get("casing"), list(raw["bearings"]),
                                                  base_dir, problems)
+    if casing is not None:  # its loads come from the lateral shafts' balance (casing.py)
+        fixed = sorted({w.shaft for w in wheels.values() if not shafts[w.shaft].lateral})
+        if fixed:
+            problems.append(("casing", f"needs every wheel on a lateral shaft (a fixed shaft "
+                             f"has no bearing loads); fixed: {', '.join(fixed)}"))
     if problems:
         raise InputError(problems)
     resolved = _resolved_table(name, sections, model, table.get("lubricant", {}), excitation)
