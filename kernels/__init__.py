@@ -8,6 +8,7 @@ layout     named table columns, stored channels, trackers, flanks, status codes
 films      film load (eq. 2), flank friction (eq. 4), Petrov drag (eq. 5)
 bearings   non-linear rolling-bearing restoring force (eqs. 10-15)
 excitation prescribed input-shaft motion as a harmonic series (MODEL §2)
+driveline  the clutch damper's torque and the input shaft's DOF (MODEL §2 v3)
 newmark    the fixed-step Newmark-beta time loop: mesh loads, wheel drag, shaft
            forces, the step iteration, block means and trackers
 ========== ==========================================================

@@ -20,6 +20,7 @@ compute           one case to a ``CaseResult`` of plain columns (worker-safe)
 simulation        ``simulate()``: one case end to end, as DataFrames
 metrics           per-wheel, per-shaft metrics, spectra channels, expected lines
 spectra           anti-alias decimation and amplitude spectra
+casing            the casing's response at the sensors from the bearing loads (§12)
 modes             linearised natural frequencies about the static state
 peaks             peak labels by source, the maximum order, the resonance band
 ranges            the ``start:stop:step`` range grammar
