@@ -22,6 +22,7 @@ QUIET = {"excitation": {"accel_rad_s2": [0.0] * 5}}
 def subset(wheels, lateral=True, bearing_scale=1.0):
     """The transaxle reduced to some wheels (and their meshes, journals)."""
     t = copy.deepcopy(TRANSAXLE)
+    t.pop("casing", None)  # the full transaxle's assumed casing: not a subset's
     keep = set(wheels) | {"input"}
     t["bodies"] = {k: v for k, v in t["bodies"].items() if k in keep}
     t["meshes"] = {k: v for k, v in t["meshes"].items() if v["driven"] in keep}
