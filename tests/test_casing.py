@@ -211,3 +211,15 @@ def test_a_casing_needs_every_wheel_on_a_lateral_shaft():
     casing = {"kind": "modal", "modes": [{"freq_hz": 1500.0, "sensors": {"s": 1.0}}]}
     with pytest.raises(InputError, match="casing.*lateral shaft.*fixed: S2"):
         resolve_case("pair", gearbox_overrides={"casing": casing})
+
+
+def test_an_frf_file_s_content_is_part_of_the_case_id(tmp_path):
+    table, _ = read_gearbox_table("transaxle")
+    modal = resolve_case("transaxle").gearbox.casing
+    _frf_csv(modal, tmp_path / "frf.csv", step_hz=5.0, top_hz=7000.0)
+    table = {**table, "casing": {"kind": "frf", "file": str(tmp_path / "frf.csv")}}
+    first = resolve_case(table).case_id
+    frame = pd.read_csv(tmp_path / "frf.csv")
+    frame.iloc[:, 1] *= 2.0
+    frame.to_csv(tmp_path / "frf.csv", index=False)
+    assert resolve_case(table).case_id != first
