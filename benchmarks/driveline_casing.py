@@ -39,19 +39,24 @@ def _stepper(overrides, n_steps):
     return go
 
 
-def driveline_cost(n_steps, rounds=10):
+def driveline_cost(n_steps, rounds=20):
     """``(µs/step prescribed, µs/step with damper, extra fraction)``.
 
-    Short runs alternated ``rounds`` times, the smallest CPU time of each kept:
-    on a shared machine the minimum is the run that was least disturbed.
+    Short runs alternated ``rounds`` times; the extra fraction is the median of
+    the back-to-back pairs' ratios (each pair shares the machine's load of its
+    moment), the times the smallest CPU time of each (the least disturbed run).
     """
+    import statistics
+
     runs = {"prescribed": _stepper({}, n_steps), "damper": _stepper(DAMPER, n_steps)}
     best = {k: float("inf") for k in runs}
+    ratios = []
     for _ in range(rounds):
-        for name, go in runs.items():
-            best[name] = min(best[name], _best(go, 1))
+        t = {name: _best(go, 1) for name, go in runs.items()}
+        ratios.append(t["damper"] / t["prescribed"])
+        best = {k: min(best[k], t[k]) for k in runs}
     prescribed, damper = best["prescribed"] / n_steps, best["damper"] / n_steps
-    return prescribed * 1e6, damper * 1e6, damper / prescribed - 1.0
+    return prescribed * 1e6, damper * 1e6, statistics.median(ratios) - 1.0
 
 
 def casing_cost():

@@ -149,7 +149,7 @@ def main():
     for gearbox in ("pair", "transaxle"):
         rows[gearbox] = kernel_speed(gearbox, steps if gearbox == "pair" else steps // 3)
         print(gearbox, rows[gearbox], flush=True)
-    driveline = driveline_cost(steps // 3)
+    driveline = driveline_cost(steps // 10, rounds=20)
     casing = casing_cost()
     print("driveline", driveline, "casing", casing, flush=True)
     scipy_rows = []
@@ -244,7 +244,9 @@ def write_readme(rows, scipy_rows, cold, warm, make_run, mem_duration, mem_cases
         "", "## Driveline DOF and casing response (issue 15)", "",
         f"Transaxle kernel, one core: {driveline[0]:.2f} µs/step with the prescribed input "
         f"shaft, {driveline[1]:.2f} µs/step with the clutch damper's input-shaft DOF "
-        f"(`[driveline] kind = \"damper\"`): {driveline[2]:+.1%}. Casing post-processing "
+        f"(`[driveline] kind = \"damper\"`; least disturbed runs); extra cost "
+        f"{driveline[2]:+.1%} (median of 20 back-to-back pairs, CPU time). Casing "
+        "post-processing "
         f"(modal response of the bearing loads, the two casing channels' decimation and "
         f"spectra): {casing[1] * 1e3:.0f} ms of a {casing[0]:.1f} s transaxle case "
         f"(default 0.6 + 1.2 s): {casing[2]:.1%}.",
