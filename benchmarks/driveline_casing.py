@@ -76,3 +76,23 @@ def casing_cost():
     t_without = _best(lambda: spectra(case, raw))
     casing = t_response + max(0.0, t_with - t_without)
     return total, casing, casing / total
+
+
+def driveline_cost_fresh(n_steps, rounds=20):
+    """:func:`driveline_cost` in a fresh interpreter, as the CLI runs the kernel.
+
+    In the bench's own process, after ``baseline.py`` is imported, the damper path
+    reads +24-27 % instead of +1-6 % (reproducible, cause not found: the prescribed
+    path and the compiled signature are the same; benchmarks/NOTES.md).
+    """
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    here = str(Path(__file__).resolve().parent)
+    code = (f"import json, sys; sys.path.insert(0, {here!r}); from driveline_casing import "
+            f"driveline_cost; print(json.dumps(driveline_cost({n_steps}, {rounds})))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True)
+    return tuple(json.loads(out.stdout.strip().splitlines()[-1]))

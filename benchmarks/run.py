@@ -23,7 +23,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
 from baseline import integrate_direct, lines_of  # noqa: E402
-from driveline_casing import casing_cost, driveline_cost  # noqa: E402
+from driveline_casing import casing_cost, driveline_cost, driveline_cost_fresh  # noqa: E402
 from scipy_compare import compare  # noqa: E402
 
 from rattle_sweep.kernels import newmark  # noqa: E402
@@ -149,9 +149,10 @@ def main():
     for gearbox in ("pair", "transaxle"):
         rows[gearbox] = kernel_speed(gearbox, steps if gearbox == "pair" else steps // 3)
         print(gearbox, rows[gearbox], flush=True)
-    driveline = driveline_cost(steps // 10, rounds=20)
+    driveline = driveline_cost_fresh(steps // 10, rounds=20)
+    in_process = driveline_cost(steps // 10, rounds=20)
     casing = casing_cost()
-    print("driveline", driveline, "casing", casing, flush=True)
+    print("driveline", driveline, "in process", in_process, "casing", casing, flush=True)
     scipy_rows = []
     for temperature in (20.0, 80.0):
         for target in (1e-2, 1e-3):
@@ -186,11 +187,11 @@ def main():
     finally:
         shutil.rmtree(work, ignore_errors=True)
     write_readme(rows, scipy_rows, cold, warm, make_run, mem_duration, mem_cases, scaling,
-                 n_cases, duration, args.quick, driveline, casing)
+                 n_cases, duration, args.quick, driveline, casing, in_process)
 
 
 def write_readme(rows, scipy_rows, cold, warm, make_run, mem_duration, mem_cases, scaling,
-                 n_cases, duration, quick, driveline, casing):
+                 n_cases, duration, quick, driveline, casing, in_process):
     cpu = platform.processor() or platform.machine()
     try:
         with open("/proc/cpuinfo") as fh:
@@ -245,7 +246,9 @@ def write_readme(rows, scipy_rows, cold, warm, make_run, mem_duration, mem_cases
         f"Transaxle kernel, one core: {driveline[0]:.2f} µs/step with the prescribed input "
         f"shaft, {driveline[1]:.2f} µs/step with the clutch damper's input-shaft DOF "
         f"(`[driveline] kind = \"damper\"`; least disturbed runs); extra cost "
-        f"{driveline[2]:+.1%} (median of 20 back-to-back pairs, CPU time). Casing "
+        f"{driveline[2]:+.1%} (median of 20 back-to-back pairs, CPU time, in a fresh "
+        f"interpreter; in this bench's own process {in_process[2]:+.1%}, see the notes). "
+        "Casing "
         "post-processing "
         f"(modal response of the bearing loads, the two casing channels' decimation and "
         f"spectra): {casing[1] * 1e3:.0f} ms of a {casing[0]:.1f} s transaxle case "
