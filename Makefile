@@ -6,8 +6,8 @@ STAMP  := $(VENV)/.installed-stamp
 
 FIGURES := fig06-07 fig08 fig09 fig10 fig11 fig12 fig14-15 fig16 fig18-19
 
-.PHONY: run test lint bench studies readme-figures docs clean $(FIGURES) grid-example \
-	sample-example onset-example
+.PHONY: run test lint bench studies readme-figures docs damper-study clean $(FIGURES) \
+	grid-example sample-example onset-example
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -50,6 +50,10 @@ readme-figures: $(STAMP)
 # The generated parts of docs/gearbox-format.md (example, key tables) from the schema.
 docs: $(STAMP)
 	$(BIN)/python scripts/gearbox_format_doc.py
+
+# Clutch pre-damper study (MODEL.md §2 driveline): RR max against k1 and T_h,1 at 39.4 °C.
+damper-study: $(STAMP)
+	$(BIN)/python scripts/damper_study.py
 
 clean:
 	rm -rf $(VENV) build *.egg-info

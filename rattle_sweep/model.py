@@ -18,6 +18,7 @@ from .errors import InputError
 from .excitation import IDLE_RPM, HarmonicSeries, build_series
 from .gearbox import INPUT, Gearbox, deep_merge, load_gearbox, parse_gearbox, read_gearbox_table
 from .gearbox.schema import JOURNAL_FIELDS, MESH_FIELDS
+from .kernels.layout import DRIVELINE_PARAMS
 from .kernels.newmark import Params
 from .lubricant import LUBRICANT_FIELDS
 from .schema import check_value
@@ -207,6 +208,8 @@ def resolve_case(gearbox="pair", *, temperature_c=None, viscosity_pa_s=None,
     }
     if gb.excitation.kind == "measured":
         parameters["excitation_file_sha256"] = _file_hash(gb.excitation.file)
+    if gb.casing is not None and gb.casing.file:  # a measured FRF: its content, not its name
+        parameters["casing_file_sha256"] = _file_hash(gb.casing.file)
     case = Case(gb, temp, eta, rpm_eff, solver, parameters, swept, series)
     check_case(case, budget)
     return case
@@ -301,6 +304,12 @@ def pack(case):
         signed_friction=gb.model.friction == "signed",
         driver_reaction=gb.model.driver_friction_reaction,
         pv_coeff=gb.model.pressure_viscosity_per_pa,
+        # the input shaft's DOF comes after the lateral DOFs (MODEL.md §2 driveline)
+        input_dof=(len(gb.wheels) + 2 * len(lateral)) if gb.driveline is not None else -1,
+        driveline=(gb.driveline.params if gb.driveline is not None
+                   else np.zeros(len(DRIVELINE_PARAMS))),
+        input_slot=(len(gb.wheels) + 2 * len(lateral)) if gb.driveline is not None else 0,
+        input_on=1.0 if gb.driveline is not None else 0.0,
     )
 
 

@@ -12,11 +12,13 @@ from ..excitation import MEASURED_FIELDS, ORDER_FIELDS
 from ..lubricant import LUBRICANT_FIELDS
 from ..schema import REQUIRED
 from .reading import builtin_text
-from .schema import MODEL_FIELDS, SECTIONS
+from .schema import CASING_FIELDS, CASING_MODE_FIELDS, DRIVELINE_FIELDS, MODEL_FIELDS, SECTIONS
 
 TABLES = {**{f"keys {name}": fields for name, fields in SECTIONS.items()},
           "keys lubricant": LUBRICANT_FIELDS, "keys excitation orders": ORDER_FIELDS,
-          "keys excitation measured": MEASURED_FIELDS, "keys model": MODEL_FIELDS}
+          "keys excitation measured": MEASURED_FIELDS, "keys model": MODEL_FIELDS,
+          "keys driveline": DRIVELINE_FIELDS, "keys casing": CASING_FIELDS,
+          "keys casing modes": CASING_MODE_FIELDS}
 BLOCK = re.compile(r"(<!-- generated: (?P<name>[^>]+?) -->\n)(?P<body>.*?)(<!-- end generated -->)",
                    re.S)
 
