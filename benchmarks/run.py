@@ -27,6 +27,7 @@ sys.path.insert(0, str(HERE))
 
 import before  # noqa: E402
 from baseline import integrate_direct, lines_of  # noqa: E402
+from driveline_casing import casing_cost, driveline_cost, driveline_cost_fresh  # noqa: E402
 from phases import PHASES, breakdown  # noqa: E402
 from scipy_compare import CASES, best_compiled_peer, compare  # noqa: E402
 
@@ -214,6 +215,11 @@ def main():
                          log=lambda *a: None)
         res["peers"].append((gearbox, temperature, result))
         print("peers", gearbox, temperature, result, flush=True)
+    res["driveline"] = driveline_cost_fresh(steps // 10, rounds=20)
+    res["driveline_in_process"] = driveline_cost(steps // 10, rounds=20)
+    res["casing"] = casing_cost()
+    print("driveline", res["driveline"], "in process", res["driveline_in_process"], "casing",
+          res["casing"], flush=True)
     exe = str(Path(sys.executable).parent / "rattle-sweep")
     work = Path(tempfile.mkdtemp(prefix="rattle-bench-"))
     try:
@@ -354,7 +360,19 @@ def write_readme(res):
             lines.append(f"| {gearbox} {temperature:g} °C | {result['impacts']} | "
                          f"{target:.0e} | " + " | ".join(cells) +
                          f" | {ratio:.1f}× ({best[0] if best else '-'}) |")
+    driveline, in_process, casing = res["driveline"], res["driveline_in_process"], res["casing"]
     lines += [
+        "", "## Driveline DOF and casing response (issue 15)", "",
+        f"Transaxle kernel, one core: {driveline[0]:.2f} µs/step with the prescribed input "
+        f"shaft, {driveline[1]:.2f} µs/step with the clutch damper's input-shaft DOF "
+        f"(`[driveline] kind = \"damper\"`; least disturbed runs); extra cost "
+        f"{driveline[2]:+.1%} (median of 20 back-to-back pairs, CPU time, in a fresh "
+        f"interpreter; in this bench's own process {in_process[2]:+.1%}, see the notes). "
+        "Casing "
+        "post-processing "
+        f"(modal response of the bearing loads, the two casing channels' decimation and "
+        f"spectra): {casing[1] * 1e3:.0f} ms of a {casing[0]:.1f} s transaxle case "
+        f"(default 0.6 + 1.2 s): {casing[2]:.1%}.",
         "",
         "## Sweeps and start-up", "",
         "| what | wall s | peak RSS of the process tree MiB |", "|---|---|---|",
@@ -419,6 +437,10 @@ def write_readme(res):
          f"{res['make_run_cold'][0]:.1f} s)", res["make_run"][0] <= 10),
         ("`make run` peak memory <= 1 GiB", f"{res['make_run'][1]:.0f} MiB",
          res["make_run"][1] <= 1024),
+        ("driveline DOF <= 15 % of a transaxle step", f"{res['driveline'][2]:+.1%}",
+         res["driveline"][2] <= 0.15),
+        ("casing post-processing <= 10 % of a case's time", f"{res['casing'][2]:.1%}",
+         res["casing"][2] <= 0.10),
     ]
     if "dask" in res:
         d = res["dask"]

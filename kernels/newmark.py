@@ -13,6 +13,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .bearings import bearing_force
+from .driveline import input_shaft, record_driveline
 from .excitation import input_motion
 from .films import flank_friction_torques, flank_loads, petrov_drag
 from .jit import kernel
@@ -106,6 +107,11 @@ class Params(NamedTuple):
     signed_friction: bool
     driver_reaction: bool
     pv_coeff: float  # pressure-viscosity coefficient [1/Pa]
+    # driveline (MODEL.md §2 v3): input-shaft DOF index (-1: prescribed input)
+    input_dof: int
+    driveline: np.ndarray  # (len(DRIVELINE_PARAMS),) damper and input shaft [SI]
+    input_slot: int  # max(input_dof, 0) ...
+    input_on: float  # ... and 1.0 with a damper, else 0.0: q_in = input_on x[input_slot]
 
 
 class StepSettings(NamedTuple):
@@ -133,6 +139,7 @@ class Outputs(NamedTuple):
     shaft: np.ndarray  # (n_steps // block, 2 ns, len(SHAFT_CHANNELS)) block means
     trackers: np.ndarray  # (nw, len(TRACKERS)) over the window, every step
     info: np.ndarray  # (INFO_SIZE,) fail step and index, evaluations, fail iteration, on mesh
+    driveline: np.ndarray  # (n_steps // block, len(DRIVELINE_CHANNELS)) block means
 
 
 class Work(NamedTuple):
@@ -151,6 +158,7 @@ class Work(NamedTuple):
     bearing: np.ndarray  # (ndof,) bearing force per lateral DOF [N]
     t_passed: np.ndarray  # (nw,) Σ r_bp cos β_b |W_d − W_c| over the meshes a wheel drives
     length: np.ndarray  # (nm,) contact-line length of the flank carrying the larger load [m]
+    damper: np.ndarray  # (3,) damper torque [N m], wind-up θ [rad], θ̇ [rad/s]
 
 
 @kernel
@@ -158,10 +166,11 @@ def make_work(p):
     """Allocate the scratch arrays for ``p``."""
     nw = p.inertia.size
     nm = p.driver.size
-    ndof = nw + 2 * p.mass.size
+    ndof = nw + 2 * p.mass.size + (1 if p.input_dof >= 0 else 0)
     return Work(np.zeros(ndof), np.zeros(ndof), np.zeros((nm, 2)), np.zeros((nm, 2)),
                 np.zeros((nm, 2)), np.zeros((nm, 2)), np.zeros(nm), np.zeros(nw),
-                np.zeros(nw), np.zeros(nw), np.zeros(ndof), np.zeros(nw), np.zeros(nm))
+                np.zeros(nw), np.zeros(nw), np.zeros(ndof), np.zeros(nw), np.zeros(nm),
+                np.zeros(3))
 
 
 @kernel(inline="always")  # inside the time loop: no copies of p, wk per call
@@ -194,11 +203,13 @@ def _global_disp(x, p, dof):
 @kernel(inline="always")  # inside the time loop: no copies of p, wk per call
 def films(x, v, p, h, hdot):
     """Drive and coast film thickness and rate of every mesh (MODEL.md §4)."""
+    q_in = p.input_on * x[p.input_slot]  # the input shaft's deviation (0: prescribed)
+    qd_in = p.input_on * v[p.input_slot]
     for m in range(p.driver.size):
         d = p.driver[m]
         w = p.driven[m]
-        qp = x[d] if d >= 0 else 0.0
-        qpd = v[d] if d >= 0 else 0.0
+        qp = x[d] if d >= 0 else q_in
+        qpd = v[d] if d >= 0 else qd_in
         tors = p.r_bp[m] * qp - p.r_bw[m] * x[w]
         tors_d = p.r_bp[m] * qpd - p.r_bw[m] * v[w]
         upx, upy = _global_disp(x, p, p.driver_dof[m])
@@ -240,6 +251,8 @@ def mesh_loads(x, v, p, wk, phi_in, w_in):
     nw = p.inertia.size
     eta = p.eta
     tab = p.table
+    q_in = p.input_on * x[p.input_slot]  # the input shaft's deviation (0: prescribed)
+    qd_in = p.input_on * v[p.input_slot]
     for m in range(p.driver.size):
         d = p.driver[m]
         w = p.driven[m]
@@ -247,8 +260,8 @@ def mesh_loads(x, v, p, wk, phi_in, w_in):
             phi_p = p.kin_ratio[d] * phi_in + x[d]
             om_p = p.kin_ratio[d] * w_in + v[d]
         else:
-            phi_p = phi_in
-            om_p = w_in
+            phi_p = phi_in + q_in
+            om_p = w_in + qd_in
         om_w = p.kin_ratio[w] * w_in + v[w]
         pitch = p.base_pitch[m]
         off_d = (p.r_bp[m] * phi_p + p.phase[m]) % pitch
@@ -355,6 +368,13 @@ def forces(t, x, v, p, wk):
     return phi_in, w_in, a_in
 
 
+@kernel(inline="always")
+def _input_shaft(x, v, w_f, a_f, p, wk):
+    """The clutch damper's input shaft (MODEL.md §2 driveline), after ``forces()``."""
+    input_shaft(p.input_dof, p.driveline, x, v, w_f, a_f, p.driver, p.r_bp, p.cos_bb,
+                wk.w_roll, wk.w_sq, wk.force, wk.acc, wk.damper)
+
+
 @kernel(inline="always")  # inside the time loop: no copies of p, wk per call
 def place(x, v, a, a_new, dt, beta, gamma, x_out, v_out):
     """Newmark update (MODEL.md §7) for a trial end-of-step acceleration ``a_new``.
@@ -435,7 +455,9 @@ def integrate(p, x0, settings, out):
     wk = make_work(p)
     x = x0.copy()
     v = np.zeros(ndof)
-    forces(0.0, x, v, p, wk)
+    _, w_f, a_f = forces(0.0, x, v, p, wk)
+    if p.input_dof >= 0:
+        _input_shaft(x, v, w_f, a_f, p, wk)
     a = wk.acc.copy()
     a_prev = a.copy()
     x_new = np.empty(ndof)
@@ -450,7 +472,9 @@ def integrate(p, x0, settings, out):
     for m in range(nm):
         mesh_of[p.driven[m]] = m
     evaluations = 0
-    u_old = np.empty(ndof - nw)
+    u_old = np.empty(ndof - nw)  # lateral DOFs, then the input shaft's (if a DOF)
+    acc_block_d = np.zeros(out.driveline.shape[1])
+    a_f = 0.0
     adaptive = settings.err_tol > 0.0
     saved = np.empty((4, ndof))
     h_prev = dt  # size of the previous (sub-)step, for the predictor
@@ -487,7 +511,9 @@ def integrate(p, x0, settings, out):
                 err = 0.0
                 for it in range(max_iter):
                     place(x, v, a, a_new, hs, beta, gamma, x_new, v_new)
-                    forces(t1, x_new, v_new, p, wk)
+                    _, w_f, a_f = forces(t1, x_new, v_new, p, wk)
+                    if p.input_dof >= 0:  # here, not in forces(): see driveline.py
+                        _input_shaft(x_new, v_new, w_f, a_f, p, wk)
                     evaluations += 1
                     h_old[:, :] = wk.h  # films at the trial state, as the forces saw them
                     for i in range(ndof):
@@ -511,6 +537,9 @@ def integrate(p, x0, settings, out):
                 if replayed:
                     _record(n, settings, p, wk, a, mesh_of, acc_block_w, acc_block_s, out, x,
                             hs / dt, k == n_sub - 1)
+                    if p.input_dof >= 0 and k == n_sub - 1:  # at the base step's end
+                        record_driveline(n, settings.block, p.input_dof, wk.damper, a, a_f,
+                                         acc_block_d, out.driveline)
                 worst = max(worst, err)
                 if not step_ok:
                     converged = False
@@ -562,6 +591,9 @@ def integrate(p, x0, settings, out):
             return NO_CONVERGENCE
         if not replayed:  # a refined step was recorded sub-step by sub-step
             _record(n, settings, p, wk, a, mesh_of, acc_block_w, acc_block_s, out, x, 1.0, True)
+            if p.input_dof >= 0:
+                record_driveline(n, settings.block, p.input_dof, wk.damper, a, a_f,
+                                 acc_block_d, out.driveline)
     info[INFO_EVALUATIONS] = evaluations
     return OK
 
@@ -582,6 +614,8 @@ def _record(n, settings, p, wk, a, mesh_of, acc_w, acc_s, out, x, weight, flush)
         d = p.driver[m]
         drv_acc = abs(wk.wheel_acc_abs[d]) if d >= 0 else abs(
             wk.wheel_acc_abs[i] - a[i]) / p.kin_ratio[i]
+        if d < 0 and p.input_dof >= 0:  # the input shaft's own acceleration
+            drv_acc = abs((wk.wheel_acc_abs[i] - a[i]) / p.kin_ratio[i] + a[p.input_dof])
         load_d = wk.w_roll[m, DRIVE] + wk.w_sq[m, DRIVE]
         load_c = wk.w_roll[m, COAST] + wk.w_sq[m, COAST]
         # Squeeze-to-roll on the flank carrying the larger load (eq. 16).
@@ -641,7 +675,9 @@ def evaluate(t, x, v, p, acc, h, loads):
     loads ``loads`` (nm, 2) = rolling + squeeze [N].
     """
     wk = make_work(p)
-    forces(t, x, v, p, wk)
+    _, w_f, a_f = forces(t, x, v, p, wk)
+    if p.input_dof >= 0:
+        _input_shaft(x, v, w_f, a_f, p, wk)
     acc[:] = wk.acc
     h[:, :] = wk.h
     for m in range(h.shape[0]):

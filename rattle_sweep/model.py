@@ -13,16 +13,21 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .budget import check_case
 from .errors import InputError
-from .excitation import HarmonicSeries, build_series
+from .excitation import IDLE_RPM, HarmonicSeries, build_series
 from .gearbox import INPUT, Gearbox, deep_merge, load_gearbox, parse_gearbox, read_gearbox_table
+from .gearbox.schema import JOURNAL_FIELDS, MESH_FIELDS
+from .kernels.layout import DRIVELINE_PARAMS
 from .kernels.newmark import Params
-from .schema import check_value, positive
+from .lubricant import LUBRICANT_FIELDS
+from .schema import check_value
 
 MODEL_VERSION = 1  # bump when the physics changes: it is part of every case id
 MIN_STORE_RATE_HZ = 48_000.0
 STORE_INTERVAL_S = 20e-6  # stored samples every 20 µs (50 kHz) whatever the step
 MAX_DT_US = 20.0  # validity bound of the fixed step (docs/numerics.md)
+MIN_DT_US = 0.01  # below it the time's rounding error outgrows the step's error
 
 
 @dataclass(frozen=True)
@@ -50,8 +55,9 @@ class Solver:
         """Raise InputError naming every out-of-range setting."""
         problems = []
         checks = (
-            ("dt_us", 0.0 < self.dt_us <= MAX_DT_US, f"expected a step in (0, {MAX_DT_US:g}] µs "
-             "(the integrator's validity bound, docs/numerics.md)"),
+            ("dt_us", MIN_DT_US <= self.dt_us <= MAX_DT_US, f"expected a step in "
+             f"[{MIN_DT_US:g}, {MAX_DT_US:g}] µs (the integrator's validity bound, "
+             "docs/numerics.md)"),
             ("beta", 0.0 < self.beta <= 0.5, "expected Newmark beta in (0, 0.5]"),
             ("gamma", 0.5 <= self.gamma <= 1.0, "expected Newmark gamma in [0.5, 1]"),
             ("tolerance", 0.0 < self.tolerance < 1e-2, "expected a relative tolerance in (0, "
@@ -115,8 +121,9 @@ class Case:
 
 
 # Overrides of resolve_case, checked by the same schema as the gearbox file's keys.
-OVERRIDE_FIELDS = {"journal_clearance_um": positive("um"), "backlash_um": positive("um"),
-                   "idle_rpm": positive("rpm"), "viscosity_pa_s": positive("Pa s")}
+OVERRIDE_FIELDS = {"journal_clearance_um": JOURNAL_FIELDS["clearance_um"],
+                   "backlash_um": MESH_FIELDS["backlash_um"], "idle_rpm": IDLE_RPM,
+                   "viscosity_pa_s": LUBRICANT_FIELDS["viscosity_pa_s"]}
 
 
 def _check_number(name, value):
@@ -132,11 +139,17 @@ def _check_number(name, value):
 
 def resolve_case(gearbox="pair", *, temperature_c=None, viscosity_pa_s=None,
                  journal_clearance_um=None, backlash_um=None, idle_rpm=None, journal=None,
-                 mesh=None, solver=None, gearbox_overrides=None, gearbox_name=None):
+                 mesh=None, solver=None, gearbox_overrides=None, gearbox_name=None,
+                 field_values=None, budget=None):
     """Resolve a gearbox (name, path or table) and overrides into a :class:`Case`.
 
     ``journal`` / ``mesh`` restrict the clearance / backlash override to one
     journal or mesh (default: all). ``temperature_c`` defaults to 39.4 °C.
+    ``field_values`` sets gearbox fields by dotted path (``{"meshes.5th.backlash_um":
+    90.0}``, :mod:`rattle_sweep.fields`), after the named overrides: merged into
+    the table and checked by ``parse_gearbox`` like a file. The case must resolve
+    its fastest line and fit ``budget`` (:func:`rattle_sweep.budget.check_case`),
+    or InputError.
     """
     solver = (solver or Solver()).check()
     if isinstance(gearbox, dict):
@@ -167,6 +180,11 @@ def resolve_case(gearbox="pair", *, temperature_c=None, viscosity_pa_s=None,
                               "it cannot be overridden or swept"))
         table = deep_merge(table, {"excitation": {"idle_rpm": rpm}})
         swept["idle_rpm"] = rpm
+    if field_values:
+        from .fields import overrides
+
+        table = deep_merge(table, overrides(table, field_values))
+        swept.update(field_values)
     gb = parse_gearbox(table, base_dir)
     if gearbox_name:
         gb = Gearbox(**{**gb.__dict__, "name": gearbox_name,
@@ -199,7 +217,11 @@ def resolve_case(gearbox="pair", *, temperature_c=None, viscosity_pa_s=None,
     }
     if gb.excitation.kind == "measured":
         parameters["excitation_file_sha256"] = _file_hash(gb.excitation.file)
-    return Case(gb, temp, eta, rpm_eff, solver, parameters, swept, series)
+    if gb.casing is not None and gb.casing.file:  # a measured FRF: its content, not its name
+        parameters["casing_file_sha256"] = _file_hash(gb.casing.file)
+    case = Case(gb, temp, eta, rpm_eff, solver, parameters, swept, series)
+    check_case(case, budget)
+    return case
 
 
 def _file_hash(path):
@@ -291,6 +313,12 @@ def pack(case):
         signed_friction=gb.model.friction == "signed",
         driver_reaction=gb.model.driver_friction_reaction,
         pv_coeff=gb.model.pressure_viscosity_per_pa,
+        # the input shaft's DOF comes after the lateral DOFs (MODEL.md §2 driveline)
+        input_dof=(len(gb.wheels) + 2 * len(lateral)) if gb.driveline is not None else -1,
+        driveline=(gb.driveline.params if gb.driveline is not None
+                   else np.zeros(len(DRIVELINE_PARAMS))),
+        input_slot=(len(gb.wheels) + 2 * len(lateral)) if gb.driveline is not None else 0,
+        input_on=1.0 if gb.driveline is not None else 0.0,
     )
 
 

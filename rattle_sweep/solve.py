@@ -23,7 +23,8 @@ class Raw:
     """Raw kernel output of one case (SI). Block means at ``store_dt_s``.
 
     ``wheel`` (n, nw, len(WHEEL_CHANNELS)), ``shaft`` (n, 2 ns, len(SHAFT_CHANNELS)),
-    ``trackers`` (nw, len(TRACKERS)), layouts in :mod:`rattle_sweep.kernels.layout`.
+    ``trackers`` (nw, len(TRACKERS)), ``driveline`` (n, len(DRIVELINE_CHANNELS)) with
+    a clutch damper (no rows without), layouts in :mod:`rattle_sweep.kernels.layout`.
     ``window`` is the first stored sample of the analysis window.
     """
 
@@ -42,6 +43,7 @@ class Raw:
     evaluations_per_step: float
     wall_s: float
     params: object = None  # the kernel's Params (packed once; the modes reuse them)
+    driveline: np.ndarray | None = None  # (n, len(DRIVELINE_CHANNELS)); 0 rows: prescribed
 
 
 def evaluate(p, x, t=0.0, v=None):
@@ -57,18 +59,26 @@ def _residual(p, x):
     """Generalised force residual of the static state [N m | N]."""
     acc, h, _ = evaluate(p, x)
     nw = p.inertia.size
-    mass = np.concatenate([p.inertia, np.repeat(p.mass, 2)])
+    mass = np.concatenate([p.inertia, np.repeat(p.mass, 2), _input_inertia(p)])
     return acc * mass, h, nw
+
+
+def _input_inertia(p):
+    """``[I_in]`` when the input shaft is a DOF (MODEL.md §2 driveline), else ``[]``."""
+    return p.driveline[layout.D_INERTIA:layout.D_INERTIA + 1] if p.input_dof >= 0 else np.zeros(0)
 
 
 def static_state(p, max_iter=60):
     """Newton solution of every wheel's torque and shaft's force balance at ``t = 0``.
 
     The wheels move at their kinematic speeds with ``q̈ = 0`` (so ``ḣ = 0``), the
-    shafts are at rest with ``ü = 0``. Returns ``(x0, ok)``.
+    shafts are at rest with ``ü = 0``. With a clutch damper the input shaft's
+    torque balance joins them: the damper winds up by the mean drag of the whole
+    gearbox. Returns ``(x0, ok)``.
     """
     nw = p.inertia.size
-    ndof = nw + 2 * p.mass.size
+    n_in = 1 if p.input_dof >= 0 else 0
+    ndof = nw + 2 * p.mass.size + n_in
     x = np.zeros(ndof)
     # Guess: every driving flank closed to half its gap, driver first.
     for m in range(p.driver.size):
@@ -85,13 +95,24 @@ def static_state(p, max_iter=60):
             x[nw + 2 * s + j] = math.copysign((abs(f) / k_total) ** (1 / 1.11), f)
     scale = np.concatenate([
         [p.half_backlash[list(p.driven).index(i)] / p.r_bw[list(p.driven).index(i)]
-         for i in range(nw)], np.full(2 * p.mass.size, 1e-9)])
+         for i in range(nw)], np.full(2 * p.mass.size, 1e-9),
+        np.full(n_in, np.min(p.half_backlash / p.r_bp))])
     r, h, _ = _residual(p, x)
     mass = np.concatenate([p.inertia, np.repeat(p.mass, 2)])
     for _ in range(max_iter):
-        steps = np.array([1e-7 * scale[k] + (1e-6 * abs(x[k]) if k >= nw else 0.0)
-                          for k in range(ndof)])
-        jac = fd_jacobian(p, x, steps, mass)  # compiled central differences
+        if p.input_dof < 0:  # compiled central differences: forces() is the residual
+            steps = np.array([1e-7 * scale[k] + (1e-6 * abs(x[k]) if k >= nw else 0.0)
+                              for k in range(ndof)])
+            jac = fd_jacobian(p, x, steps, mass)  # compiled central differences
+        else:  # the damper's balance comes after forces(): the Python residual
+            jac = np.empty((ndof, ndof))
+            for k in range(ndof):
+                step = 1e-7 * scale[k] + (1e-6 * abs(x[k]) if nw <= k < nw + 2 * p.mass.size
+                                          else 0.0)
+                xp, xm = x.copy(), x.copy()
+                xp[k] += step
+                xm[k] -= step
+                jac[:, k] = (_residual(p, xp)[0] - _residual(p, xm)[0]) / (2 * step)
         dx = np.linalg.lstsq(jac, -r, rcond=None)[0]
         lam = 1.0
         for _ in range(30):  # damp the step until every film stays open and r falls
@@ -106,8 +127,10 @@ def static_state(p, max_iter=60):
         if np.all(np.abs(lam * dx) <= 1e-12 * scale):
             break
     torque_scale = np.max(np.abs(p.petrov)) * p.eta * p.mean_speed
+    lat = slice(nw, nw + 2 * p.mass.size)
     ok = bool(np.all(np.abs(r[:nw]) <= 1e-9 * torque_scale)
-              and np.all(np.abs(r[nw:]) <= 1e-9 * max(1.0, torque_scale / np.min(p.r_bw))))
+              and np.all(np.abs(r[lat]) <= 1e-9 * max(1.0, torque_scale / np.min(p.r_bw)))
+              and np.all(np.abs(r[nw + 2 * p.mass.size:]) <= 1e-9 * max(torque_scale, 1e-6)))
     return x, ok
 
 
@@ -116,7 +139,9 @@ def allocate(p, n_store):
     nw, ns2 = p.inertia.size, 2 * p.mass.size
     return newmark.Outputs(np.zeros((n_store, nw, len(layout.WHEEL_CHANNELS))),
                            np.zeros((n_store, ns2, len(layout.SHAFT_CHANNELS))),
-                           np.zeros((nw, len(layout.TRACKERS))), np.zeros(layout.INFO_SIZE))
+                           np.zeros((nw, len(layout.TRACKERS))), np.zeros(layout.INFO_SIZE),
+                           np.zeros((n_store if p.input_dof >= 0 else 0,
+                                     len(layout.DRIVELINE_CHANNELS))))
 
 
 def step_settings(solver, dt, n_steps, n_settle, block):
@@ -150,8 +175,8 @@ def settled(case, wheel, n_settle_samples, store_dt):
     differences) of the analysis window's cycle means (docs/numerics.md).
     """
     cycle = int(round(2.0 * 60.0 / case.idle_rpm / store_dt))  # engine cycle: two revs
-    if n_settle_samples < 2 * cycle:
-        return True, ""
+    if n_settle_samples < 2 * cycle:  # nothing to compare (budget.check_case refuses it)
+        return False, ""
     h_drive = wheel[:, :, layout.W_H_DRIVE]
     last_two = _cycle_means(h_drive, n_settle_samples - 2 * cycle, n_settle_samples, cycle)
     window = _cycle_means(h_drive, n_settle_samples, h_drive.shape[0], cycle)
@@ -190,6 +215,8 @@ def describe_failure(case, code, info, dt):
     meshes = [m.name for m in case.gearbox.meshes]
     dofs = [w.name for w in case.gearbox.wheels] + [
         f"{sh.name}.{ax}" for sh in case.gearbox.shafts if sh.lateral for ax in "xy"]
+    if case.gearbox.driveline is not None:
+        dofs.append("input")  # the input shaft's torsional DOF, last
     if code == layout.FILM_COLLAPSE:
         return fail_time, f"mesh {meshes[index]}", (
             f"film closed (h <= 0) in mesh {meshes[index]} at t = {fail_time:.6f} s: the time "
@@ -235,10 +262,13 @@ def run(case: Case):
             good, worst = settled(case, out.wheel, n_settle // block, dt * block)
             if not good:
                 status = "not_settled"
-                where = f"wheel {worst}"
+                where = f"wheel {worst}" if worst else "settling"
                 message = (f"cycle-mean h_drive of {worst} still drifted at the end of settling "
                            f"(by more than 1 % of half the backlash, and away from its "
-                           f"stationary cycle means); raise settle_s")
+                           f"stationary cycle means); raise settle_s" if worst else
+                           "the settling span holds fewer than two engine cycles; raise "
+                           "settle_s")
     wheel, shaft, trackers = out.wheel, out.shaft, out.trackers
     return Raw(status, message, fail_time, where, wheel, shaft, trackers, x0, h_static, dt * block,
-               n_settle // block, n_window, float(evals), time.perf_counter() - start, p)
+               n_settle // block, n_window, float(evals), time.perf_counter() - start, p,
+               out.driveline)

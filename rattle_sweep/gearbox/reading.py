@@ -15,10 +15,23 @@ import numpy as np
 from ..errors import InputError
 from ..geometry import MeshGeometry
 from ..lubricant import lubricant_from_table
-from ..readers import read_toml
+from ..readers import MAX_TOML_DEPTH, read_toml, table_depth
 from ..schema import NAME_RULE, check_table, plain_name
-from .records import INPUT, Bearing, Gearbox, Journal, Mesh, ModelOptions, Shaft, Wheel
-from .schema import MODEL_FIELDS, SECTIONS, TOP_FIELDS
+from .records import (
+    INPUT,
+    Bearing,
+    Driveline,
+    Gearbox,
+    Journal,
+    Mesh,
+    ModelOptions,
+    Shaft,
+    Wheel,
+)
+from .schema import DRIVELINE_FIELDS, MODEL_FIELDS, SECTIONS, TOP_FIELDS
+
+MODULE_RANGE_MM = (0.3, 50.0)  # normal modules of power-transmission gears, with margin
+MAX_CONTACT_RATIO = 20.0  # a car gear has 2 to 5; the mesh tables' cost grows with it
 
 
 # ---------------------------------------------------------------------------- loading
@@ -68,6 +81,10 @@ def parse_gearbox(table, base_dir=None):
     """Validate a gearbox table and build the :class:`Gearbox` (raises InputError)."""
     from ..excitation import Excitation, check_excitation_table
 
+    if not isinstance(table, dict):
+        raise InputError(("gearbox", f"expected a table, got {type(table).__name__}"))
+    if table_depth(table) > MAX_TOML_DEPTH:
+        raise InputError(("gearbox", f"nested deeper than {MAX_TOML_DEPTH} levels"))
     problems = []
     for key in table:
         if key not in TOP_FIELDS:
@@ -108,8 +125,25 @@ def parse_gearbox(table, base_dir=None):
     journals = _build_journals(sections["journals"], wheels, declared_wheels, problems)
     bearings = _build_bearings(sections["bearings"], shafts, set(raw["shafts"]), problems)
     order = _driver_order(meshes, raw["meshes"], wheels, problems)
+    driveline, driveline_resolved = _check_driveline(table.get("driveline"), problems)
+    from ..casing import check_casing_table
+
+    casing, casing_resolved = check_casing_table(table.get("casing"), list(raw["bearings"]),
+                                                 base_dir, problems)
+    if casing is not None:  # its loads come from the lateral shafts' balance (casing.py)
+        fixed = sorted({w.shaft for w in wheels.values() if not shafts[w.shaft].lateral})
+        if fixed:
+            problems.append(("casing", f"needs every wheel on a lateral shaft (a fixed shaft "
+                             f"has no bearing loads); fixed: {', '.join(fixed)}"))
     if problems:
         raise InputError(problems)
+    resolved = _resolved_table(name, sections, model, table.get("lubricant", {}), excitation)
+    # Only a damper or a casing enters the canonical table: a gearbox without them
+    # (or with kind = "input") keeps the case ids it had before they existed.
+    if driveline_resolved:
+        resolved["driveline"] = driveline_resolved
+    if casing_resolved:
+        resolved["casing"] = casing_resolved
     return Gearbox(
         name=name,
         description=str(table.get("description", "")),
@@ -122,9 +156,32 @@ def parse_gearbox(table, base_dir=None):
         excitation=Excitation.of(excitation),
         model=ModelOptions.from_table(model),
         source=copy.deepcopy(table),
-        resolved=_resolved_table(name, sections, model, table.get("lubricant", {}), excitation),
+        resolved=resolved,
         base_dir=base_dir,
+        driveline=driveline,
+        casing=casing,
     )
+
+
+def _check_driveline(raw, problems):
+    """A ``[driveline]`` table: ``(Driveline or None, resolved table or None)``.
+
+    ``kind = "input"`` (the default) is the paper's prescribed input shaft: the
+    damper's keys are then not used, and saying them is an error.
+    """
+    if raw is None:
+        return None, None
+    checked = check_table(raw, DRIVELINE_FIELDS, "driveline", problems)
+    if checked["kind"] == INPUT:
+        for key in raw:
+            if key != "kind":
+                problems.append((f"driveline.{key}", "not used with kind = 'input' (the "
+                                 "prescribed input shaft); set kind = 'damper'"))
+        return None, None
+    if any(v is None for v in checked.values()):
+        return None, None
+    return Driveline.from_table(checked), {k: (float(v) if k != "kind" else v)
+                                           for k, v in checked.items()}
 
 
 def _resolved_table(name, sections, model, lubricant, excitation):
@@ -165,7 +222,7 @@ def _build_shafts(entries, raw, problems):
     shafts = {}
     for name, e in entries.items():
         path = f"shafts.{name}"
-        if not _complete(e):
+        if not _complete(e) or e["centre_distance_mm"] is None:  # reported already
             continue
         lateral = e["kind"] == "lateral"
         if lateral and e["mass_kg"] is None:
@@ -246,6 +303,12 @@ def _build_meshes(entries, wheels, declared_wheels, shafts, problems):
         beta = math.radians(e["helix_angle_deg"])
         z_sum = e["teeth_driver"] + e["teeth_driven"]
         module = 2.0 * axes * math.cos(beta) / z_sum
+        if not MODULE_RANGE_MM[0] <= module * 1e3 <= MODULE_RANGE_MM[1]:
+            problems.append((f"{path}.teeth_driven", f"the shafts' {axes * 1e3:.4g} mm centre "
+                             f"distance and {z_sum} teeth give a normal module of "
+                             f"{module * 1e3:.4g} mm; expected {MODULE_RANGE_MM[0]:g} to "
+                             f"{MODULE_RANGE_MM[1]:g} mm"))
+            continue
         for key, given in (("centre_distance_mm", e["centre_distance_mm"]),
                            ("normal_module_mm",
                             None if e["normal_module_mm"] is None
@@ -294,9 +357,10 @@ def _check_geometry(geom, path, e, problems):
                          "tangent points); reduce the addendum or the profile shift"))
         return False
     total = geom.transverse_contact_ratio + geom.overlap_ratio
-    if not total >= 1.0:
+    if not 1.0 <= total <= MAX_CONTACT_RATIO:
         problems.append((f"{path}.face_width_mm", f"total contact ratio eps_alpha + eps_beta "
-                         f"= {total:.3f}; expected >= 1"))
+                         f"= {total:.4g}; expected 1 to {MAX_CONTACT_RATIO:g} (a wider face "
+                         "only multiplies the tooth pairs in contact, and their cost)"))
         return False
     if e["backlash_um"] * 1e-6 >= geom.base_pitch * 0.5:
         problems.append((f"{path}.backlash_um", f"expected below half the base pitch "

@@ -4,6 +4,7 @@ import math
 import shutil
 
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
 # At least 140 columns (the geometry table's width): a narrow terminal wraps
@@ -45,7 +46,10 @@ def print_case(case, result, out_dir):
                   f"({row['wall_s']:.1f} s wall, {row['evaluations_per_step']:.2f} force "
                   f"evaluations/step)")
     if row["message"]:
-        console.print(f"  {row['message']}")
+        console.print(f"  {escape(str(row['message']))}")
+    if row["duration_s"] > 0 and abs(row["duration_s"] - case.solver.duration_s) > 1e-9:
+        console.print(f"  analysis window {row['duration_s']:.6g} s ({case.solver.duration_s:g} s "
+                      f"asked, rounded to whole crank revolutions at {case.idle_rpm:g} rpm)")
     metrics = result.metrics
     if metrics:
         table = Table()
@@ -121,11 +125,17 @@ def print_sweep(spec, outcome):
     table = rr_table(f"{spec.name}: RR max per wheel (bold red: rattles, RR > 1)",
                      cases.sort_values(swept), swept, wheels, rr, case_column=False)
     console.print(table.rich())
-    failed = len(outcome.failed)
+    failed, not_run = len(outcome.failed), len(outcome.not_run)
+    never = f", {not_run} not run" if not_run else ""
     console.print(f"{len(set(outcome.case_ids))} cases ({outcome.computed} computed, "
-                  f"{outcome.skipped} already done, {failed} not ok) in {out}/")
+                  f"{outcome.skipped} already done, {failed} not ok{never}) in {out}/")
+    asked = spec.solver.duration_s
+    used = sorted(set(cases.duration_s[cases.duration_s > 0].round(9)))
+    if used and (len(used) > 1 or abs(used[0] - asked) > 1e-9):
+        console.print(f"analysis window: {asked:g} s asked, {', '.join(f'{u:.6g}' for u in used)}"
+                      " s used (whole crank revolutions at each case's speed)")
     for row in cases[cases.status != "ok"].itertuples():
-        console.print(f"  [red]{row.status}[/red] {row.case_id}: {row.message}")
+        console.print(f"  [red]{row.status}[/red] {row.case_id}: {escape(str(row.message))}")
 
 
 def print_modes(case, modes):
@@ -162,3 +172,25 @@ def print_verdicts(verdicts, note):
     counts = {k: sum(v.verdict == k for v in verdicts) for k in ("holds", "fragile", "differs")}
     console.print(f"{counts['holds']} hold, {counts['fragile']} fragile, {counts['differs']} "
                   f"differ, of {len(verdicts)} claims judged.")
+
+
+def print_sample(result):
+    """P(RR max > 1) per wheel with its 95 % Wilson interval, and the parameter ranking."""
+    from .tables import influence_table, probability_table
+
+    console.print(probability_table(result).rich())
+    console.print(influence_table(result).rich())
+    for note in result.notes:
+        console.print(f"note: {note}")
+    console.print(f"{len(result.frame)} cases in {result.out_dir}/ (summary in "
+                  f"{result.out_dir}/sample/)")
+
+
+def print_onsets(result):
+    """The onsets table: one row per crossing of RR max = 1 (or per wheel that never crosses)."""
+    from .tables import onset_table
+
+    console.print(onset_table(result.rows, result.key).rich())
+    console.print(f"{len(result.evaluated)} cases of the search ({result.computed} computed, "
+                  f"{result.skipped} already in the directory) in {result.out_dir}/; onsets in "
+                  f"{result.out_dir}/onsets/{result.search_id}.parquet")
