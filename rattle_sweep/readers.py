@@ -121,23 +121,9 @@ def _row_count(path):
 
 def read_measured(path):
     """A measured spectrum CSV (``freq_hz, amplitude``): ``(freq, amp)``; InputError if bad."""
-    import pandas as pd
-
     path = Path(path)
     field = "measured"
-    if path.is_dir():
-        raise InputError((field, f"{path} is a directory; expected a CSV with columns "
-                          "freq_hz, amplitude"))
-    if not path.is_file():
-        raise InputError((field, f"{path}: no such file; expected a CSV with columns "
-                          "freq_hz, amplitude"))
-    try:
-        frame = pd.read_csv(path, skipinitialspace=True)
-    except Exception as err:  # any parser error is the user's file, said in one line
-        first = str(err).splitlines()[0] if str(err) else ""
-        raise InputError((field, f"{path}: unreadable CSV ({type(err).__name__}: "
-                          f"{first})")) from None
-    frame.columns = [str(c).strip() for c in frame.columns]
+    frame = _read_csv(path, field, "a CSV with columns freq_hz, amplitude")
     if not {"freq_hz", "amplitude"} <= set(frame.columns):
         raise InputError((field, f"{path}: columns {list(frame.columns)}; expected freq_hz, "
                           "amplitude"))
@@ -151,18 +137,14 @@ def read_measured(path):
     return freq[order], amp[order]
 
 
-def read_frf(path, field="casing.file"):
-    """An accelerance FRF CSV: ``(freq_hz, {column: values})``; InputError if unusable.
-
-    ``freq_hz`` and any number of ``<sensor>.<bearing>.<x|y>.re`` / ``.im``
-    columns [m/s^2/N] (checked against the gearbox by the caller).
-    """
+def _read_csv(path, field, expected):
+    """A user's CSV as a frame with stripped column names; InputError in one line if not."""
     import pandas as pd
 
-    path = Path(path)
+    if path.is_dir():
+        raise InputError((field, f"{path} is a directory; expected {expected}"))
     if not path.is_file():
-        raise InputError((field, f"{path}: no such file; expected a CSV with freq_hz and "
-                          "<sensor>.<bearing>.<x|y>.re/.im columns"))
+        raise InputError((field, f"{path}: no such file; expected {expected}"))
     try:
         frame = pd.read_csv(path, skipinitialspace=True)
     except Exception as err:  # any parser error is the user's file, said in one line
@@ -170,6 +152,18 @@ def read_frf(path, field="casing.file"):
         raise InputError((field, f"{path}: unreadable CSV ({type(err).__name__}: "
                           f"{first})")) from None
     frame.columns = [str(c).strip() for c in frame.columns]
+    return frame
+
+
+def read_frf(path, field="casing.file"):
+    """An accelerance FRF CSV: ``(freq_hz, {column: values})``; InputError if unusable.
+
+    ``freq_hz`` and any number of ``<sensor>.<bearing>.<x|y>.re`` / ``.im``
+    columns [m/s^2/N] (checked against the gearbox by the caller).
+    """
+    path = Path(path)
+    frame = _read_csv(path, field, "a CSV with freq_hz and <sensor>.<bearing>.<x|y>.re/.im "
+                      "columns")
     if "freq_hz" not in frame.columns or frame.shape[1] < 2:
         raise InputError((field, f"{path}: columns {list(frame.columns)}; expected freq_hz and "
                           "accelerance columns"))

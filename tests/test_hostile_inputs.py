@@ -229,7 +229,7 @@ def test_modes_refuse_a_non_finite_matrix_instead_of_calling_lapack(monkeypatch,
 
     case = resolve_case("pair", solver=SOLVER)
     m, k, c = modes.matrices(case)
-    monkeypatch.setattr(modes, "matrices", lambda case, x0=None: (m, k * np.inf, c))
+    monkeypatch.setattr(modes, "matrices", lambda case, p=None, x0=None: (m, k * np.inf, c))
     with pytest.raises(FloatingPointError, match="not finite"):
         modes.natural_modes(case)
     assert capfd.readouterr().out == ""
