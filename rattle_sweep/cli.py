@@ -293,9 +293,7 @@ def _sweep(spec, out, jobs, fresh, retry_failed, scheduler, dask_local, yes):
                           cases=cases)
     print_sweep(spec, outcome)
     if outcome.interrupted:
-        typer.echo(f"interrupted ({outcome.signal_name}): {outcome.computed} cases finished "
-                   f"and kept in {outcome.out_dir}; rerun the same command to resume", err=True)
-        raise typer.Exit(EXIT_SIGTERM if outcome.signal_name == "SIGTERM" else EXIT_SIGINT)
+        _interrupted(outcome)
     if outcome.failed:
         raise typer.Exit(EXIT_FAILED)
 
@@ -437,6 +435,13 @@ def fixed_values(items, temperature_c=None):
     return fixed
 
 
+def _interrupted(outcome):
+    """Say what an interrupted sweep kept and exit 130 (Ctrl-C) or 143 (SIGTERM)."""
+    typer.echo(f"interrupted ({outcome.signal_name}): {outcome.computed} cases finished "
+               f"and kept in {outcome.out_dir}; rerun the same command to resume", err=True)
+    raise typer.Exit(EXIT_SIGTERM if outcome.signal_name == "SIGTERM" else EXIT_SIGINT)
+
+
 def _study_outcome(run):
     """Run a design study; Ctrl-C (Interrupted) keeps its cases and exits 130."""
     from .design import Interrupted
@@ -444,9 +449,7 @@ def _study_outcome(run):
     try:
         return run()
     except Interrupted as stop:
-        typer.echo(f"interrupted: {stop.outcome.computed} cases finished and kept in "
-                   f"{stop.outcome.out_dir}; rerun the same command to resume", err=True)
-        raise typer.Exit(130) from None
+        _interrupted(stop.outcome)
 
 
 def _run_sample(spec, params, n, method, seed, out, jobs, options, plots):
