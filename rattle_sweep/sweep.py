@@ -389,18 +389,19 @@ def _dask_results(cases, with_ts, client):
     pending = {client.submit(run_one, c, with_ts, key=f"run_one-{c.case_id}-{uuid.uuid4().hex}"): c
                for c in cases}
     try:
-        for future, result in as_completed(pending, with_results=True, raise_errors=False):
+        for future in as_completed(pending):
             case = pending.pop(future)
-            if future.status == "finished":
-                yield result
-                continue
-            err = result[1] if isinstance(result, tuple) else result
-            if not isinstance(err, KilledWorker):
-                raise err
-            yield failed_result(case, "worker_died", f"Dask gave up on this case: "
-                                f"{err.allowed_failures + 1} workers died running it "
-                                f"(distributed.scheduler.allowed-failures = "
-                                f"{err.allowed_failures})")
+            # result() and not the status: a case that finished on a worker that then
+            # died before its result was fetched is "lost" for a moment, and Dask
+            # computes it again; result() waits for that.
+            try:
+                result = future.result()
+            except KilledWorker as err:
+                result = failed_result(case, "worker_died", f"Dask gave up on this case: "
+                                       f"{err.allowed_failures + 1} workers died running it "
+                                       f"(distributed.scheduler.allowed-failures = "
+                                       f"{err.allowed_failures})")
+            yield result
     finally:
         if pending:  # interrupted: nothing more is computed for this sweep
             client.cancel(list(pending))
