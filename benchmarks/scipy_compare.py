@@ -53,13 +53,7 @@ def installed(module):
 
 @njit(cache=True)
 def _rhs(t, y, p):
-    n = y.size // 2
-    wk = make_work(p)
-    forces(t, y[:n], y[n:], p, wk)
-    out = np.empty(y.size)
-    out[:n] = y[n:]
-    out[n:] = wk.acc
-    return out
+    return _rhs_work(t, y, p, make_work(p))
 
 
 @njit(cache=True)

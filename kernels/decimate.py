@@ -62,20 +62,26 @@ def decimate_outputs(x, taps, down, first, count, offset):
 
 
 @kernel
-def gather_channels(wheel, shaft, wheel_idx, wheel_ch, wheel_scale, shaft_idx, shaft_ch, rows):
-    """The series to decimate, ``(len(rows), k)``: wheel channels (× scale), then shaft ones.
+def gather_channels(wheel, shaft, wheel_idx, wheel_ch, wheel_scale, shaft_idx, shaft_ch, extra,
+                    rows):
+    """The series to decimate, ``(len(rows), k)``: wheel, shaft, then ``extra`` channels.
+
+    Wheel channels are scaled; ``extra`` (``(n, e)``) holds the input shaft's
+    and the casing's, appended as they are.
 
     ``rows``: the record's sample indices to copy (the window with the filter's
     reach, and the first sample, which the end-to-end line needs). A scale of
     1.0 copies the sample exactly; others multiply it as numpy would.
     """
     kw = wheel_idx.size
-    k = kw + shaft_idx.size
-    out = np.empty((rows.size, k))
+    ks = kw + shaft_idx.size
+    out = np.empty((rows.size, ks + extra.shape[1]))
     for r in range(rows.size):
         j = rows[r]
         for c in range(kw):
             out[r, c] = wheel[j, wheel_idx[c], wheel_ch[c]] * wheel_scale[c]
         for c in range(shaft_idx.size):
             out[r, kw + c] = shaft[j, shaft_idx[c], shaft_ch[c]]
+        for c in range(extra.shape[1]):
+            out[r, ks + c] = extra[j, c]
     return out

@@ -396,20 +396,20 @@ def _film_change(h_new, h_old, tol, both_flanks):
     The loaded films are the thinner one of each mesh, or both with
     ``far_flank = both``.
     """
-    dmax = 0.0
-    hmin = 1e300
-    for m in range(h_new.shape[0]):
-        loaded = loaded_flanks(h_new[m, DRIVE], h_new[m, COAST], both_flanks)
-        for f in range(2):
-            if loaded[f]:
-                dmax = max(dmax, abs(h_new[m, f] - h_old[m, f]))
-                hmin = min(hmin, h_new[m, f])
+    dmax, hmin = _loaded_film_change(h_new, h_old, both_flanks)
     return dmax <= tol * hmin
 
 
 @kernel(inline="always")  # inside the time loop: no copies of p, wk per call
 def _film_error(h_new, h_old, both_flanks):
     """``max |Δh| / min h`` over the loaded films: the step's error estimate."""
+    dmax, hmin = _loaded_film_change(h_new, h_old, both_flanks)
+    return dmax / hmin
+
+
+@kernel(inline="always")  # inside the time loop: no copies of p, wk per call
+def _loaded_film_change(h_new, h_old, both_flanks):
+    """``(max |Δh|, min h)`` over the loaded films of every mesh."""
     dmax = 0.0
     hmin = 1e300
     for m in range(h_new.shape[0]):
@@ -418,7 +418,7 @@ def _film_error(h_new, h_old, both_flanks):
             if loaded[f]:
                 dmax = max(dmax, abs(h_new[m, f] - h_old[m, f]))
                 hmin = min(hmin, h_new[m, f])
-    return dmax / hmin
+    return dmax, hmin
 
 
 @kernel(inline="always")  # inside the time loop: no copies of p, wk per call

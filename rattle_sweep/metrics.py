@@ -183,9 +183,8 @@ def spectra(case, raw, casing=((), None)):
     series = gather_channels(raw.wheel, raw.shaft, np.array(w_idx, np.int64),
                              np.array(w_ch, np.int64), np.array(w_scale, float),
                              np.arange(len(shafts), dtype=np.int64),
-                             np.full(len(shafts), L.S_ACCEL, np.int64), np.arange(n))
-    if extra:
-        series = np.ascontiguousarray(np.column_stack([series, *extra]))
+                             np.full(len(shafts), L.S_ACCEL, np.int64),
+                             np.column_stack(extra) if extra else np.zeros((n, 0)), np.arange(n))
     # The decimated window of the whole record (settling included, so the filter's
     # edge effects fall outside the window); only the window's samples are computed.
     factor = rate / (rate / decimation_factor(rate))

@@ -109,16 +109,22 @@ def atomic_text(text, path):
     return atomic_file(path, lambda tmp: Path(tmp).write_text(text))
 
 
+def _no_file_on_path(out_dir):
+    """``Path(out_dir)``; InputError if it or one of its parents is a file."""
+    out = Path(out_dir)
+    for parent in [out, *out.parents]:
+        if parent.exists() and not parent.is_dir():
+            raise InputError(("out", f"{parent} is a file; expected a directory for results"))
+    return out
+
+
 def check_out_dir(out_dir):
     """InputError unless results could be written into ``out_dir``; creates nothing.
 
     No component of the path may be a file, its nearest existing folder must be
     writable, and no sweep may hold it now (:func:`check_unlocked`).
     """
-    out = Path(out_dir)
-    for parent in [out, *out.parents]:
-        if parent.exists() and not parent.is_dir():
-            raise InputError(("out", f"{parent} is a file; expected a directory for results"))
+    out = _no_file_on_path(out_dir)
     existing = next(p for p in [out, *out.parents] if p.exists())
     if not os.access(existing, os.W_OK | os.X_OK):
         raise InputError(("out", f"cannot write into {existing}: permission denied"))
@@ -128,10 +134,7 @@ def check_out_dir(out_dir):
 
 def prepare_dir(out_dir):
     """Create the dataset folders; a clear error if a path component is a file."""
-    out = Path(out_dir)
-    for parent in [out, *out.parents]:
-        if parent.exists() and not parent.is_dir():
-            raise InputError(("out", f"{parent} is a file; expected a directory for results"))
+    out = _no_file_on_path(out_dir)
     try:
         for name in ("cases", *RESULT_DATASETS):  # timeseries/ when it gets a file
             (out / name).mkdir(parents=True, exist_ok=True)

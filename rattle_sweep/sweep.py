@@ -131,7 +131,8 @@ def warm_up(case):
 
             index = np.zeros(1, np.int64)
             series = gather_channels(np.zeros((8, 1, 8)), np.zeros((8, 0, 3)), index, index,
-                                     np.ones(1), index[:0], index[:0], np.arange(8))
+                                     np.ones(1), index[:0], index[:0], np.zeros((8, 1)),
+                                     np.arange(8))
             decimate_outputs(series, np.ones(3), 2, 0, 1, 0)
     except Exception:  # noqa: BLE001 - the case's own row reports it
         pass
