@@ -4,6 +4,7 @@
 module     job
 ========== ==========================================================
 jit        the decorator policy shared by every kernel
+arith      exact arithmetic for the time loop (a floor-mod without the fmod call)
 layout     named table columns, stored channels, trackers, flanks, status codes
 films      film load (eq. 2), flank friction (eq. 4), Petrov drag (eq. 5)
 bearings   non-linear rolling-bearing restoring force (eqs. 10-15)

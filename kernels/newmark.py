@@ -12,6 +12,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .arith import floor_mod
 from .bearings import bearing_force
 from .driveline import input_shaft, record_driveline
 from .excitation import input_motion
@@ -80,6 +81,7 @@ class Params(NamedTuple):
     cos_bb: np.ndarray
     half_backlash: np.ndarray  # C_b / 2 [m]
     base_pitch: np.ndarray
+    inv_base_pitch: np.ndarray  # 1 / base_pitch, for the exact floor-mod of the offsets
     phase: np.ndarray
     coast_shift: np.ndarray  # ψ_c − b tan β_b [m]
     table: np.ndarray  # (nm, N, len(TABLE_COLUMNS)) line integrals over one base pitch
@@ -180,8 +182,14 @@ def _interp(table, offset, pitch):
     pos = offset / pitch * n
     i0 = int(math.floor(pos))
     frac = pos - i0
-    i0 = i0 % n
-    return i0, (i0 + 1) % n, frac
+    # ``i0 % n`` without an integer division (~40 cycles each, twice per flank):
+    # the offset is in [0, pitch], so i0 is in [0, n]; anything else takes ``%``.
+    if i0 >= n or i0 < 0:
+        i0 = i0 % n
+    i1 = i0 + 1
+    if i1 == n:
+        i1 = 0
+    return i0, i1, frac
 
 
 @kernel(inline="always")  # inside the time loop: no copies of p, wk per call
@@ -264,8 +272,9 @@ def mesh_loads(x, v, p, wk, phi_in, w_in):
             om_p = w_in + qd_in
         om_w = p.kin_ratio[w] * w_in + v[w]
         pitch = p.base_pitch[m]
-        off_d = (p.r_bp[m] * phi_p + p.phase[m]) % pitch
-        off_c = (p.coast_shift[m] - off_d) % pitch
+        inv_pitch = p.inv_base_pitch[m]
+        off_d = floor_mod(p.r_bp[m] * phi_p + p.phase[m], pitch, inv_pitch)
+        off_c = floor_mod(p.coast_shift[m] - off_d, pitch, inv_pitch)
         load_d, load_c = loaded_flanks(wk.h[m, DRIVE], wk.h[m, COAST], p.both_flanks)
         t_w = 0.0
         t_p = 0.0
@@ -336,7 +345,8 @@ def wheel_drag(v, p, wk, w_in, a_in):
 def shaft_forces(x, v, p, wk):
     """Bearing reactions (eqs. 10-15) and the lateral shafts' accelerations (eqs. 8, 9)."""
     nw = p.inertia.size
-    wk.bearing[:] = 0.0
+    for i in range(wk.bearing.size):  # loops, not slices: no views in the time loop
+        wk.bearing[i] = 0.0
     for b in range(p.bearing_dof.size):
         dof = p.bearing_dof[b]
         for j in range(2):
@@ -360,8 +370,10 @@ def forces(t, x, v, p, wk):
     phi_in, w_in, a_in = input_motion(t, p.mean_speed, p.exc_omega, p.exc_accel,
                                       p.exc_phase, p.exc_offset)
     films(x, v, p, wk.h, wk.hdot)
-    wk.force[:] = 0.0
-    wk.t_passed[:] = 0.0
+    for i in range(wk.force.size):  # loops, not slices: no views in the time loop
+        wk.force[i] = 0.0
+    for i in range(wk.t_passed.size):
+        wk.t_passed[i] = 0.0
     mesh_loads(x, v, p, wk, phi_in, w_in)
     wheel_drag(v, p, wk, w_in, a_in)
     shaft_forces(x, v, p, wk)
@@ -421,15 +433,6 @@ def _loaded_film_change(h_new, h_old, both_flanks):
     return dmax, hmin
 
 
-@kernel(inline="always")  # inside the time loop: no copies of p, wk per call
-def _commit(x, v, a, a_prev, x_new, v_new, a_new):
-    for i in range(x.size):
-        a_prev[i] = a[i]
-        a[i] = a_new[i]
-        x[i] = x_new[i]
-        v[i] = v_new[i]
-
-
 @kernel
 def integrate(p, x0, settings, out):
     """Run ``settings.n_steps`` Newmark steps from the static state ``x0`` at ``t = 0``.
@@ -467,6 +470,8 @@ def integrate(p, x0, settings, out):
     acc_block_w = np.zeros((nw, out.wheel.shape[2]))
     acc_block_s = np.zeros((2 * p.mass.size, out.shaft.shape[2]))
     out.trackers[:, :] = 0.0
+    # The outputs written every step, as arrays: see _record.
+    trackers, wheel_out, shaft_out = out.trackers, out.wheel, out.shaft
     out.trackers[:, TR_MIN_H] = 1e300
     mesh_of = np.empty(nw, dtype=np.int64)
     for m in range(nm):
@@ -482,7 +487,13 @@ def integrate(p, x0, settings, out):
     drive_thinner = np.empty(nm, dtype=np.bool_)
     for m in range(nm):
         drive_thinner[m] = wk.h[m, DRIVE] <= wk.h[m, COAST]
+    since_block = 0  # steps since the last stored block
     for n in range(n_steps):
+        # Whether step n closes a block: a counter, not (n + 1) % block (an idiv a step).
+        since_block += 1
+        closes_block = since_block == settings.block
+        if closes_block:
+            since_block = 0
         if adaptive:
             for i in range(ndof):
                 saved[0, i] = x[i]
@@ -515,11 +526,14 @@ def integrate(p, x0, settings, out):
                     if p.input_dof >= 0:  # here, not in forces(): see driveline.py
                         _input_shaft(x_new, v_new, w_f, a_f, p, wk)
                     evaluations += 1
-                    h_old[:, :] = wk.h  # films at the trial state, as the forces saw them
+                    for m in range(nm):  # films at the trial state, as the forces saw them
+                        h_old[m, DRIVE] = wk.h[m, DRIVE]
+                        h_old[m, COAST] = wk.h[m, COAST]
                     for i in range(ndof):
                         a_new[i] = wk.acc[i]
                     # Re-place with the new accelerations and compare films and shafts.
-                    u_old[:] = x_new[nw:]
+                    for j in range(ndof - nw):
+                        u_old[j] = x_new[nw + j]
                     place(x, v, a, a_new, hs, beta, gamma, x_new, v_new)
                     ok_u = True
                     for j in range(ndof - nw):
@@ -532,11 +546,20 @@ def integrate(p, x0, settings, out):
                         step_ok = True
                         break
                 # Final state of the step: forces consistent with the accepted x_new.
-                _commit(x, v, a, a_prev, x_new, v_new, a_new)
+                # Written out, not a helper: an inlined helper taking these seven arrays
+                # left seven reference-count pairs (atomic operations) in every step.
+                for i in range(ndof):
+                    a_prev[i] = a[i]
+                    a[i] = a_new[i]
+                    x[i] = x_new[i]
+                    v[i] = v_new[i]
                 h_prev = hs
                 if replayed:
-                    _record(n, settings, p, wk, a, mesh_of, acc_block_w, acc_block_s, out, x,
-                            hs / dt, k == n_sub - 1)
+                    _record(n, settings, p, wk, a, mesh_of, acc_block_w, acc_block_s, trackers, x,
+                            hs / dt)
+                    if k == n_sub - 1 and closes_block:
+                        _store_block(n, settings.block, acc_block_w, acc_block_s, wheel_out,
+                                     shaft_out)
                     if p.input_dof >= 0 and k == n_sub - 1:  # at the base step's end
                         record_driveline(n, settings.block, p.input_dof, wk.damper, a, a_f,
                                          acc_block_d, out.driveline)
@@ -590,7 +613,9 @@ def integrate(p, x0, settings, out):
             info[INFO_EVALUATIONS], info[INFO_FAIL_ITER] = evaluations, max_iter
             return NO_CONVERGENCE
         if not replayed:  # a refined step was recorded sub-step by sub-step
-            _record(n, settings, p, wk, a, mesh_of, acc_block_w, acc_block_s, out, x, 1.0, True)
+            _record(n, settings, p, wk, a, mesh_of, acc_block_w, acc_block_s, trackers, x, 1.0)
+            if closes_block:
+                _store_block(n, settings.block, acc_block_w, acc_block_s, wheel_out, shaft_out)
             if p.input_dof >= 0:
                 record_driveline(n, settings.block, p.input_dof, wk.damper, a, a_f,
                                  acc_block_d, out.driveline)
@@ -599,13 +624,15 @@ def integrate(p, x0, settings, out):
 
 
 @kernel(inline="always")  # inside the time loop: no copies of p, wk per call
-def _record(n, settings, p, wk, a, mesh_of, acc_w, acc_s, out, x, weight, flush):
+def _record(n, settings, p, wk, a, mesh_of, acc_w, acc_s, trackers, x, weight):
     """Accumulate block means and, inside the window, the per-step trackers.
 
     The stored state is the last force evaluation's (``wk``), one fixed-point
     iterate behind the accepted step, which is within the convergence tolerance.
-    ``weight``: this (sub-)step's share of a step (1 for the fixed step); ``flush``:
-    the last sub-step of step ``n``, which may close a block.
+    ``weight``: this (sub-)step's share of a step (1 for the fixed step). The
+    time loop stores the block means (``_store_block``). Every array it writes is
+    an argument, not a member of the Outputs tuple: a tuple passed to an inlined
+    helper costs a reference-count pair (atomic operations) per member and call.
     """
     nw = p.inertia.size
     for i in range(nw):
@@ -630,41 +657,48 @@ def _record(n, settings, p, wk, a, mesh_of, acc_w, acc_s, out, x, weight, flush)
         acc_w[i, W_SR] += (sr) * weight
         acc_w[i, W_ABS_DRIVER_ACCEL] += (drv_acc) * weight
         if n >= settings.n_settle:
-            tr = out.trackers[i]
-            tr[TR_MAX_ABS_ACCEL] = max(tr[TR_MAX_ABS_ACCEL], abs(acc_abs))
-            tr[TR_MAX_ABS_DRIVER_ACCEL] = max(tr[TR_MAX_ABS_DRIVER_ACCEL], drv_acc)
-            tr[TR_MAX_SR] = max(tr[TR_MAX_SR], sr)
-            tr[TR_MIN_H] = min(tr[TR_MIN_H], min(wk.h[m, DRIVE], wk.h[m, COAST]))
+            trackers[i, TR_MAX_ABS_ACCEL] = max(trackers[i, TR_MAX_ABS_ACCEL], abs(acc_abs))
+            trackers[i, TR_MAX_ABS_DRIVER_ACCEL] = max(trackers[i, TR_MAX_ABS_DRIVER_ACCEL],
+                                                       drv_acc)
+            trackers[i, TR_MAX_SR] = max(trackers[i, TR_MAX_SR], sr)
+            trackers[i, TR_MIN_H] = min(trackers[i, TR_MIN_H], min(wk.h[m, DRIVE], wk.h[m, COAST]))
             passed = wk.t_passed[i]
-            tr[TR_DRAG_SUM] += (abs(wk.t_petrov[i]) + abs(wk.t_fric[m]) + abs(wk.t_extra[i])
-                                + passed) * weight
+            trackers[i, TR_DRAG_SUM] += (abs(wk.t_petrov[i]) + abs(wk.t_fric[m])
+                                         + abs(wk.t_extra[i]) + passed) * weight
             wmax = max(load_d, load_c)
             hmin = min(wk.h[m, DRIVE], wk.h[m, COAST])
             pressure = 0.46 * wmax / wk.length[m] / math.sqrt(p.r_eq_pitch[m] * hmin)
-            tr[TR_MAX_PRESSURE] = max(tr[TR_MAX_PRESSURE], pressure * p.pv_coeff)
-            tr[TR_PETROV_SUM] += (abs(wk.t_petrov[i])) * weight
-            tr[TR_FRICTION_SUM] += (abs(wk.t_fric[m])) * weight
-            tr[TR_EXTRA_SUM] += (abs(wk.t_extra[i])) * weight
-            tr[TR_PASSED_SUM] += (passed) * weight
+            trackers[i, TR_MAX_PRESSURE] = max(trackers[i, TR_MAX_PRESSURE], pressure * p.pv_coeff)
+            trackers[i, TR_PETROV_SUM] += (abs(wk.t_petrov[i])) * weight
+            trackers[i, TR_FRICTION_SUM] += (abs(wk.t_fric[m])) * weight
+            trackers[i, TR_EXTRA_SUM] += (abs(wk.t_extra[i])) * weight
+            trackers[i, TR_PASSED_SUM] += (passed) * weight
     ns2 = acc_s.shape[0]
     for j in range(ns2):
         dof = nw + j
         acc_s[j, S_DISP] += (x[dof]) * weight
         acc_s[j, S_ACCEL] += (a[dof]) * weight
         acc_s[j, S_BEARING_FORCE] += (wk.bearing[dof]) * weight
-    block = settings.block
-    if flush and (n + 1) % block == 0:
-        k = (n + 1) // block - 1
-        if k < out.wheel.shape[0]:
-            inv = 1.0 / block
-            for i in range(nw):
-                for c in range(acc_w.shape[1]):
-                    out.wheel[k, i, c] = acc_w[i, c] * inv
-                    acc_w[i, c] = 0.0
-            for j in range(ns2):
-                for c in range(acc_s.shape[1]):
-                    out.shaft[k, j, c] = acc_s[j, c] * inv
-                    acc_s[j, c] = 0.0
+
+
+@kernel(inline="always")  # inside the time loop: no copies of p, wk per call
+def _store_block(n, block, acc_w, acc_s, wheel_out, shaft_out):
+    """Store the block means of the block that step ``n`` closes, and restart them.
+
+    Called by the time loop, not by ``_record``: arrays an inlined helper only
+    touches in a branch cost reference-count pairs on every call.
+    """
+    k = (n + 1) // block - 1
+    if k < wheel_out.shape[0]:
+        inv = 1.0 / block
+        for i in range(acc_w.shape[0]):
+            for c in range(acc_w.shape[1]):
+                wheel_out[k, i, c] = acc_w[i, c] * inv
+                acc_w[i, c] = 0.0
+        for j in range(acc_s.shape[0]):
+            for c in range(acc_s.shape[1]):
+                shaft_out[k, j, c] = acc_s[j, c] * inv
+                acc_s[j, c] = 0.0
 
 
 @kernel

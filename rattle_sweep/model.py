@@ -289,6 +289,7 @@ def pack(case):
         cos_bb=f([math.cos(g.base_helix_angle) for g in geoms], float),
         half_backlash=f([g.backlash / 2.0 for g in geoms], float),
         base_pitch=f([g.base_pitch for g in geoms], float),
+        inv_base_pitch=1.0 / f([g.base_pitch for g in geoms], float),
         phase=f([g.phase for g in geoms], float),
         coast_shift=f([g.coast_phase - g.lead for g in geoms], float),
         table=np.ascontiguousarray(np.stack([g.table() for g in geoms])),
