@@ -50,23 +50,26 @@ def wheel_metrics(case, raw):
     n_win = raw.n_window_steps
     duration = raw.wheel[w0:].shape[0] * raw.store_dt_s
     sigma3 = 3.0 * gb.model.roughness_um * 1e-6
+    # Each wheel's channels as contiguous rows (wheel, channel, sample): the stored
+    # layout interleaves them, and every reduction below is ~3x slower on a stride.
+    window = np.ascontiguousarray(np.moveaxis(raw.wheel[w0:], 0, -1))
     rows = {}
     for i, wheel in enumerate(gb.wheels):
         mesh = gb.mesh_driving(wheel.name)
         h_static = float(raw.h_static[gb.meshes.index(mesh)].min())  # the loaded flank
         g = mesh.geometry
-        ch = raw.wheel[w0:, i, :]
+        ch = window[i]
         tr = raw.trackers[i]
         drag = tr[L.TR_DRAG_SUM] / n_win
         ratio = g.base_radius_driver / g.base_radius_driven
-        rr = wheel.inertia * ch[:, L.W_ABS_ACCEL] / drag
-        rr_kin = wheel.inertia * ch[:, L.W_ABS_DRIVER_ACCEL] * ratio / drag
-        sr = ch[:, L.W_SR]
-        hd, hc = ch[:, L.W_H_DRIVE], ch[:, L.W_H_COAST]
-        i_d, v_d = impacts(hd, ch[:, L.W_HDOT_DRIVE], h_static)
-        i_c, v_c = impacts(hc, ch[:, L.W_HDOT_COAST], h_static)
+        rr = wheel.inertia * ch[L.W_ABS_ACCEL] / drag
+        rr_kin = wheel.inertia * ch[L.W_ABS_DRIVER_ACCEL] * ratio / drag
+        sr = ch[L.W_SR]
+        hd, hc = ch[L.W_H_DRIVE], ch[L.W_H_COAST]
+        i_d, v_d = impacts(hd, ch[L.W_HDOT_DRIVE], h_static)
+        i_c, v_c = impacts(hc, ch[L.W_HDOT_COAST], h_static)
         v_all = np.concatenate([v_d, v_c])
-        accel = ch[:, L.W_ACCEL]
+        accel = ch[L.W_ACCEL]
         row = {
             "wheel": wheel.name,
             "mesh": mesh.name,
