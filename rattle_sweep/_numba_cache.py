@@ -58,3 +58,22 @@ def prune(root, current, now=None):
     for path in stale:
         shutil.rmtree(path, ignore_errors=True)  # another process may be removing it too
     return stale
+
+
+def is_cached(dispatcher) -> bool:
+    """Whether Numba's on-disk cache holds machine code of ``dispatcher`` for this machine.
+
+    The same test Numba makes before it loads: the function's cache index is
+    fresh (its source stamp and Numba's version match) and has an entry for
+    this CPU target and this bytecode. Loads nothing and compiles nothing
+    (~1 ms). Anything unexpected (no cache, another Numba's layout) reads as
+    not cached, which only costs a compilation.
+    """
+    try:
+        cache = dispatcher._cache
+        index = cache._cache_file._load_index()
+        code = hashlib.sha256(dispatcher.py_func.__code__.co_code).hexdigest()
+        magic = dispatcher.targetctx.codegen().magic_tuple()
+        return any(key[1] == magic and key[2][0] == code for key in index)
+    except Exception:  # noqa: BLE001 - a private interface: when in doubt, compile
+        return False

@@ -111,9 +111,25 @@ def plan(spec: SweepSpec):
     return [resolve_point(spec, point) for point in spec.combinations()]
 
 
-def warm_up(case):
-    """Compile (or load from the on-disk cache) every kernel once, in the parent.
+def kernels_cached():
+    """Whether the on-disk Numba cache holds every kernel :func:`warm_up` compiles.
 
+    Then the workers load machine code and the parent has nothing to warm up:
+    loading the kernels here would only delay the workers' start (~0.5 s) and
+    this process's exit (~0.4 s to free the loaded code).
+    """
+    from ._numba_cache import is_cached
+    from .kernels import decimate, newmark, statics
+
+    return all(is_cached(d) for d in (newmark.integrate, newmark.evaluate, statics.fd_jacobian,
+                                      decimate.gather_channels, decimate.decimate_outputs))
+
+
+def warm_up(case):
+    """Compile every kernel once, in the parent, before the workers start.
+
+    For a cold cache only (:func:`kernels_cached`): otherwise every worker would
+    compile the same kernels at once (and hold a compiler's memory each).
     A case that cannot even be packed fails here too; its worker then says why
     in its row, so the warm-up never stops a sweep.
     """
@@ -253,7 +269,8 @@ def _execute_locked(spec, cases, out, jobs, fresh, retry_failed, client, progres
     params = {c.case_id: c.parameters for c in todo}
     results = _results(todo, spec.timeseries, jobs, client)
     try:
-        warm_up(todo[0])
+        if not kernels_cached():
+            warm_up(todo[0])
         for result in results:
             write_case(out, result, params[result.case_id])
             statuses[result.case_id] = result.status

@@ -216,6 +216,9 @@ def test_a_sweep_whose_warm_up_fails_records_failed_cases(tmp_path, monkeypatch)
     def broken(case):
         raise OverflowError("math range error")
 
+    import rattle_sweep.sweep as sweep_module
+
+    monkeypatch.setattr(sweep_module, "kernels_cached", lambda: False)  # a cold cache
     monkeypatch.setattr(model_module, "pack", broken)  # the warm-up packs a case
     monkeypatch.setattr(compute_module, "run", broken)
     spec = SweepSpec("s", "pair", {"temperature_c": [40.0]}, solver=SOLVER)  # in-process

@@ -326,6 +326,57 @@ def test_ctrl_c_keeps_the_finished_cases_and_a_rerun_resumes(serial, tmp_path):
     assert len(finished_cases(out)) == 2
 
 
+# ------------------------------------------------------------ the warm-up
+@pytest.mark.parametrize("cached", [True, False])
+def test_the_parent_warms_up_only_for_a_cold_cache(tmp_path, monkeypatch, cached):
+    import rattle_sweep.sweep as sweep_module
+
+    calls = []
+    monkeypatch.setattr(sweep_module, "kernels_cached", lambda: cached)
+    monkeypatch.setattr(sweep_module, "warm_up", calls.append)
+    spec = SweepSpec("w", "pair", {"temperature_c": [40.0]}, solver=SOLVER)  # in-process
+    outcome = execute(spec, tmp_path / "out", jobs=1)
+    assert outcome.failed == [] and outcome.computed == 1
+    assert len(calls) == (0 if cached else 1)
+
+
+def test_the_kernels_are_cached_once_a_sweep_ran(serial):
+    from rattle_sweep.sweep import kernels_cached
+
+    assert kernels_cached()
+
+
+IS_CACHED = """
+import sys
+sys.path.insert(0, sys.argv[1])
+from rattle_sweep._numba_cache import is_cached
+import cached_fn
+before = is_cached(cached_fn.f)
+cached_fn.f(1.0)
+print(before, is_cached(cached_fn.f), is_cached(cached_fn.g), is_cached(len))
+"""
+
+
+def test_is_cached_reads_numbas_index_for_this_machine(tmp_path):
+    (tmp_path / "cached_fn.py").write_text(
+        "from numba import njit\n\n\n@njit(cache=True)\ndef f(x):\n    return x + 1.0\n"
+        "\n\n@njit(cache=True)\ndef g(x):\n    return x + 2.0\n")
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
+
+    def run():
+        proc = subprocess.run([sys.executable, "-c", IS_CACHED, str(tmp_path)], env=env,
+                              capture_output=True, text=True, timeout=300)
+        assert proc.returncode == 0, proc.stderr[-2000:]
+        return proc.stdout.split()
+
+    # Empty cache: compiled, then cached; g never compiled; not a dispatcher: False.
+    assert run() == ["False", "True", "False", "False"]
+    assert run() == ["True", "True", "False", "False"]  # a new process finds it on disk
+    (tmp_path / "cached_fn.py").write_text(  # changed source: the index is stale
+        (tmp_path / "cached_fn.py").read_text().replace("1.0", "3.0") + "\n")
+    assert run()[0] == "False"
+
+
 # ---------------------------------------------------------------- 4. Dask
 def test_dask_local_cluster_gives_the_same_results(serial, tmp_path):
     out = tmp_path / "out"
