@@ -24,7 +24,6 @@ not stand :data:`BAND_PROMINENCE` times above the envelope's median is no band.
 import math
 
 import numpy as np
-from scipy.signal import find_peaks
 
 from .spectra import BAND_HZ as ANALYSIS_BAND_HZ
 
@@ -72,9 +71,40 @@ def label(freq_hz, bin_hz, mesh_hz, crank_hz, natural_hz=()):
     return "unexplained"
 
 
+def local_maxima(x):
+    """Indices of the local maxima of ``x``, as ``scipy.signal.find_peaks(x)[0]``.
+
+    A maximum is a sample, or the middle of a flat run of equal samples (the
+    left one of two middles), with a smaller neighbour on each side; the ends
+    never count. Written here so that a sweep worker does not import
+    ``scipy.signal`` (~1 s of its start-up) for this alone.
+
+    Parameters
+    ----------
+    x : ndarray (n,)
+
+    Returns
+    -------
+    ndarray (k,) of intp, ascending
+    """
+    x = np.asarray(x, dtype=np.float64)
+    if x.ndim != 1:
+        raise ValueError("`x` must be a 1-D array")
+    n = x.size
+    if n < 3:
+        return np.zeros(0, np.intp)
+    # Runs of equal samples (NaN equals nothing, as in scipy's comparisons).
+    starts = np.flatnonzero(np.concatenate(([True], ~(x[1:] == x[:-1]))))
+    ends = np.concatenate((starts[1:] - 1, [n - 1]))
+    inner = (starts >= 1) & (ends <= n - 2)
+    starts, ends = starts[inner], ends[inner]
+    peak = (x[starts - 1] < x[starts]) & (x[ends + 1] < x[ends])
+    return ((starts[peak] + ends[peak]) // 2).astype(np.intp)
+
+
 def strongest_peaks(freq_hz, amplitude, count=10, fmin=0.0, fmax=np.inf):
     """Indices of the ``count`` strongest local maxima in [fmin, fmax], strongest first."""
-    idx, _ = find_peaks(amplitude)
+    idx = local_maxima(amplitude)
     idx = idx[(freq_hz[idx] >= fmin) & (freq_hz[idx] <= fmax)]
     return idx[np.argsort(amplitude[idx])[::-1][:count]]
 

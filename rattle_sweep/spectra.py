@@ -6,13 +6,17 @@ the paper's 12 kHz acquisition). Picking every n-th sample would fold mesh
 harmonics and impacts from far above into the band.
 """
 
+import hashlib
 import math
+from pathlib import Path
 
 import numpy as np
 
 BAND_HZ = 6000.0
 MIN_DECIMATED_RATE_HZ = 12_000.0
 STOPBAND_DB = 90.0
+_TAPS = {}  # key -> read-only taps, this process
+_SOURCE = Path(__file__).resolve().read_bytes()  # the filter's design is in this file
 
 
 def decimation_factor(rate_hz):
@@ -21,8 +25,39 @@ def decimation_factor(rate_hz):
 
 
 def antialias_taps(rate_hz, factor):
-    """Kaiser FIR passing 0-6 kHz and stopping what would alias into it."""
-    from scipy import signal  # lazily: it is most of a worker's start-up time
+    """Kaiser FIR passing 0-6 kHz and stopping what would alias into it (read-only).
+
+    Designed once per rate and factor: kept in memory per process and on disk
+    beside the mesh tables (:func:`rattle_sweep.tables.cache_dir`), because
+    importing ``scipy.signal`` to design it is ~1 s of every worker's start-up,
+    against ~1 s for a whole case. The file's name is a hash of this module's
+    source, SciPy's version and the inputs: a change to any is a new file.
+    """
+    import scipy  # the top-level package only (~10 ms): its version keys the file
+
+    from . import tables
+
+    digest = hashlib.sha256(_SOURCE)
+    digest.update(f"{scipy.__version__};{float(rate_hz).hex()};{int(factor)}".encode())
+    key = digest.hexdigest()[:32]
+    taps = _TAPS.get(key)
+    if taps is not None:
+        return taps
+    folder = tables.cache_dir()
+    path = folder / f"taps-{key}.npy" if folder else None
+    taps = tables.load_array(path) if path and path.exists() else None
+    if taps is None or taps.ndim != 1:
+        taps = design_taps(rate_hz, factor)
+        if path:
+            tables.save_array(path, taps)
+    taps.flags.writeable = False
+    _TAPS[key] = taps
+    return taps
+
+
+def design_taps(rate_hz, factor):
+    """The FIR of :func:`antialias_taps`, designed with ``scipy.signal`` (uncached)."""
+    from scipy import signal  # lazily: its import is ~1 s
 
     new_rate = rate_hz / factor
     stop = new_rate - BAND_HZ  # anything above folds below 6 kHz after decimation

@@ -60,15 +60,22 @@ def build(geom, size):
                                bool(lead > 1e-9 * geom.base_pitch), j_max, nodes, weights)
 
 
-def _read(path, size):
+def load_array(path):
+    """A float64 array saved by :func:`save_array`, or None if missing or unreadable."""
     try:
-        table = np.load(path, allow_pickle=False)
+        array = np.load(path, allow_pickle=False)
     except (OSError, ValueError, EOFError):
         return None
-    return table if table.shape[0] == size and table.dtype == np.float64 else None
+    return array if array.dtype == np.float64 else None
 
 
-def _write(path, table):
+def _read(path, size):
+    table = load_array(path)
+    return table if table is not None and table.shape[0] == size else None
+
+
+def save_array(path, table):
+    """Store ``table`` at ``path`` atomically (a temp file, renamed); any OSError: skipped."""
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".tmp", dir=path.parent)
@@ -94,7 +101,7 @@ def mesh_table(geom, size):
     if table is None:
         table = build(geom, size)
         if path:
-            _write(path, table)
+            save_array(path, table)
     table.flags.writeable = False
     _MEMORY[key] = table
     return table

@@ -1,5 +1,9 @@
 """Spectra: amplitude scaling, anti-alias decimation, PSD, peak labels (MODEL.md §8)."""
 
+import os
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 
@@ -175,3 +179,72 @@ def test_decimated_window_is_bit_identical_to_the_sliced_record(rate, n):
         assert np.array_equal(part.view(np.uint64), full[start:].view(np.uint64)), start
     part, _ = decimate_window(x, rate, 10, 20)  # a window short of the end
     assert np.array_equal(part, full[10:30])
+
+
+# ------------------------------------------- what a worker needs without scipy.signal
+def test_local_maxima_are_scipys_find_peaks():
+    from scipy.signal import find_peaks
+
+    from rattle_sweep.peaks import local_maxima
+
+    rng = np.random.default_rng(7)
+    arrays = [np.zeros(0), np.ones(1), np.array([0.0, 1.0]), np.array([0.0, 1.0, 0.0]),
+              np.array([0.0, 2.0, 2.0, 0.0]), np.array([0.0, 2.0, 2.0, 2.0, 0.0]),
+              np.array([1.0, 1.0, 0.0]), np.array([0.0, 1.0, 1.0]),
+              np.array([0.0, np.nan, 0.0]), np.array([0.0, np.inf, np.inf, 1.0]),
+              np.array([0.0, 1.0, np.nan, 1.0, 0.0]), np.array([-np.inf, 0.0, -np.inf])]
+    # Small integers: many flat runs of every length; some NaN; and a real spectrum's shape.
+    arrays += [rng.integers(0, 4, n).astype(float) for n in range(3, 60) for _ in range(20)]
+    arrays += [np.where(rng.random(50) < 0.1, np.nan, rng.integers(0, 3, 50).astype(float))
+               for _ in range(200)]
+    arrays += [np.abs(np.fft.rfft(rng.standard_normal(4096)))]
+    for x in arrays:
+        got = local_maxima(x)
+        assert got.dtype == np.intp
+        np.testing.assert_array_equal(got, find_peaks(x)[0], err_msg=repr(x))
+
+
+TAPS_IN_A_FRESH_PROCESS = """
+import sys
+import numpy as np
+from rattle_sweep.spectra import antialias_taps
+taps = antialias_taps(50_000.0, 4)
+np.save(sys.argv[1], taps)
+print("scipy.signal" in sys.modules)
+"""
+
+
+def test_antialias_taps_are_designed_once_then_read_without_scipy_signal(tmp_path):
+    from rattle_sweep.spectra import design_taps
+
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+
+    def fresh(name):
+        proc = subprocess.run([sys.executable, "-c", TAPS_IN_A_FRESH_PROCESS,
+                               str(tmp_path / name)], env=env, capture_output=True, text=True,
+                              timeout=300)
+        assert proc.returncode == 0, proc.stderr[-2000:]
+        return proc.stdout.strip(), np.load(tmp_path / name)
+
+    expected = design_taps(50_000.0, 4)
+    imported, first = fresh("first.npy")  # empty cache: designed with scipy.signal, stored
+    assert imported == "True"
+    (stored,) = (tmp_path / "cache" / "tables").glob("taps-*.npy")
+    imported, second = fresh("second.npy")  # read back: no scipy.signal in this process
+    assert imported == "False"
+    for taps in (first, second):
+        assert taps.view(np.uint64).tolist() == expected.view(np.uint64).tolist()
+    stored.write_bytes(b"not a numpy file")  # an unreadable file is designed again
+    imported, third = fresh("third.npy")
+    assert imported == "True" and np.array_equal(third, expected)
+
+
+def test_antialias_taps_are_read_only_and_shared(tmp_path, monkeypatch):
+    from rattle_sweep import spectra
+
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(spectra, "_TAPS", {})
+    taps = spectra.antialias_taps(50_000.0, 4)
+    assert spectra.antialias_taps(50_000.0, 4) is taps
+    assert not taps.flags.writeable
+    assert spectra.antialias_taps(40_000.0, 3).size != taps.size  # keyed by the inputs
