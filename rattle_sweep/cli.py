@@ -649,3 +649,7 @@ def main():
     except KeyboardInterrupt as err:
         typer.echo("interrupted", err=True)
         sys.exit(EXIT_SIGTERM if isinstance(err, Terminated) else EXIT_SIGINT)
+    finally:  # a command that ran a sweep: its idle workers go now, not at our exit
+        sweep = sys.modules.get("rattle_sweep.sweep")
+        if sweep is not None:
+            sweep.release_workers()

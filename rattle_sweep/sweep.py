@@ -18,6 +18,7 @@ written stops the sweep with one line naming it (:class:`StorageError`).
 import itertools
 import os
 import re
+import sys
 import time
 import uuid
 import warnings
@@ -333,6 +334,20 @@ def _results(cases, with_ts, jobs, client):
             return
         for cid in suspects:
             yield _alone(todo.pop(cid), with_ts, n_jobs)
+
+
+def release_workers():
+    """Stop this process's idle loky workers now, without waiting for them to exit.
+
+    For the end of a command: a worker's own exit takes ~0.5 s (it frees its
+    loaded machine code), which the parent would otherwise wait for at its exit.
+    The workers hold nothing by then (every result is written); a later sweep
+    in this process starts new ones.
+    """
+    module = sys.modules.get("joblib.externals.loky.reusable_executor")
+    executor = getattr(module, "_executor", None)
+    if executor is not None:
+        executor.shutdown(wait=False, kill_workers=True)
 
 
 def _batch(cases, with_ts, n_jobs, sent):

@@ -807,3 +807,44 @@ def test_study_axes_accept_lists_and_range_strings(tmp_path):
     assert spec.axes == {"temperature_c": [20.0, 50.0, 80.0], "backlash_um": [79.0, 150.0],
                          "idle_rpm": [800.0]}
     assert spec.count() == 6
+
+
+def test_release_workers_stops_the_idle_workers_and_a_next_sweep_starts_new_ones(tmp_path):
+    from joblib.externals.loky import reusable_executor
+
+    from rattle_sweep.sweep import release_workers
+
+    spec = SweepSpec("r", "pair", {"temperature_c": [30.0, 50.0]}, solver=SOLVER)
+    assert execute(spec, tmp_path / "a", jobs=2).failed == []
+    workers = list(reusable_executor._executor._processes.values())
+    assert workers and all(p.is_alive() for p in workers)
+    release_workers()
+    for p in workers:
+        p.join(timeout=60)  # killed: gone at once; the timeout only guards a hang
+    assert not any(p.is_alive() for p in workers)
+    release_workers()  # nothing left to stop: a no-op
+    outcome = execute(spec, tmp_path / "b", jobs=2)
+    assert outcome.failed == [] and outcome.computed == 2
+    assert_same_results(tmp_path / "a", tmp_path / "b")
+
+
+def test_the_cli_releases_its_workers_when_the_command_ends(tmp_path, monkeypatch):
+    from joblib.externals.loky import reusable_executor
+
+    from rattle_sweep import cli
+
+    monkeypatch.setattr(sys, "argv", ["rattle-sweep", "temperature", "30,50", "--gearbox",
+                                      "pair", *FAST, "--jobs", "2", "--out", str(tmp_path / "o")])
+    handler = signal.getsignal(signal.SIGTERM)
+    try:
+        with pytest.raises(SystemExit) as stop:
+            cli.main()
+    finally:
+        signal.signal(signal.SIGTERM, handler)
+    assert stop.value.code == 0
+    executor = reusable_executor._executor
+    workers = list(executor._processes.values()) if executor is not None else []
+    for p in workers:
+        p.join(timeout=60)
+    assert not any(p.is_alive() for p in workers)
+    assert len(finished_cases(tmp_path / "o")) == 2
