@@ -70,6 +70,9 @@ def child(argv):
 
     wrap(sweep, "prepare", after="plan done")
     wrap(sweep, "warm_up", "warm-up start", "warm-up done")
+    wrap(sweep, "_dask_client", "dask client start", "dask client ready")
+    wrap(sweep, "_execute", after="sweep done")
+    wrap(sweep, "execute", after="execute returns (cluster closed)")
     original_write = sweep.write_case
 
     def write(out, result, params):

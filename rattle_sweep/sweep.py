@@ -418,9 +418,12 @@ def _dask_results(cases, with_ts, client):
     """
     from distributed import KilledWorker, as_completed
 
-    # Keys name the case (for the scheduler's logs) and are unique to this sweep.
-    pending = {client.submit(run_one, c, with_ts, key=f"run_one-{c.case_id}-{uuid.uuid4().hex}"): c
-               for c in cases}
+    # Keys name the case (for the scheduler's logs) and are unique to this sweep. One
+    # map, one graph for the scheduler: a submit per case costs it ~2 ms a case more.
+    sweep_id = uuid.uuid4().hex
+    futures = client.map(run_one, cases, [with_ts] * len(cases),
+                         key=[f"run_one-{c.case_id}-{sweep_id}" for c in cases])
+    pending = dict(zip(futures, cases))
     try:
         for future in as_completed(pending):
             case = pending.pop(future)

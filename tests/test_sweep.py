@@ -387,6 +387,30 @@ def test_dask_local_cluster_gives_the_same_results(serial, tmp_path):
     assert_same_results(serial[0], out)
 
 
+def test_dask_sweeps_send_every_case_in_one_graph():
+    from distributed import Client, LocalCluster
+
+    from rattle_sweep.sweep import _dask_results
+
+    cases = plan(SweepSpec("g", "pair", {"temperature_c": [30.0, 50.0]}, solver=SOLVER))
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                      dashboard_address="127.0.0.1:0") as cluster, Client(cluster) as client:
+        maps, real_map = [], client.map
+
+        def one_map(func, *iterables, **kwargs):
+            maps.append(len(iterables[0]))
+            return real_map(func, *iterables, **kwargs)
+
+        def no_submit(*args, **kwargs):
+            raise AssertionError("a submit per case")
+
+        client.map, client.submit = one_map, no_submit
+        results = list(_dask_results(cases, False, client))
+    assert maps == [2]
+    assert sorted(r.case_id for r in results) == sorted(c.case_id for c in cases)
+    assert {r.status for r in results} == {"ok"}
+
+
 def test_malformed_scheduler_address_is_an_input_error(work):
     result = invoke("temperature", "20,40", "--gearbox", "pair", "--out", work / "out",
                     "--scheduler", "bogus", *FAST)
