@@ -119,10 +119,12 @@ def tree_rss_kib(pid, per_process=None):
     return total
 
 
-def run_measured(cmd, env=None, per_process=None):
+def run_measured(cmd, env=None, per_process=None, also=()):
     """Run a command; return (wall s, peak process-tree RSS MiB, returncode).
 
     ``per_process``: a dict filled with each descendant's peak RSS [MiB] by pid.
+    ``also``: more pids (not the command's descendants: a running cluster's
+    workers), each polled with its descendants, into ``per_process`` and the peak.
     """
     start = time.perf_counter()
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -130,7 +132,13 @@ def run_measured(cmd, env=None, per_process=None):
 
     def poll():
         while proc.poll() is None:
-            peak[0] = max(peak[0], tree_rss_kib(proc.pid, per_process))
+            total = tree_rss_kib(proc.pid, per_process)
+            for pid in also:
+                kib = tree_rss_kib(pid)
+                total += kib
+                if per_process is not None:
+                    per_process[pid] = max(per_process.get(pid, 0.0), kib / 1024)
+            peak[0] = max(peak[0], total)
             time.sleep(0.05)
 
     thread = threading.Thread(target=poll)
@@ -154,22 +162,34 @@ def sweep_scaling(work, n_cases, duration_s):  # noqa: D103
     return out
 
 
-def dask_scaling(work, n_cases=200, duration_s=0.3):
-    """The same ``n_cases`` pair sweep with joblib (2 workers) and a Dask LocalCluster of 2.
+def dask_scaling(work, n_cases=200):
+    """The same ``n_cases`` pair sweep with joblib (2 workers) and Dask (2 workers, 1 thread).
 
-    Short pair cases (0.9 s simulated): the per-task cost of the scheduler shows.
+    Default pair cases (1.2 s analysed after 0.6 s settling, ~0.35 s each on one
+    core): a real sweep's case. Dask twice: on a LocalCluster started before and
+    running (``--scheduler``; a user starts a cluster once), and with
+    ``--dask-local 2``, which starts and closes its cluster inside the command.
+    Per process: the largest worker (joblib: or the parent) and each Dask worker.
     """
+    from distributed import Client, LocalCluster
+
     exe = str(Path(sys.executable).parent / "rattle-sweep")
     temps = ",".join(f"{20 + 60 * k / (n_cases - 1):.4f}" for k in range(n_cases))
-    base = [exe, "temperature", temps, "--gearbox", "pair", "--duration-s",
-            str(duration_s), "--yes"]
+    base = [exe, "temperature", temps, "--gearbox", "pair", "--yes"]
     out = {}
-    for name, extra in (("joblib", ["--jobs", "2"]), ("dask", ["--dask-local", "2"])):
-        per_process = {}
-        wall, rss, rc = run_measured([*base, *extra, "--out", str(work / f"scale-{name}")],
-                                     per_process=per_process)
-        out[name] = {"wall_s": wall, "tree_mib": rss, "rc": rc,
-                     "largest_child_mib": max(per_process.values(), default=float("nan"))}
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                      dashboard_address="127.0.0.1:0") as cluster, Client(cluster) as client:
+        workers = list(client.run(os.getpid).values())
+        runs = (("joblib", ["--jobs", "2"], ()),
+                ("dask", ["--scheduler", cluster.scheduler_address], workers),
+                ("dask_local", ["--dask-local", "2"], ()))
+        for name, extra, also in runs:
+            per_process = {}
+            wall, rss, rc = run_measured([*base, *extra, "--out", str(work / f"scale-{name}")],
+                                         per_process=per_process, also=also)
+            out[name] = {"wall_s": wall, "tree_mib": rss, "rc": rc,
+                         "largest_child_mib": max(per_process.values(), default=float("nan")),
+                         "worker_mib": [per_process.get(w, float("nan")) for w in also]}
     return out
 
 
@@ -390,10 +410,12 @@ def write_readme(res):
         d = res["dask"]
         n = 20 if quick else 200
         lines += [
-            f"| {n}-case pair sweep (0.3 s windows), joblib, 2 workers | "
+            f"| {n}-case pair sweep (default cases: 1.2 s analysed), joblib, 2 workers | "
             f"{d['joblib']['wall_s']:.1f} | {d['joblib']['tree_mib']:.0f} |",
-            f"| the same, Dask LocalCluster of 2 workers | {d['dask']['wall_s']:.1f} | "
-            f"{d['dask']['tree_mib']:.0f} |",
+            f"| the same on a running Dask LocalCluster of 2 workers (`--scheduler`) | "
+            f"{d['dask']['wall_s']:.1f} | {d['dask']['tree_mib']:.0f} |",
+            f"| the same with `--dask-local 2` (the cluster's start and close included) | "
+            f"{d['dask_local']['wall_s']:.1f} | {d['dask_local']['tree_mib']:.0f} |",
         ]
     lines += [
         "", f"Sweep speed-up with 2 workers: {s1 / s2:.2f} (efficiency {s1 / s2 / 2:.0%}).", "",
@@ -404,9 +426,11 @@ def write_readme(res):
     ]
     if "dask" in res:
         d = res["dask"]
-        lines += [f"Largest single process (a worker or the parent): joblib "
-                  f"{d['joblib']['largest_child_mib']:.0f} MiB, Dask "
-                  f"{d['dask']['largest_child_mib']:.0f} MiB.", ""]
+        lines += [f"Memory per worker: joblib's largest process (a worker or the parent) "
+                  f"{d['joblib']['largest_child_mib']:.0f} MiB; the running cluster's Dask "
+                  "workers " + ", ".join(f"{m:.0f}" for m in d["dask"]["worker_mib"])
+                  + f" MiB; `--dask-local`'s largest process "
+                  f"{d['dask_local']['largest_child_mib']:.0f} MiB.", ""]
     kern = res["kernel"]
     pair, trans = kern["pair"], kern["transaxle"]
     ba = res["before_after"]
@@ -445,8 +469,11 @@ def write_readme(res):
     if "dask" in res:
         d = res["dask"]
         r = d["dask"]["wall_s"] / d["joblib"]["wall_s"]
-        checks.append(("Dask LocalCluster (2 workers) within 10 % of joblib's wall time",
-                       f"{r:.2f}×", r <= 1.10))
+        r_local = d["dask_local"]["wall_s"] / d["joblib"]["wall_s"]
+        checks.append(("Dask LocalCluster (2 workers, running) within 10 % of joblib's wall "
+                       "time (200 default pair cases)",
+                       f"{r:.2f}× (`--dask-local`, its start included: {r_local:.2f}×)",
+                       r <= 1.10))
     else:
         checks.append(("Dask LocalCluster (2 workers) within 10 % of joblib's wall time",
                        "not run (`--scale`)", False))
