@@ -162,7 +162,7 @@ def sweep_scaling(work, n_cases, duration_s):  # noqa: D103
     return out
 
 
-def dask_scaling(work, n_cases=200):
+def dask_scaling(work, n_cases=200, rounds=2):
     """The same ``n_cases`` pair sweep with joblib (2 workers) and Dask (2 workers, 1 thread).
 
     Default pair cases (1.2 s analysed after 0.6 s settling, ~0.35 s each on one
@@ -170,6 +170,7 @@ def dask_scaling(work, n_cases=200):
     running (``--scheduler``; a user starts a cluster once), and with
     ``--dask-local 2``, which starts and closes its cluster inside the command.
     Per process: the largest worker (joblib: or the parent) and each Dask worker.
+    The three alternate for ``rounds`` rounds; each keeps its fastest run.
     """
     from distributed import Client, LocalCluster
 
@@ -183,13 +184,17 @@ def dask_scaling(work, n_cases=200):
         runs = (("joblib", ["--jobs", "2"], ()),
                 ("dask", ["--scheduler", cluster.scheduler_address], workers),
                 ("dask_local", ["--dask-local", "2"], ()))
-        for name, extra, also in runs:
-            per_process = {}
-            wall, rss, rc = run_measured([*base, *extra, "--out", str(work / f"scale-{name}")],
-                                         per_process=per_process, also=also)
-            out[name] = {"wall_s": wall, "tree_mib": rss, "rc": rc,
-                         "largest_child_mib": max(per_process.values(), default=float("nan")),
-                         "worker_mib": [per_process.get(w, float("nan")) for w in also]}
+        for k in range(rounds):
+            for name, extra, also in runs:
+                per_process = {}
+                wall, rss, rc = run_measured([*base, *extra, "--out",
+                                              str(work / f"scale-{name}-{k}")],
+                                             per_process=per_process, also=also)
+                if name not in out or wall < out[name]["wall_s"]:
+                    out[name] = {"wall_s": wall, "tree_mib": rss, "rc": rc,
+                                 "largest_child_mib": max(per_process.values(),
+                                                          default=float("nan")),
+                                 "worker_mib": [per_process.get(w, float("nan")) for w in also]}
     return out
 
 
@@ -410,7 +415,8 @@ def write_readme(res):
         d = res["dask"]
         n = 20 if quick else 200
         lines += [
-            f"| {n}-case pair sweep (default cases: 1.2 s analysed), joblib, 2 workers | "
+            f"| {n}-case pair sweep (default cases: 1.2 s analysed), joblib, 2 workers "
+            "(each best of 2) | "
             f"{d['joblib']['wall_s']:.1f} | {d['joblib']['tree_mib']:.0f} |",
             f"| the same on a running Dask LocalCluster of 2 workers (`--scheduler`) | "
             f"{d['dask']['wall_s']:.1f} | {d['dask']['tree_mib']:.0f} |",
@@ -471,7 +477,7 @@ def write_readme(res):
         r = d["dask"]["wall_s"] / d["joblib"]["wall_s"]
         r_local = d["dask_local"]["wall_s"] / d["joblib"]["wall_s"]
         checks.append(("Dask LocalCluster (2 workers, running) within 10 % of joblib's wall "
-                       "time (200 default pair cases)",
+                       f"time ({20 if quick else 200} default pair cases, best of 2)",
                        f"{r:.2f}× (`--dask-local`, its start included: {r_local:.2f}×)",
                        r <= 1.10))
     else:
