@@ -18,6 +18,7 @@ written stops the sweep with one line naming it (:class:`StorageError`).
 import itertools
 import os
 import re
+import sys
 import time
 import uuid
 import warnings
@@ -111,9 +112,25 @@ def plan(spec: SweepSpec):
     return [resolve_point(spec, point) for point in spec.combinations()]
 
 
-def warm_up(case):
-    """Compile (or load from the on-disk cache) every kernel once, in the parent.
+def kernels_cached():
+    """Whether the on-disk Numba cache holds every kernel :func:`warm_up` compiles.
 
+    Then the workers load machine code and the parent has nothing to warm up:
+    loading the kernels here would only delay the workers' start (~0.5 s) and
+    this process's exit (~0.4 s to free the loaded code).
+    """
+    from ._numba_cache import is_cached
+    from .kernels import decimate, newmark, statics
+
+    return all(is_cached(d) for d in (newmark.integrate, newmark.evaluate, statics.fd_jacobian,
+                                      decimate.gather_channels, decimate.decimate_outputs))
+
+
+def warm_up(case):
+    """Compile every kernel once, in the parent, before the workers start.
+
+    For a cold cache only (:func:`kernels_cached`): otherwise every worker would
+    compile the same kernels at once (and hold a compiler's memory each).
     A case that cannot even be packed fails here too; its worker then says why
     in its row, so the warm-up never stops a sweep.
     """
@@ -253,7 +270,8 @@ def _execute_locked(spec, cases, out, jobs, fresh, retry_failed, client, progres
     params = {c.case_id: c.parameters for c in todo}
     results = _results(todo, spec.timeseries, jobs, client)
     try:
-        warm_up(todo[0])
+        if not kernels_cached():
+            warm_up(todo[0])
         for result in results:
             write_case(out, result, params[result.case_id])
             statuses[result.case_id] = result.status
@@ -316,6 +334,20 @@ def _results(cases, with_ts, jobs, client):
             return
         for cid in suspects:
             yield _alone(todo.pop(cid), with_ts, n_jobs)
+
+
+def release_workers():
+    """Stop this process's idle loky workers now, without waiting for them to exit.
+
+    For the end of a command: a worker's own exit takes ~0.5 s (it frees its
+    loaded machine code), which the parent would otherwise wait for at its exit.
+    The workers hold nothing by then (every result is written); a later sweep
+    in this process starts new ones.
+    """
+    module = sys.modules.get("joblib.externals.loky.reusable_executor")
+    executor = getattr(module, "_executor", None)
+    if executor is not None:
+        executor.shutdown(wait=False, kill_workers=True)
 
 
 def _batch(cases, with_ts, n_jobs, sent):
@@ -386,9 +418,12 @@ def _dask_results(cases, with_ts, client):
     """
     from distributed import KilledWorker, as_completed
 
-    # Keys name the case (for the scheduler's logs) and are unique to this sweep.
-    pending = {client.submit(run_one, c, with_ts, key=f"run_one-{c.case_id}-{uuid.uuid4().hex}"): c
-               for c in cases}
+    # Keys name the case (for the scheduler's logs) and are unique to this sweep. One
+    # map, one graph for the scheduler: a submit per case costs it ~2 ms a case more.
+    sweep_id = uuid.uuid4().hex
+    futures = client.map(run_one, cases, [with_ts] * len(cases),
+                         key=[f"run_one-{c.case_id}-{sweep_id}" for c in cases])
+    pending = dict(zip(futures, cases))
     try:
         for future in as_completed(pending):
             case = pending.pop(future)

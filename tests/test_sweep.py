@@ -326,6 +326,57 @@ def test_ctrl_c_keeps_the_finished_cases_and_a_rerun_resumes(serial, tmp_path):
     assert len(finished_cases(out)) == 2
 
 
+# ------------------------------------------------------------ the warm-up
+@pytest.mark.parametrize("cached", [True, False])
+def test_the_parent_warms_up_only_for_a_cold_cache(tmp_path, monkeypatch, cached):
+    import rattle_sweep.sweep as sweep_module
+
+    calls = []
+    monkeypatch.setattr(sweep_module, "kernels_cached", lambda: cached)
+    monkeypatch.setattr(sweep_module, "warm_up", calls.append)
+    spec = SweepSpec("w", "pair", {"temperature_c": [40.0]}, solver=SOLVER)  # in-process
+    outcome = execute(spec, tmp_path / "out", jobs=1)
+    assert outcome.failed == [] and outcome.computed == 1
+    assert len(calls) == (0 if cached else 1)
+
+
+def test_the_kernels_are_cached_once_a_sweep_ran(serial):
+    from rattle_sweep.sweep import kernels_cached
+
+    assert kernels_cached()
+
+
+IS_CACHED = """
+import sys
+sys.path.insert(0, sys.argv[1])
+from rattle_sweep._numba_cache import is_cached
+import cached_fn
+before = is_cached(cached_fn.f)
+cached_fn.f(1.0)
+print(before, is_cached(cached_fn.f), is_cached(cached_fn.g), is_cached(len))
+"""
+
+
+def test_is_cached_reads_numbas_index_for_this_machine(tmp_path):
+    (tmp_path / "cached_fn.py").write_text(
+        "from numba import njit\n\n\n@njit(cache=True)\ndef f(x):\n    return x + 1.0\n"
+        "\n\n@njit(cache=True)\ndef g(x):\n    return x + 2.0\n")
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
+
+    def run():
+        proc = subprocess.run([sys.executable, "-c", IS_CACHED, str(tmp_path)], env=env,
+                              capture_output=True, text=True, timeout=300)
+        assert proc.returncode == 0, proc.stderr[-2000:]
+        return proc.stdout.split()
+
+    # Empty cache: compiled, then cached; g never compiled; not a dispatcher: False.
+    assert run() == ["False", "True", "False", "False"]
+    assert run() == ["True", "True", "False", "False"]  # a new process finds it on disk
+    (tmp_path / "cached_fn.py").write_text(  # changed source: the index is stale
+        (tmp_path / "cached_fn.py").read_text().replace("1.0", "3.0") + "\n")
+    assert run()[0] == "False"
+
+
 # ---------------------------------------------------------------- 4. Dask
 def test_dask_local_cluster_gives_the_same_results(serial, tmp_path):
     out = tmp_path / "out"
@@ -334,6 +385,30 @@ def test_dask_local_cluster_gives_the_same_results(serial, tmp_path):
     assert result.exit_code == 0, result.output + repr(result.exception)
     assert "4 computed" in result.stdout
     assert_same_results(serial[0], out)
+
+
+def test_dask_sweeps_send_every_case_in_one_graph():
+    from distributed import Client, LocalCluster
+
+    from rattle_sweep.sweep import _dask_results
+
+    cases = plan(SweepSpec("g", "pair", {"temperature_c": [30.0, 50.0]}, solver=SOLVER))
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                      dashboard_address="127.0.0.1:0") as cluster, Client(cluster) as client:
+        maps, real_map = [], client.map
+
+        def one_map(func, *iterables, **kwargs):
+            maps.append(len(iterables[0]))
+            return real_map(func, *iterables, **kwargs)
+
+        def no_submit(*args, **kwargs):
+            raise AssertionError("a submit per case")
+
+        client.map, client.submit = one_map, no_submit
+        results = list(_dask_results(cases, False, client))
+    assert maps == [2]
+    assert sorted(r.case_id for r in results) == sorted(c.case_id for c in cases)
+    assert {r.status for r in results} == {"ok"}
 
 
 def test_malformed_scheduler_address_is_an_input_error(work):
@@ -756,3 +831,44 @@ def test_study_axes_accept_lists_and_range_strings(tmp_path):
     assert spec.axes == {"temperature_c": [20.0, 50.0, 80.0], "backlash_um": [79.0, 150.0],
                          "idle_rpm": [800.0]}
     assert spec.count() == 6
+
+
+def test_release_workers_stops_the_idle_workers_and_a_next_sweep_starts_new_ones(tmp_path):
+    from joblib.externals.loky import reusable_executor
+
+    from rattle_sweep.sweep import release_workers
+
+    spec = SweepSpec("r", "pair", {"temperature_c": [30.0, 50.0]}, solver=SOLVER)
+    assert execute(spec, tmp_path / "a", jobs=2).failed == []
+    workers = list(reusable_executor._executor._processes.values())
+    assert workers and all(p.is_alive() for p in workers)
+    release_workers()
+    for p in workers:
+        p.join(timeout=60)  # killed: gone at once; the timeout only guards a hang
+    assert not any(p.is_alive() for p in workers)
+    release_workers()  # nothing left to stop: a no-op
+    outcome = execute(spec, tmp_path / "b", jobs=2)
+    assert outcome.failed == [] and outcome.computed == 2
+    assert_same_results(tmp_path / "a", tmp_path / "b")
+
+
+def test_the_cli_releases_its_workers_when_the_command_ends(tmp_path, monkeypatch):
+    from joblib.externals.loky import reusable_executor
+
+    from rattle_sweep import cli
+
+    monkeypatch.setattr(sys, "argv", ["rattle-sweep", "temperature", "30,50", "--gearbox",
+                                      "pair", *FAST, "--jobs", "2", "--out", str(tmp_path / "o")])
+    handler = signal.getsignal(signal.SIGTERM)
+    try:
+        with pytest.raises(SystemExit) as stop:
+            cli.main()
+    finally:
+        signal.signal(signal.SIGTERM, handler)
+    assert stop.value.code == 0
+    executor = reusable_executor._executor
+    workers = list(executor._processes.values()) if executor is not None else []
+    for p in workers:
+        p.join(timeout=60)
+    assert not any(p.is_alive() for p in workers)
+    assert len(finished_cases(tmp_path / "o")) == 2
