@@ -521,18 +521,12 @@ def sample(
     """Tolerance Monte Carlo: N cases of sampled gearbox fields; P(RR max > 1) per wheel."""
     with input_errors(debug):
         from .sampling import parse_param
-        from .sweep import SweepSpec
 
         params = [parse_param(p) for p in param]
-        point = fixed_values(fixed, temperature_c)
-        name = folder_name(f"{Path(gearbox).stem}-sample-{method}-{seed}")
-        spec = SweepSpec(name=name, gearbox=gearbox, axes={},
-                         solver=solver_from(duration_s, settle_s, dt_us),
-                         points=[point] if point else None)
-        out = out or Path("results") / name
-        _run_sample(spec, params, n, method, seed, out, jobs,
-                    {"fresh": fresh, "retry_failed": retry_failed, "scheduler": scheduler,
-                     "dask_local": dask_local}, plots)
+        spec = _design_spec(f"sample-{method}-{seed}", gearbox, fixed, temperature_c,
+                            solver_from(duration_s, settle_s, dt_us))
+        _run_sample(spec, params, n, method, seed, out or Path("results") / spec.name, jobs,
+                    _run_options(fresh, retry_failed, scheduler, dask_local), plots)
 
 
 @app.command()
@@ -563,19 +557,29 @@ def onset(
     """Rattle onset: where each wheel's RR max crosses 1 along AXIS (grid, then bisection)."""
     with input_errors(debug):
         from .axes import axis_keyword
-        from .sweep import SweepSpec
 
         key = axis_keyword(axis, "axis")
         low, high = parse_span(span)
-        point = fixed_values(fixed, temperature_c)
-        name = folder_name(f"{Path(gearbox).stem}-onset-{axis}")
-        spec = SweepSpec(name=name, gearbox=gearbox, axes={},
-                         solver=solver_from(duration_s, settle_s, dt_us),
-                         points=[point] if point else None)
-        out = out or Path("results") / name
-        _run_onset(spec, key, low, high, tol, coarse, _wheels(wheel), out, jobs,
-                   {"fresh": fresh, "retry_failed": retry_failed, "scheduler": scheduler,
-                    "dask_local": dask_local}, plots)
+        spec = _design_spec(f"onset-{axis}", gearbox, fixed, temperature_c,
+                            solver_from(duration_s, settle_s, dt_us))
+        _run_onset(spec, key, low, high, tol, coarse, _wheels(wheel),
+                   out or Path("results") / spec.name, jobs,
+                   _run_options(fresh, retry_failed, scheduler, dask_local), plots)
+
+
+def _design_spec(kind, gearbox, fixed, temperature_c, solver):
+    """The base sweep of a design study: no axes, the ``--set`` point, named by ``kind``."""
+    from .sweep import SweepSpec
+
+    point = fixed_values(fixed, temperature_c)
+    return SweepSpec(name=folder_name(f"{Path(gearbox).stem}-{kind}"), gearbox=gearbox,
+                     axes={}, solver=solver, points=[point] if point else None)
+
+
+def _run_options(fresh, retry_failed, scheduler, dask_local):
+    """How a study's sweeps run: resume, retries and the Dask scheduler."""
+    return {"fresh": fresh, "retry_failed": retry_failed, "scheduler": scheduler,
+            "dask_local": dask_local}
 
 
 def parse_span(text, option="range"):
@@ -615,8 +619,7 @@ def study(
 
         spec = replace(read_study(file), budget=budget_from(max_steps, max_memory_gib))
         out = out or Path("results") / spec.name
-        options = {"fresh": fresh, "retry_failed": retry_failed, "scheduler": scheduler,
-                   "dask_local": dask_local}
+        options = _run_options(fresh, retry_failed, scheduler, dask_local)
         design = spec.design or {}
         if design.get("kind") == "sample":
             from .sampling import parse_param

@@ -139,14 +139,21 @@ def ids_of(reference, values):
 
 
 # ------------------------------------------------------------- worker death
+def sweep_killing(case_id, out, values, *options, **env):
+    """The sweep CLI in a subprocess (in ``out``'s parent) whose workers kill themselves
+    on ``case_id``; it must exit 1 (a case not ok)."""
+    env = {**os.environ, TEST_KILL_ENV: case_id, **env}
+    proc = subprocess.run(sweep_cmd(out, values, *options), capture_output=True, text=True,
+                          env=env, cwd=out.parent, timeout=TIMEOUT_S)
+    assert proc.returncode == 1, proc.stderr[-3000:]
+    return proc
+
+
 def test_a_worker_that_dies_costs_only_its_case(reference, tmp_path):
     """44 °C kills its worker every time; the other cases never notice."""
     ref, ids = reference
     out = tmp_path / "out"
-    env = {**os.environ, TEST_KILL_ENV: ids[44.0]}
-    proc = subprocess.run(sweep_cmd(out, SHORT, "--jobs", "2"), capture_output=True, text=True,
-                          env=env, cwd=tmp_path, timeout=TIMEOUT_S)
-    assert proc.returncode == 1, proc.stderr[-3000:]
+    proc = sweep_killing(ids[44.0], out, SHORT, "--jobs", "2")
     assert "Traceback" not in proc.stderr
     assert "4 cases (4 computed, 0 already done, 1 not ok)" in proc.stdout
     assert "worker_died" in proc.stdout
@@ -175,10 +182,7 @@ def test_with_one_job_a_worker_that_dies_costs_only_its_case(reference, tmp_path
     """--jobs 1 runs its cases in one worker process, not in the sweep's own."""
     ref, ids = reference
     out = tmp_path / "out"
-    env = {**os.environ, TEST_KILL_ENV: ids[32.0]}
-    proc = subprocess.run(sweep_cmd(out, FEW, "--jobs", "1"), capture_output=True, text=True,
-                          env=env, cwd=tmp_path, timeout=TIMEOUT_S)
-    assert proc.returncode == 1, proc.stderr[-3000:]
+    proc = sweep_killing(ids[32.0], out, FEW, "--jobs", "1")
     assert "Traceback" not in proc.stderr
     assert "3 cases (3 computed, 0 already done, 1 not ok)" in proc.stdout
     cases = read(out, "cases").set_index("temperature_c")
@@ -191,14 +195,11 @@ def test_a_dask_worker_that_dies_costs_only_its_case(reference, tmp_path):
     """Dask reschedules the case, then gives up on it: a row, and the sweep goes on."""
     ref, ids = reference
     out = tmp_path / "out"
-    env = {**os.environ, TEST_KILL_ENV: ids[44.0],
-           # Give up after two deaths (by default four), and one task per worker so
-           # that no other case sits queued on the worker that dies.
-           "DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES": "1",
-           "DASK_DISTRIBUTED__SCHEDULER__WORKER_SATURATION": "1.0"}
-    proc = subprocess.run(sweep_cmd(out, FEW, "--dask-local", "2"), capture_output=True,
-                          text=True, env=env, cwd=tmp_path, timeout=TIMEOUT_S)
-    assert proc.returncode == 1, proc.stderr[-3000:]
+    # Give up after two deaths (by default four), and one task per worker so that no
+    # other case sits queued on the worker that dies.
+    proc = sweep_killing(ids[44.0], out, FEW, "--dask-local", "2",
+                         DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES="1",
+                         DASK_DISTRIBUTED__SCHEDULER__WORKER_SATURATION="1.0")
     assert "3 cases (3 computed, 0 already done, 1 not ok)" in proc.stdout
     cases = read(out, "cases").set_index("temperature_c")
     assert cases.loc[44.0].status == "worker_died"
