@@ -225,22 +225,37 @@ def test_the_kill_hook_only_fires_for_its_case(monkeypatch):
 
 
 # ------------------------------------------------------------- interruption
-def test_ctrl_c_stops_promptly_keeps_finished_cases_and_resumes(reference, tmp_path):
-    ref, ids = reference
-    out = tmp_path / "out"
+def interrupted_sweep(out, signum, while_running=lambda proc: None):
+    """A LONG 2-job sweep into ``out`` sent ``signum`` once its first case is written.
+
+    ``while_running(proc)`` runs just before the signal. Returns ``(proc, stdout,
+    stderr)``; the whole session is killed if the sweep does not end by itself.
+    """
     proc = subprocess.Popen(sweep_cmd(out, LONG, "--jobs", "2"), stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, cwd=tmp_path,
+                            stderr=subprocess.PIPE, text=True, cwd=out.parent,
                             start_new_session=True)
     try:
         wait_for_a_case(proc, out)
-        with pytest.raises(InputError, match=rf"\(pid {proc.pid}\)"):
-            check_unlocked(out)  # the running sweep holds the directory
-        proc.send_signal(signal.SIGINT)  # to the sweep only; its workers are its business
+        while_running(proc)
+        proc.send_signal(signum)
         stdout, stderr = proc.communicate(timeout=TIMEOUT_S)
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
+    return proc, stdout, stderr
+
+
+def test_ctrl_c_stops_promptly_keeps_finished_cases_and_resumes(reference, tmp_path):
+    ref, ids = reference
+    out = tmp_path / "out"
+
+    def held(proc):
+        with pytest.raises(InputError, match=rf"\(pid {proc.pid}\)"):
+            check_unlocked(out)  # the running sweep holds the directory
+
+    # SIGINT to the sweep only; its workers are its business.
+    proc, stdout, stderr = interrupted_sweep(out, signal.SIGINT, while_running=held)
     # Promptly: before the remaining cases finished (counted below), not within a time.
     assert proc.returncode == 130, stderr[-3000:]
     assert "Traceback" not in stderr
@@ -268,17 +283,7 @@ def test_sigterm_stops_like_ctrl_c_and_releases_everything(reference, tmp_path):
     """A batch scheduler's (or ``timeout``'s) SIGTERM: exit 143, workers gone, lock gone."""
     ref, ids = reference
     out = tmp_path / "out"
-    proc = subprocess.Popen(sweep_cmd(out, LONG, "--jobs", "2"), stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, cwd=tmp_path,
-                            start_new_session=True)
-    try:
-        wait_for_a_case(proc, out)
-        proc.terminate()  # SIGTERM to the sweep only
-        stdout, stderr = proc.communicate(timeout=TIMEOUT_S)
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
+    proc, stdout, stderr = interrupted_sweep(out, signal.SIGTERM)  # to the sweep only
     assert proc.returncode == 143, stderr[-3000:]
     assert "Traceback" not in stderr
     assert "interrupted (SIGTERM)" in stderr and "rerun the same command to resume" in stderr
