@@ -833,19 +833,42 @@ def test_study_axes_accept_lists_and_range_strings(tmp_path):
     assert spec.count() == 6
 
 
+def running_loky_workers():
+    """Pids of this process's loky workers still running (a killed one may linger as a zombie).
+
+    Read from /proc, not from Process.join/is_alive: loky's manager thread reaps
+    the killed workers itself, and a concurrent waitpid then fails with ECHILD,
+    which loky's Popen.poll reads as "still running".
+    """
+    pids = []
+    for proc in Path("/proc").iterdir():
+        try:
+            state, ppid = (proc / "stat").read_text().rsplit(")", 1)[1].split()[:2]
+            command = (proc / "cmdline").read_bytes()
+        except (OSError, ValueError):  # not a process, or gone meanwhile
+            continue
+        if int(ppid) == os.getpid() and state not in "ZX" and b"popen_loky_posix" in command:
+            pids.append(int(proc.name))
+    return pids
+
+
+def workers_left_after(timeout_s):
+    """Wait up to ``timeout_s`` s for this process's loky workers to end; the pids left."""
+    deadline = time.monotonic() + timeout_s
+    while (left := running_loky_workers()) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    return left
+
+
 def test_release_workers_stops_the_idle_workers_and_a_next_sweep_starts_new_ones(tmp_path):
-    from joblib.externals.loky import reusable_executor
 
     from rattle_sweep.sweep import release_workers
 
     spec = SweepSpec("r", "pair", {"temperature_c": [30.0, 50.0]}, solver=SOLVER)
     assert execute(spec, tmp_path / "a", jobs=2).failed == []
-    workers = list(reusable_executor._executor._processes.values())
-    assert workers and all(p.is_alive() for p in workers)
+    assert len(running_loky_workers()) >= 2  # the sweep's workers, idle
     release_workers()
-    for p in workers:
-        p.join(timeout=60)  # killed: gone at once; the timeout only guards a hang
-    assert not any(p.is_alive() for p in workers)
+    assert workers_left_after(60) == []  # killed: gone at once; the timeout only guards a hang
     release_workers()  # nothing left to stop: a no-op
     outcome = execute(spec, tmp_path / "b", jobs=2)
     assert outcome.failed == [] and outcome.computed == 2
@@ -853,7 +876,6 @@ def test_release_workers_stops_the_idle_workers_and_a_next_sweep_starts_new_ones
 
 
 def test_the_cli_releases_its_workers_when_the_command_ends(tmp_path, monkeypatch):
-    from joblib.externals.loky import reusable_executor
 
     from rattle_sweep import cli
 
@@ -866,9 +888,5 @@ def test_the_cli_releases_its_workers_when_the_command_ends(tmp_path, monkeypatc
     finally:
         signal.signal(signal.SIGTERM, handler)
     assert stop.value.code == 0
-    executor = reusable_executor._executor
-    workers = list(executor._processes.values()) if executor is not None else []
-    for p in workers:
-        p.join(timeout=60)
-    assert not any(p.is_alive() for p in workers)
+    assert workers_left_after(60) == []  # without the release they idle on for 300 s
     assert len(finished_cases(tmp_path / "o")) == 2
