@@ -27,6 +27,8 @@ try:
 except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
 
+from procs import live_processes
+
 from rattle_sweep import worker
 from rattle_sweep.cli import app
 from rattle_sweep.errors import InputError
@@ -107,18 +109,7 @@ def wait_for_a_case(proc, out, timeout_s=TIMEOUT_S):
 
 def live_processes_in_session(sid):
     """Pids of processes (zombies aside) in session ``sid``: the sweep and its workers."""
-    pids = []
-    for entry in Path("/proc").iterdir():
-        if not entry.name.isdigit():
-            continue
-        try:
-            stat = (entry / "stat").read_text()
-        except OSError:
-            continue
-        fields = stat.rsplit(")", 1)[1].split()  # after "pid (comm)": state, ppid, pgrp, session
-        if fields[0] != "Z" and int(fields[3]) == sid:
-            pids.append(int(entry.name))
-    return pids
+    return [pid for pid, fields in live_processes() if int(fields[3]) == sid]
 
 
 @pytest.fixture(scope="module")

@@ -29,6 +29,8 @@ try:
 except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
 
+from procs import command_line, live_processes
+
 import rattle_sweep
 from rattle_sweep import load
 from rattle_sweep.cli import app
@@ -834,22 +836,9 @@ def test_study_axes_accept_lists_and_range_strings(tmp_path):
 
 
 def running_loky_workers():
-    """Pids of this process's loky workers still running (a killed one may linger as a zombie).
-
-    Read from /proc, not from Process.join/is_alive: loky's manager thread reaps
-    the killed workers itself, and a concurrent waitpid then fails with ECHILD,
-    which loky's Popen.poll reads as "still running".
-    """
-    pids = []
-    for proc in Path("/proc").iterdir():
-        try:
-            state, ppid = (proc / "stat").read_text().rsplit(")", 1)[1].split()[:2]
-            command = (proc / "cmdline").read_bytes()
-        except (OSError, ValueError):  # not a process, or gone meanwhile
-            continue
-        if int(ppid) == os.getpid() and state not in "ZX" and b"popen_loky_posix" in command:
-            pids.append(int(proc.name))
-    return pids
+    """Pids of this process's loky workers still running (zombies aside)."""
+    return [pid for pid, fields in live_processes()
+            if int(fields[1]) == os.getpid() and b"popen_loky_posix" in command_line(pid)]
 
 
 def workers_left_after(timeout_s):
