@@ -276,6 +276,9 @@ def pack(case):
     vectors = [loa_vectors(gb, m, sense) for m in meshes]
     journals = [gb.journals[w.name] for w in gb.wheels]
     f = np.array
+    base_pitch = f([g.base_pitch for g in geoms], float)
+    # the input shaft's DOF comes after the lateral DOFs (MODEL.md §2 driveline)
+    input_dof = len(gb.wheels) + 2 * len(lateral) if gb.driveline is not None else -1
     return Params(
         inertia=f([w.inertia for w in gb.wheels], float),
         kin_ratio=f([kappa[w.name] for w in gb.wheels], float),
@@ -288,8 +291,8 @@ def pack(case):
         r_bw=f([g.base_radius_driven for g in geoms], float),
         cos_bb=f([math.cos(g.base_helix_angle) for g in geoms], float),
         half_backlash=f([g.backlash / 2.0 for g in geoms], float),
-        base_pitch=f([g.base_pitch for g in geoms], float),
-        inv_base_pitch=1.0 / f([g.base_pitch for g in geoms], float),
+        base_pitch=base_pitch,
+        inv_base_pitch=1.0 / base_pitch,
         phase=f([g.phase for g in geoms], float),
         coast_shift=f([g.coast_phase - g.lead for g in geoms], float),
         table=np.ascontiguousarray(np.stack([g.table() for g in geoms])),
@@ -314,12 +317,11 @@ def pack(case):
         signed_friction=gb.model.friction == "signed",
         driver_reaction=gb.model.driver_friction_reaction,
         pv_coeff=gb.model.pressure_viscosity_per_pa,
-        # the input shaft's DOF comes after the lateral DOFs (MODEL.md §2 driveline)
-        input_dof=(len(gb.wheels) + 2 * len(lateral)) if gb.driveline is not None else -1,
+        input_dof=input_dof,
         driveline=(gb.driveline.params if gb.driveline is not None
                    else np.zeros(len(DRIVELINE_PARAMS))),
-        input_slot=(len(gb.wheels) + 2 * len(lateral)) if gb.driveline is not None else 0,
-        input_on=1.0 if gb.driveline is not None else 0.0,
+        input_slot=max(input_dof, 0),
+        input_on=1.0 if input_dof >= 0 else 0.0,
     )
 
 

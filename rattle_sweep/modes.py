@@ -25,7 +25,7 @@ import numpy as np
 from .kernels.bearings import bearing_tangent_stiffness
 from .kernels.films import SQUEEZE_COEFF
 from .model import pack
-from .solve import evaluate, static_state
+from .solve import dof_masses, evaluate, static_state
 
 
 @dataclass(frozen=True)
@@ -49,7 +49,7 @@ def dof_names(case):
 def _gradients(p):
     """Per mesh and flank, the vector ``g`` with ``δh = −cos β_b g·δx``."""
     nw = p.inertia.size
-    ndof = nw + 2 * p.mass.size + (1 if p.input_dof >= 0 else 0)
+    ndof = dof_masses(p).size
     grads = np.zeros((p.driver.size, 2, ndof))
     for m in range(p.driver.size):
         for f, (sign, n) in enumerate(((1.0, p.n_drive[m]), (-1.0, p.n_coast[m]))):
@@ -73,9 +73,8 @@ def matrices(case, p=None, x0=None):
         x0, _ = static_state(p)
     nw = p.inertia.size
     ndof = x0.size
-    n_in = 1 if p.input_dof >= 0 else 0
-    mass = np.diag(np.concatenate([p.inertia, np.repeat(p.mass, 2),
-                                   p.driveline[:1] if n_in else np.zeros(0)]))
+    input_is_dof = p.input_dof >= 0
+    mass = np.diag(dof_masses(p))
     stiff = np.zeros((ndof, ndof))
     damp = np.zeros((ndof, ndof))
     _, h, _ = evaluate(p, x0)  # films of the static state; input speed at t = 0:
@@ -99,7 +98,7 @@ def matrices(case, p=None, x0=None):
             dw_dv = np.zeros(ndof)  # ∂W_roll/∂(wheel speed deviations)
             if d >= 0:
                 dw_dv[d] += 2.0 * p.eta * s_rp / hf
-            elif n_in:
+            elif input_is_dof:
                 dw_dv[p.input_dof] += 2.0 * p.eta * s_rp / hf
             dw_dv[p.driven[m]] += 2.0 * p.eta * s_rw / hf
             damp += cb * np.outer(g, dw_dv)
@@ -111,7 +110,7 @@ def matrices(case, p=None, x0=None):
             stiff[dof + j, dof + j] += bearing_tangent_stiffness(x0[dof + j], p.bearing_k[b],
                                                                  p.bearing_gap[b])
             damp[dof + j, dof + j] += p.bearing_c[b]
-    if n_in:  # the damper's stage stiffness at the static wind-up; c_in. The dry
+    if input_is_dof:  # the damper's stage stiffness at the static wind-up; c_in. The dry
         # hysteresis friction sticks about a static state: it has no linear damping.
         k = p.input_dof
         from .kernels.layout import D_C_IN, D_K1, D_K2, D_THETA1

@@ -59,13 +59,17 @@ def _residual(p, x):
     """Generalised force residual of the static state [N m | N]."""
     acc, h, _ = evaluate(p, x)
     nw = p.inertia.size
-    mass = np.concatenate([p.inertia, np.repeat(p.mass, 2), _input_inertia(p)])
-    return acc * mass, h, nw
+    return acc * dof_masses(p), h, nw
 
 
-def _input_inertia(p):
-    """``[I_in]`` when the input shaft is a DOF (MODEL.md §2 driveline), else ``[]``."""
-    return p.driveline[layout.D_INERTIA:layout.D_INERTIA + 1] if p.input_dof >= 0 else np.zeros(0)
+def dof_masses(p):
+    """Inertia [kg m^2] or mass [kg] of every DOF, in the kernel's order.
+
+    The wheels, the lateral shafts (x, y), then the input shaft when it is a DOF
+    (MODEL.md §2 driveline).
+    """
+    input_inertia = p.driveline[layout.D_INERTIA:layout.D_INERTIA + 1] if p.input_dof >= 0 else []
+    return np.concatenate([p.inertia, np.repeat(p.mass, 2), input_inertia])
 
 
 def static_state(p, max_iter=60):
@@ -77,8 +81,9 @@ def static_state(p, max_iter=60):
     gearbox. Returns ``(x0, ok)``.
     """
     nw = p.inertia.size
-    n_in = 1 if p.input_dof >= 0 else 0
-    ndof = nw + 2 * p.mass.size + n_in
+    mass = dof_masses(p)
+    ndof = mass.size
+    n_in = ndof - nw - 2 * p.mass.size  # 1: the input shaft is a DOF
     x = np.zeros(ndof)
     # Guess: every driving flank closed to half its gap, driver first.
     for m in range(p.driver.size):
@@ -98,17 +103,15 @@ def static_state(p, max_iter=60):
          for i in range(nw)], np.full(2 * p.mass.size, 1e-9),
         np.full(n_in, np.min(p.half_backlash / p.r_bp))])
     r, h, _ = _residual(p, x)
-    mass = np.concatenate([p.inertia, np.repeat(p.mass, 2)])
     for _ in range(max_iter):
-        if p.input_dof < 0:  # compiled central differences: forces() is the residual
-            steps = np.array([1e-7 * scale[k] + (1e-6 * abs(x[k]) if k >= nw else 0.0)
-                              for k in range(ndof)])
-            jac = fd_jacobian(p, x, steps, mass)  # compiled central differences
+        # Central differences, relative on the shafts' displacements.
+        steps = [1e-7 * scale[k] + (1e-6 * abs(x[k]) if nw <= k < nw + 2 * p.mass.size else 0.0)
+                 for k in range(ndof)]
+        if p.input_dof < 0:  # compiled: forces() is the whole residual
+            jac = fd_jacobian(p, x, np.array(steps), mass)
         else:  # the damper's balance comes after forces(): the Python residual
             jac = np.empty((ndof, ndof))
-            for k in range(ndof):
-                step = 1e-7 * scale[k] + (1e-6 * abs(x[k]) if nw <= k < nw + 2 * p.mass.size
-                                          else 0.0)
+            for k, step in enumerate(steps):
                 xp, xm = x.copy(), x.copy()
                 xp[k] += step
                 xm[k] -= step

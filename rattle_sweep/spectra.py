@@ -40,19 +40,9 @@ def antialias_taps(rate_hz, factor):
     digest = hashlib.sha256(_SOURCE)
     digest.update(f"{scipy.__version__};{float(rate_hz).hex()};{int(factor)}".encode())
     key = digest.hexdigest()[:32]
-    taps = _TAPS.get(key)
-    if taps is not None:
-        return taps
     folder = tables.cache_dir()
-    path = folder / f"taps-{key}.npy" if folder else None
-    taps = tables.load_array(path) if path and path.exists() else None
-    if taps is None or taps.ndim != 1:
-        taps = design_taps(rate_hz, factor)
-        if path:
-            tables.save_array(path, taps)
-    taps.flags.writeable = False
-    _TAPS[key] = taps
-    return taps
+    return tables.cached_array(_TAPS, key, folder / f"taps-{key}.npy" if folder else None,
+                               lambda: design_taps(rate_hz, factor), lambda taps: taps.ndim == 1)
 
 
 def design_taps(rate_hz, factor):

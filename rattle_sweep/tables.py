@@ -69,11 +69,6 @@ def load_array(path):
     return array if array.dtype == np.float64 else None
 
 
-def _read(path, size):
-    table = load_array(path)
-    return table if table is not None and table.shape[0] == size else None
-
-
 def save_array(path, table):
     """Store ``table`` at ``path`` atomically (a temp file, renamed); any OSError: skipped."""
     try:
@@ -89,19 +84,28 @@ def save_array(path, table):
         Path(tmp).unlink(missing_ok=True)
 
 
+def cached_array(memory, key, path, build, usable):
+    """``memory[key]``, else the file ``path`` if ``usable``, else ``build()`` stored there.
+
+    The array is read-only and kept in ``memory`` (this process); ``path`` None
+    (no cache folder) builds without storing.
+    """
+    array = memory.get(key)
+    if array is not None:
+        return array
+    array = load_array(path) if path is not None and path.exists() else None
+    if array is None or not usable(array):
+        array = build()
+        if path is not None:
+            save_array(path, array)
+    array.flags.writeable = False
+    memory[key] = array
+    return array
+
+
 def mesh_table(geom, size):
     """The (read-only) table of ``geom``: from memory, else disk, else built and stored."""
     key = table_key(geom, size)
-    table = _MEMORY.get(key)
-    if table is not None:
-        return table
     folder = cache_dir()
-    path = folder / f"{key}.npy" if folder else None
-    table = _read(path, size) if path and path.exists() else None
-    if table is None:
-        table = build(geom, size)
-        if path:
-            save_array(path, table)
-    table.flags.writeable = False
-    _MEMORY[key] = table
-    return table
+    return cached_array(_MEMORY, key, folder / f"{key}.npy" if folder else None,
+                        lambda: build(geom, size), lambda table: table.shape[0] == size)
