@@ -73,10 +73,10 @@ class SampleResult:
 
 def plan_sample(spec, params, n, method="sobol", seed=0):
     """The sample's SweepSpec: ``n`` points of ``params`` (bounded to their fields)."""
-    from .sampling import METHODS, bounded, sample_points
+    from .sampling import MAX_CASES, METHODS, bounded, sample_points
 
-    if not (isinstance(n, int) and 1 <= n <= 100_000):
-        raise InputError(("N", f"got {n!r}; expected 1 to 100000 cases"))
+    if not (isinstance(n, int) and 1 <= n <= MAX_CASES):
+        raise InputError(("N", f"got {n!r}; expected 1 to {MAX_CASES} cases"))
     if method not in METHODS:
         raise InputError(("method", f"got {method!r}; expected one of {', '.join(METHODS)}"))
     if not (isinstance(seed, int) and 0 <= seed < 2**63):
@@ -104,17 +104,17 @@ def run_sample(spec, params, n, method="sobol", seed=0, out_dir=None, **run_opti
     ``spec.points``, if given, holds one dict of fixed values (temperature_c,
     paths) applied to every sampled point. ``run_options`` go to ``execute``.
     """
-    from .sampling import summarise
-
     spec, params = plan_sample(spec, params, n, method, seed)
     cases = prepare(spec, run_options.get("jobs"), yes=True, out_dir=out_dir)
     outcome = _run(spec, cases, out_dir, run_options)
-    return summarise_sample(out_dir, spec, params, cases, outcome, summarise)
+    return summarise_sample(out_dir, spec, params, cases, outcome)
 
 
-def summarise_sample(out_dir, spec, params, cases, outcome, summarise):
+def summarise_sample(out_dir, spec, params, cases, outcome):
     """The sample's table and summary, written to ``out_dir/sample/``."""
     import pandas as pd
+
+    from .sampling import summarise
 
     ids = [c.case_id for c in cases]
     rr = _rr_max(out_dir, ids)

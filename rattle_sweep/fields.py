@@ -30,18 +30,13 @@ def is_path(name):
 def _single_tables(table):
     """``{table name: fields}`` of the gearbox's single (not named-entry) tables."""
     from .excitation import MEASURED_FIELDS, ORDER_FIELDS
-    from .gearbox import schema
-    from .gearbox.schema import MODEL_FIELDS, SECTIONS, TOP_FIELDS
+    from .gearbox.schema import CASING_FIELDS, DRIVELINE_FIELDS, MODEL_FIELDS
     from .lubricant import LUBRICANT_FIELDS
 
     exc = table.get("excitation") if isinstance(table.get("excitation"), dict) else {}
-    tables = {"excitation": MEASURED_FIELDS if exc.get("kind") == "measured" else ORDER_FIELDS,
-              "model": MODEL_FIELDS, "lubricant": LUBRICANT_FIELDS}
-    for name in TOP_FIELDS:  # e.g. DRIVELINE_FIELDS for [driveline]
-        fields = getattr(schema, f"{name.upper()}_FIELDS", None)
-        if name not in SECTIONS and name not in tables and isinstance(fields, dict):
-            tables[name] = fields
-    return tables
+    return {"excitation": MEASURED_FIELDS if exc.get("kind") == "measured" else ORDER_FIELDS,
+            "model": MODEL_FIELDS, "lubricant": LUBRICANT_FIELDS,
+            "driveline": DRIVELINE_FIELDS, "casing": CASING_FIELDS}
 
 
 def _numeric_keys(fields):

@@ -21,6 +21,7 @@ from .errors import InputError
 from .ranges import canonical
 
 DEFAULT_COARSE = 7  # coarse grid points: 20:80 °C -> every 10 °C
+MAX_COARSE = 1000
 TEMPERATURE_TOL_C = 0.5
 RELATIVE_TOL = 0.01  # default tolerance of other axes: 1 % of the searched range
 MAX_ROUNDS = 60
@@ -41,8 +42,8 @@ def check_search(low, high, tol, coarse):
             and (high - low) * 1e-9 < tol <= high - low):
         raise InputError(("tol", f"got {tol!r}; expected a tolerance in "
                           f"({(high - low) * 1e-9:g}, {high - low:g}] (the range's width)"))
-    if not (isinstance(coarse, int) and 2 <= coarse <= 1000):
-        raise InputError(("coarse", f"got {coarse!r}; expected 2 to 1000 grid points"))
+    if not (isinstance(coarse, int) and 2 <= coarse <= MAX_COARSE):
+        raise InputError(("coarse", f"got {coarse!r}; expected 2 to {MAX_COARSE} grid points"))
 
 
 def coarse_grid(low, high, n):

@@ -22,6 +22,7 @@ from .errors import InputError
 from .ranges import canonical
 
 METHODS = ("sobol", "lhs", "random")
+MAX_CASES = 100_000  # of one sample
 DISTRIBUTIONS = {"uniform": ("low", "high"), "normal": ("mean", "sd")}
 PARAM_PATTERN = re.compile(r"\s*([^~\s]+)\s*~\s*([a-z]+)\s*\(([^)]*)\)\s*")
 Z95 = 1.959963984540054  # two-sided 95 % normal quantile
@@ -216,5 +217,5 @@ def summarise(frame, params, wheels, seed=0):
     return probabilities, influence, notes
 
 
-__all__ = ["METHODS", "Param", "parse_param", "bounded", "unit_points", "sample_points",
-           "wilson_interval", "spearman", "first_order_indices", "summarise"]
+__all__ = ["MAX_CASES", "METHODS", "Param", "parse_param", "bounded", "unit_points",
+           "sample_points", "wilson_interval", "spearman", "first_order_indices", "summarise"]

@@ -45,18 +45,20 @@ from pathlib import Path
 from .axes import axis_keyword
 from .errors import InputError
 from .model import Solver
+from .onset import MAX_COARSE
 from .ranges import parse_range
 from .readers import read_toml
+from .sampling import MAX_CASES, METHODS
 from .schema import NAME_RULE, Field, check_table, check_value, plain_name
 from .sweep import KEYWORDS, SweepSpec
 
 TOP = {"name", "description", "gearbox", "mesh", "journal", "axes", "solver", "outputs",
        "sample", "onset", "fixed"}
-SAMPLE_FIELDS = {"n": Field(int, low=1, high=100_000), "method": Field(str, "sobol",
-                 choices=("sobol", "lhs", "random")), "seed": Field(int, 0, low=0)}
+SAMPLE_FIELDS = {"n": Field(int, low=1, high=MAX_CASES), "method": Field(str, "sobol",
+                 choices=METHODS), "seed": Field(int, 0, low=0)}
 ONSET_FIELDS = {"axis": Field(str), "range": Field(str), "wheel": Field(str, "all"),
                 "tol": Field(float, None, low=0.0, open_low=True),
-                "coarse": Field(int, None, low=2, high=1000)}
+                "coarse": Field(int, None, low=2, high=MAX_COARSE)}
 SOLVER_FIELDS = {
     "dt_us": Field(float, None), "beta": Field(float, None), "gamma": Field(float, None),
     "tolerance": Field(float, None), "max_iterations": Field(int, None),

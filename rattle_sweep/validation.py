@@ -420,10 +420,10 @@ def claim10_lines(dirs, key):
     return out
 
 
-def casing_peaks(directory, sensor, count=CLAIM10_TOP):
-    """``(freq, amplitude, peak indices)`` of a study's casing spectrum at ``sensor``."""
+def casing_peaks(directory, sensor):
+    """``(freq, peak indices, strongest first)`` of a study's casing spectrum at ``sensor``."""
     f, a = _spectrum(directory, [], f"casing.{sensor}.accel")
-    return f, a, strongest_peaks(f, a, count, fmin=5.0)
+    return f, strongest_peaks(f, a, f.size, fmin=5.0)
 
 
 def line_rank(freq_hz, peak_idx, line_hz, tolerance=CLAIM10_TOLERANCE):
@@ -439,16 +439,16 @@ def _claim10(dirs):
     for key, figure in (("39.4", "fig. 13"), ("24.2", "fig. 17")):
         lines = claim10_lines(dirs, key)
         d = dirs[f"transaxle-{key}"]
-        every = {s: casing_peaks(d, s, count=10**6) for s in CLAIM10_SENSORS}
+        every = {s: casing_peaks(d, s) for s in CLAIM10_SENSORS}
         ranks = []
         for name, hz, _ in lines:
-            rank = {s: line_rank(f, idx, hz) for s, (f, _, idx) in every.items()}
+            rank = {s: line_rank(f, idx, hz) for s, (f, idx) in every.items()}
             missing = [s for s, r in rank.items() if r is None or r > CLAIM10_TOP]
             checks[f"{key} °C: {name} ({_hz(hz)})"
                    + (f" not at {', '.join(missing)}" if missing else "")] = not missing
             ranks.append(f"{name} " + "/".join("-" if r is None else str(r)
                                                for r in rank.values()))
-        high = [s for s, (f, _, idx) in every.items() if not np.any(f[idx[:CLAIM10_TOP]] > 1e3)]
+        high = [s for s, (f, idx) in every.items() if not np.any(f[idx[:CLAIM10_TOP]] > 1e3)]
         checks[f"{key} °C: content > 1 kHz" + (f" not at {', '.join(high)}" if high else "")
                ] = not high
         present = sum(ok for k, ok in checks.items() if k.startswith(key))

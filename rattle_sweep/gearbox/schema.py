@@ -75,7 +75,7 @@ MODEL_FIELDS = {
                                        why="mineral oils have 1e-8 to 3e-8 per Pa"),
 }
 TOP_FIELDS = ("name", "description", "bodies", "shafts", "meshes", "journals", "bearings",
-              "lubricant", "excitation", "model")
+              "lubricant", "excitation", "model", "driveline", "casing")
 SECTIONS = {"bodies": BODY_FIELDS, "shafts": SHAFT_FIELDS, "meshes": MESH_FIELDS,
             "journals": JOURNAL_FIELDS, "bearings": BEARING_FIELDS}
 INPUT = "input"
@@ -114,4 +114,3 @@ CASING_MODE_FIELDS = {
     "freq_hz": Field(float, low=0.0, high=20_000.0, open_low=True, unit="Hz"),
     "damping_ratio": Field(float, 0.02, low=0.0, high=1.0, open_low=True),
 }
-TOP_FIELDS = (*TOP_FIELDS, "driveline", "casing")

@@ -460,18 +460,17 @@ def onset_figure(rows, out_dir, key):
     rattling or quiet throughout; one that crosses more than once has a marker
     per crossing.
     """
+    from ..onset import NEVER
+
     if not rows:
         return None, "onset figure skipped: no onsets"
     Path(out_dir).mkdir(parents=True, exist_ok=True)
     wheels = list(dict.fromkeys(r["wheel"] for r in rows))
-    low = min(r["bracket_low"] for r in rows if r["status"] == "never crosses") if any(
-        r["status"] == "never crosses" for r in rows) else None
-    starts = [r["bracket_low"] for r in rows]
-    start = min(starts) if low is None else min(low, *starts)
+    start = min(r["bracket_low"] for r in rows)
     fig, ax = _figure(7.5, 0.6 * len(wheels) + 1.8)
     for y, wheel in enumerate(wheels):
         mine = [r for r in rows if r["wheel"] == wheel]
-        if mine[0]["status"] == "never crosses":
+        if mine[0]["status"] == NEVER:
             r = mine[0]
             rattles = r["direction"] == "rattles throughout"
             ax.barh(y, r["bracket_high"] - r["bracket_low"], left=r["bracket_low"],

@@ -204,10 +204,12 @@ def influence_table(result):
 
 def onset_table(rows, key):
     """The onsets: wheel, onset value, its bracket, status and direction."""
+    from ..onset import CROSSES
+
     label = SHORT.get(key, key)
     cells, emphasis = [], {}
     for r, row in enumerate(rows):
-        if row["status"] != "crosses":
+        if row["status"] != CROSSES:
             emphasis[(r, 3)] = NOT_OK
         crossing = (f"{row['crossing']} of {row['crossings']}" if row["crossings"] else "-")
         cells.append([row["wheel"], _g(row["onset"], "{:.4g}"),
