@@ -382,7 +382,12 @@ def forces(t, x, v, p, wk):
 
 @kernel(inline="always")
 def _input_shaft(x, v, w_f, a_f, p, wk):
-    """The clutch damper's input shaft (MODEL.md §2 driveline), after ``forces()``."""
+    """The clutch damper's input shaft (MODEL.md §2 driveline), after ``forces()``.
+
+    Its callers repeat ``forces(); if p.input_dof >= 0: _input_shaft()`` on purpose:
+    one inlined helper doing both made the pair's step ~3x slower (200 -> 660 ns
+    measured; reference-count pruning, as in driveline.py).
+    """
     input_shaft(p.input_dof, p.driveline, x, v, w_f, a_f, p.driver, p.r_bp, p.cos_bb,
                 wk.w_roll, wk.w_sq, wk.force, wk.acc, wk.damper)
 
