@@ -24,9 +24,14 @@ test: $(STAMP) lint
 	$(BIN)/python -m pytest
 
 # The compiled peers (CyRK, scikit-sundae) are a benchmark-only extra: tried, not required
-# (run.py reports a missing peer as "not installed"). BENCH_ARGS=--scale adds the Dask run.
-bench: $(STAMP)
-	-$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[bench]'
+# (run.py reports a missing peer as "not installed"; a failed install is tried again on the
+# next bench). BENCH_ARGS=--scale adds the Dask run.
+BENCH_STAMP := $(VENV)/.bench-stamp
+$(BENCH_STAMP): $(STAMP)
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[bench]' && touch $@ \
+		|| echo "compiled peers not installed: the bench reports them as missing"
+
+bench: $(BENCH_STAMP)
 	$(BIN)/python benchmarks/run.py $(BENCH_ARGS)
 
 # One target per paper figure, each running its study file from studies/.

@@ -41,7 +41,7 @@ def old_tree():
     target = Path(tempfile.mkdtemp(prefix="rattle-before-"))
     try:
         archive = subprocess.run(["git", "-C", str(ROOT), "archive", BASE_REV, "rattle_sweep",
-                                  "kernels", "benchmarks"], capture_output=True, check=True)
+                                  "kernels"], capture_output=True, check=True)
         subprocess.run(["tar", "-x", "-C", str(target)], input=archive.stdout, check=True)
     except (OSError, subprocess.CalledProcessError):
         return None

@@ -29,7 +29,7 @@ import before  # noqa: E402
 from baseline import integrate_direct, lines_of  # noqa: E402
 from driveline_casing import casing_cost, driveline_cost, driveline_cost_fresh  # noqa: E402
 from phases import PHASES, breakdown  # noqa: E402
-from scipy_compare import CASES, best_compiled_peer, compare  # noqa: E402
+from scipy_compare import CASES, COMPILED_PEERS, best_compiled_peer, compare  # noqa: E402
 
 from rattle_sweep.kernels import newmark  # noqa: E402
 from rattle_sweep.kernels.layout import INFO_EVALUATIONS  # noqa: E402
@@ -148,7 +148,7 @@ def run_measured(cmd, env=None, per_process=None, also=()):
     return time.perf_counter() - start, peak[0] / 1024, proc.returncode
 
 
-def sweep_scaling(work, n_cases, duration_s):  # noqa: D103
+def sweep_scaling(work, n_cases, duration_s):
     """Wall time of the same sweep with 1 and 2 workers."""
     exe = str(Path(sys.executable).parent / "rattle-sweep")
     temps = ",".join(str(20 + 5 * k) for k in range(n_cases))
@@ -368,7 +368,7 @@ def write_readme(res):
         for target in (1e-2, 1e-3):
             r = result[target]
             best = best_compiled_peer(r)
-            tried = [n for n in ("CyRK RK45", "CyRK DOP853", "CVODE BDF", "CVODE Adams")
+            tried = [n for n in COMPILED_PEERS
                      if n in r and "not installed" not in r[n].get("missing", "")]
             if "wall_s" not in r.get("Newmark", {}) or not tried:
                 ratio = float("nan")

@@ -29,7 +29,13 @@ import numpy as np
 from numba import njit
 
 from rattle_sweep.kernels import newmark
-from rattle_sweep.kernels.layout import TR_MAX_ABS_ACCEL, W_ACCEL, W_H_DRIVE, W_HDOT_DRIVE
+from rattle_sweep.kernels.layout import (
+    INFO_EVALUATIONS,
+    TR_MAX_ABS_ACCEL,
+    W_ACCEL,
+    W_H_DRIVE,
+    W_HDOT_DRIVE,
+)
 from rattle_sweep.kernels.newmark import forces, make_work
 from rattle_sweep.metrics import impacts, mesh_frequency_hz
 from rattle_sweep.model import Solver, pack, resolve_case
@@ -134,7 +140,7 @@ def _block_means(a):
 
 
 def newmark_run(prob, dt, solver=None):
-    """Quantities, wall time [s] and impacts of the kernel at step ``dt``."""
+    """Quantities, wall time [s], impacts and evaluations per step of the kernel at ``dt``."""
     p, x0 = prob.p, prob.x0
     block = max(1, round(SAMPLE_S / dt))
     n_steps = int(round(SPAN_S / dt))
@@ -146,7 +152,8 @@ def newmark_run(prob, dt, solver=None):
     wall = time.perf_counter() - start
     w = out.wheel[-(n_window // block):, :, :]
     q = prob.quantities(w[:, :, W_H_DRIVE], w[:, :, W_ACCEL], out.trackers[:, TR_MAX_ABS_ACCEL])
-    return q, wall, prob.closures(w[:, :, W_H_DRIVE], w[:, :, W_HDOT_DRIVE])
+    return (q, wall, prob.closures(w[:, :, W_H_DRIVE], w[:, :, W_HDOT_DRIVE]),
+            out.info[INFO_EVALUATIONS] / n_steps)
 
 
 def _from_samples(prob, t, y):
@@ -253,7 +260,7 @@ def compare(gearbox="pair", temperature_c=20.0, targets=(TARGET,), peers=None, l
     """
     prob = Problem(gearbox, temperature_c)
     _warm(prob)
-    ref, _, n_impacts = newmark_run(prob, 0.25e-6)
+    ref, _, n_impacts, _ = newmark_run(prob, 0.25e-6)
 
     def error(q):
         return float(np.max(np.abs(q - ref) / np.abs(ref)))
@@ -266,7 +273,7 @@ def compare(gearbox="pair", temperature_c=20.0, targets=(TARGET,), peers=None, l
         for dt_us in NEWMARK_DT_US:
             if not todo:
                 break
-            q, wall, _ = newmark_run(prob, dt_us * 1e-6, solver)
+            q, wall, _, _ = newmark_run(prob, dt_us * 1e-6, solver)
             err = error(q)
             log(prob.name, label, dt_us, err, wall)
             while todo and err <= todo[0]:

@@ -105,7 +105,7 @@ def main():
     events = [json.loads(line) for line in log.read_text().splitlines()]
     rows = []
     for e in events:
-        t = e.pop("at", e["t"]) if "start" in e["event"] and "at" in e else e["t"]
+        t = e.pop("at", e["t"])  # a process start: when the process began, not its log line
         rows.append((t - launch, e["pid"], e["event"],
                      " ".join(f"{k}={v}" for k, v in e.items() if k not in ("t", "pid", "event"))))
     rows.append((end - launch, 0, "launcher sees exit", ""))

@@ -37,11 +37,27 @@ def _harmonic(t, y, omega):
     return 2.0 * abs(np.mean(y * np.exp(-1j * omega * t)))
 
 
+def input_transmissibility(case, raw, orders=(1, 2)):
+    """The input shaft's acceleration amplitude over the flywheel's at crank ``orders``.
+
+    Over the analysis window of ``raw``; the flywheel's is the case's excitation
+    (``case.series``). Without a damper the input is the flywheel itself.
+    """
+    from rattle_sweep.kernels import layout as L
+
+    w0 = raw.window
+    t = (np.arange(raw.driveline.shape[0] - w0) + w0 + 0.5) * raw.store_dt_s
+    a_f = case.series.evaluate(t)[2]
+    a_in = raw.driveline[w0:, L.DL_INPUT_ACCEL] if case.gearbox.driveline is not None else a_f
+    crank = 2.0 * math.pi * case.idle_rpm / 60.0
+    return [_harmonic(t, a_in, k * crank) / _harmonic(t, a_f, k * crank) for k in orders]
+
+
 def one_case(sweep, value, solver=None):
     """Run one damper setting (``sweep`` = "k1", "th1" or "prescribed"); a dict row."""
     from rattle_sweep.compute import compute
     from rattle_sweep.kernels import layout as L
-    from rattle_sweep.model import Solver, pack, resolve_case
+    from rattle_sweep.model import Solver, resolve_case
 
     driveline = {"kind": "damper", "pre_damper_stiffness_n_m_deg": DEFAULT_K1,
                  "pre_damper_hysteresis_n_m": DEFAULT_TH1}
@@ -60,16 +76,9 @@ def one_case(sweep, value, solver=None):
         return row
     for wheel, rr in zip(res.metrics["wheel"], res.metrics["rr_max"]):
         row[f"rr_max_{wheel}"] = float(rr)
-    raw, p = res.raw, pack(case)
-    w0 = raw.window
-    t = (np.arange(raw.driveline.shape[0] - w0) + w0 + 0.5) * raw.store_dt_s
-    a_f = sum(a * np.sin(w * t + ph) for a, w, ph in zip(p.exc_accel, p.exc_omega,
-                                                          p.exc_phase))
-    a_in = raw.driveline[w0:, L.DL_INPUT_ACCEL] if overrides else a_f
-    crank = 2.0 * math.pi * case.idle_rpm / 60.0
-    for k in (1, 2):
-        row[f"transmissibility_order{k}"] = (_harmonic(t, a_in, k * crank)
-                                             / _harmonic(t, a_f, k * crank))
+    raw, w0 = res.raw, res.raw.window
+    for k, ratio in zip((1, 2), input_transmissibility(case, raw)):
+        row[f"transmissibility_order{k}"] = ratio
     if overrides:
         theta = raw.driveline[w0:, L.DL_ANGLE]
         rate = raw.driveline[w0:, L.DL_RATE]

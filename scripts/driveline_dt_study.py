@@ -29,15 +29,13 @@ CASES = {"default": {}, "stage change": {"pre_damper_angle_deg": 2.0}}
 WHEELS = ("W1", "W4", "WR")
 
 
-def _harmonic(t, y, omega):
-    return 2.0 * abs(np.mean(y * np.exp(-1j * omega * t)))
-
-
 def run(extra, dt_us, duration_s):
     """One run: a dict of metrics (RR max, transmissibility, damper swing, cost)."""
+    from damper_study import input_transmissibility  # this folder: scripts/
+
     from rattle_sweep.compute import compute
     from rattle_sweep.kernels import layout as L
-    from rattle_sweep.model import Solver, pack, resolve_case
+    from rattle_sweep.model import Solver, resolve_case
 
     case = resolve_case("transaxle", temperature_c=39.4,
                         solver=Solver(dt_us=dt_us, duration_s=duration_s),
@@ -51,14 +49,9 @@ def run(extra, dt_us, duration_s):
     for w, rr in zip(res.metrics["wheel"], res.metrics["rr_max"]):
         if w in WHEELS:
             out[f"RR {w}"] = float(rr)
-    raw, p = res.raw, pack(case)
-    w0 = raw.window
-    t = (np.arange(raw.driveline.shape[0] - w0) + w0 + 0.5) * raw.store_dt_s
-    a_f = sum(a * np.sin(w * t + ph) for a, w, ph in zip(p.exc_accel, p.exc_omega, p.exc_phase))
-    crank = 2 * math.pi * case.idle_rpm / 60
-    a_in = raw.driveline[w0:, L.DL_INPUT_ACCEL]
-    for k in (1, 2):
-        out[f"T(order {k})"] = _harmonic(t, a_in, k * crank) / _harmonic(t, a_f, k * crank)
+    raw, w0 = res.raw, res.raw.window
+    for k, ratio in zip((1, 2), input_transmissibility(case, raw)):
+        out[f"T(order {k})"] = ratio
     theta = np.degrees(raw.driveline[w0:, L.DL_ANGLE])
     out["θ mean °"] = float(theta.mean())
     out["θ pp °"] = float(np.ptp(theta))

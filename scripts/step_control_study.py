@@ -29,23 +29,6 @@ FIXED_US = (20.0, 10.0, 5.0, 2.0, 1.0, 0.5)
 CONTROLLED = ((20.0, 1e-3), (20.0, 1e-4), (10.0, 1e-4), (5.0, 1e-4), (5.0, 1e-5))
 
 
-def _kernel_run(prob, dt_us, solver):
-    """Force evaluations per base step of the same run as ``newmark_run``."""
-    from scipy_compare import SAMPLE_S, SPAN_S, WINDOW_S
-
-    from rattle_sweep.kernels import newmark
-    from rattle_sweep.solve import allocate, step_settings
-
-    dt = dt_us * 1e-6
-    block = max(1, round(SAMPLE_S / dt))
-    n_steps = int(round(SPAN_S / dt))
-    out = allocate(prob.p, n_steps // block)
-    newmark.integrate(prob.p, prob.x0, step_settings(solver, dt, n_steps,
-                                                     n_steps - int(round(WINDOW_S / dt)), block),
-                      out)
-    return out.info[2] / n_steps
-
-
 def point_errors(gearbox="pair", temperature_c=120.0, span_s=0.1):
     """Drive-film error at the 20 µs instants (point samples, block = 1) [nm]: mean, max.
 
@@ -53,7 +36,7 @@ def point_errors(gearbox="pair", temperature_c=120.0, span_s=0.1):
     first order in dt whatever the integrator; point samples show the state's error.
     """
     from rattle_sweep.kernels import newmark
-    from rattle_sweep.kernels.layout import W_H_DRIVE
+    from rattle_sweep.kernels.layout import INFO_EVALUATIONS, W_H_DRIVE
     from rattle_sweep.solve import allocate, step_settings
 
     prob = Problem(gearbox, temperature_c)
@@ -64,7 +47,7 @@ def point_errors(gearbox="pair", temperature_c=120.0, span_s=0.1):
         newmark.integrate(prob.p, prob.x0, step_settings(Solver(step_error_tol=tol), dt, n, 0, 1),
                           out)
         k = int(round(20e-6 / dt))
-        return out.wheel[k - 1::k, 0, W_H_DRIVE], out.info[2] / n
+        return out.wheel[k - 1::k, 0, W_H_DRIVE], out.info[INFO_EVALUATIONS] / n
 
     ref, _ = film(0.25e-6, 0.0)
     rows = []
@@ -84,15 +67,14 @@ def study(log=print):
     for gearbox, temperature, what in CASES:
         prob = Problem(gearbox, temperature)
         newmark_run(prob, 20e-6)  # compile
-        ref, _, impacts = newmark_run(prob, 0.25e-6)
+        ref, _, impacts, _ = newmark_run(prob, 0.25e-6)
         settings = [(f"fixed {dt:g} µs", dt, Solver()) for dt in FIXED_US]
         settings += [(f"controlled {dt:g} µs, tol {tol:g}", dt, Solver(step_error_tol=tol))
                      for dt, tol in CONTROLLED]
         for label, dt_us, solver in settings:
             start = time.perf_counter()
-            q, wall, _ = newmark_run(prob, dt_us * 1e-6, solver)
+            q, wall, _, evals = newmark_run(prob, dt_us * 1e-6, solver)
             err = np.abs(q - ref) / np.abs(ref)
-            evals = _kernel_run(prob, dt_us, solver)
             row = (f"{gearbox} {temperature:g} °C", what, impacts, label, float(err.max()),
                    float(np.median(err)), wall, evals)
             log(row, time.perf_counter() - start)
