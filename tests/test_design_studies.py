@@ -15,9 +15,8 @@ import pandas as pd
 import pytest
 from scipy import stats
 from scipy.stats import qmc
-from typer.testing import CliRunner
+from shared import assert_bitwise_equal, invoke
 
-from rattle_sweep.cli import app
 from rattle_sweep.design import Interrupted, read_onsets, run_onset, run_sample
 from rattle_sweep.errors import InputError
 from rattle_sweep.gearbox import builtin_text
@@ -42,24 +41,12 @@ ONSET_TOL = 0.5
 Z = 1.959963984540054
 
 
-def invoke(*args):
-    return CliRunner().invoke(app, [str(a) for a in args])
-
-
 def frame(out, name, ids=None):
     data = pd.read_parquet(Path(out) / name)
     if ids is not None:
         data = data[data.case_id.isin(ids)]
     keys = [k for k in ("case_id", "wheel", "channel", "freq_hz") if k in data.columns]
     return data.sort_values(keys, kind="stable").reset_index(drop=True)
-
-
-def assert_bits(a, b):
-    pd.testing.assert_frame_equal(a, b, check_exact=True)
-    for col in a.columns:
-        if pd.api.types.is_float_dtype(a[col]):
-            assert np.array_equal(a[col].to_numpy(np.float64).view(np.uint64),
-                                  b[col].to_numpy(np.float64).view(np.uint64)), col
 
 
 def pair_file(tmp_path, name, old, new):
@@ -90,10 +77,10 @@ def test_path_axis_equals_the_change_written_into_a_gearbox_file(tmp_path):
         row = by_axis[by_axis["meshes.5th.backlash_um"] == value]
         assert list(row.case_id) == [cid]  # the same case id: the same resolved gearbox
         for name in ("metrics", "spectra", "peaks", "modes"):
-            assert_bits(frame(out, name, [cid]), frame(ref, name))
+            assert_bitwise_equal(frame(out, name, [cid]), frame(ref, name))
         a = row.drop(columns=["wall_s", "meshes.5th.backlash_um"]).reset_index(drop=True)
         b = ref_cases.drop(columns="wall_s")
-        assert_bits(a[b.columns], b)
+        assert_bitwise_equal(a[b.columns], b)
 
 
 def test_wildcard_and_excitation_paths_resolve_like_the_file():
@@ -227,7 +214,7 @@ def test_sample_runs_resumes_and_summarises(tmp_path):
     first = run_sample(spec, params, 6, "sobol", 5, out, jobs=1)
     again = run_sample(spec, params, 6, "sobol", 5, out, jobs=1)
     assert first.outcome.computed == 6 and again.outcome.computed == 0
-    assert_bits(first.frame, again.frame)
+    assert_bitwise_equal(first.frame, again.frame)
     expected = sample_points([bounded(p, tomllib.loads(builtin_text("pair"))) for p in params],
                              6, "sobol", 5)
     assert first.frame[["meshes.5th.backlash_um", "excitation.scale"]].to_dict("records") == \

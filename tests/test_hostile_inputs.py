@@ -18,11 +18,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 import tomli_w
-from typer.testing import CliRunner
+from shared import invoke
 
 from rattle_sweep import storage
 from rattle_sweep.budget import MIN_STEPS_PER_PERIOD, Budget, check_case, estimate
-from rattle_sweep.cli import app
 from rattle_sweep.compute import compute
 from rattle_sweep.errors import InputError, StorageError
 from rattle_sweep.model import Solver, resolve_case
@@ -34,10 +33,6 @@ from rattle_sweep.sweep import Outcome, SweepSpec, execute
 PAIR = tomllib.loads(resources.files("rattle_sweep.gearboxes").joinpath("pair.toml").read_text())
 FAST = ["--duration-s", "0.1"]
 SOLVER = Solver(duration_s=0.1)
-
-
-def invoke(*args):
-    return CliRunner().invoke(app, [str(a) for a in args])
 
 
 def changed(path, value, base=PAIR):

@@ -20,7 +20,6 @@ from pathlib import Path
 import pandas as pd
 import pyarrow.parquet as pq
 import pytest
-from typer.testing import CliRunner
 
 try:
     import tomllib
@@ -28,9 +27,9 @@ except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
 
 from procs import live_processes
+from shared import invoke
 
 from rattle_sweep import worker
-from rattle_sweep.cli import app
 from rattle_sweep.errors import InputError
 from rattle_sweep.model import Solver
 from rattle_sweep.ranges import parse_range
@@ -58,10 +57,6 @@ def spec(values=LONG):
 
 def sweep_cmd(out, values=LONG, *extra):
     return [str(CLI), "temperature", values, *FAST, "--out", str(out), *extra]
-
-
-def invoke(*args):
-    return CliRunner().invoke(app, [str(a) for a in args])
 
 
 def read(out, name, ids=None):

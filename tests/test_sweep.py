@@ -22,7 +22,6 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
-from typer.testing import CliRunner
 
 try:
     import tomllib
@@ -30,10 +29,10 @@ except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
 
 from procs import command_line, live_processes
+from shared import assert_bitwise_equal, invoke
 
 import rattle_sweep
 from rattle_sweep import load
-from rattle_sweep.cli import app
 from rattle_sweep.errors import InputError
 from rattle_sweep.model import MODEL_VERSION, Solver
 from rattle_sweep.storage import finished_cases, read_metadata
@@ -56,25 +55,11 @@ def temperature_spec():
                      axes={"temperature_c": list(TEMPERATURES)}, solver=SOLVER)
 
 
-def invoke(*args):
-    return CliRunner().invoke(app, [str(a) for a in args])
-
-
 def read(out, name):
     """A dataset folder through pandas, in a deterministic row order."""
     frame = pd.read_parquet(Path(out) / name)
     keys = [k for k in SORT_KEYS[name] if k in frame.columns]
     return frame.sort_values(keys, kind="stable").reset_index(drop=True)
-
-
-def assert_bitwise_equal(a, b):
-    """Equal frames, floats compared by their bits (NaN == NaN, 0.0 != -0.0)."""
-    pd.testing.assert_frame_equal(a, b, check_exact=True)
-    for col in a.columns:
-        if pd.api.types.is_float_dtype(a[col]):
-            bits_a = a[col].to_numpy(np.float64).view(np.uint64)
-            bits_b = b[col].to_numpy(np.float64).view(np.uint64)
-            assert np.array_equal(bits_a, bits_b), f"{col} differs in its bits"
 
 
 def assert_same_results(out_a, out_b, datasets=DATASETS, ids=None):
