@@ -19,7 +19,6 @@ code version.
 
 import json
 import os
-import tempfile
 import warnings
 from contextlib import contextmanager
 from pathlib import Path
@@ -32,6 +31,7 @@ from . import __version__
 from .errors import InputError, StorageError
 from .model import MODEL_VERSION
 from .status import ANALYSED
+from .tempfiles import temp_beside
 
 try:
     import fcntl
@@ -63,7 +63,7 @@ def _table(columns, case_id, parameters):
 
 
 def _public(path):
-    """Give a temp file the mode a plain ``open()`` would (mkstemp makes it 0600)."""
+    """Give a temp file the mode a plain ``open()`` would (it is made 0600)."""
     umask = os.umask(0)
     os.umask(umask)
     os.chmod(path, 0o666 & ~umask)
@@ -73,21 +73,17 @@ def atomic_file(path, write, durable=False):
     """Create ``path`` whole or not at all: the one atomic writer of the package.
 
     ``write(tmp)`` fills a hidden temp file beside ``path`` (``.<stem>.<random>.tmp``),
-    which then replaces ``path``; on any error the temp file is removed.
-    ``durable`` fsyncs the data before the name points at it (result files).
+    which then replaces ``path``; on any error or interrupt the temp file is
+    removed (:func:`rattle_sweep.tempfiles.temp_beside`). ``durable`` fsyncs the
+    data before the name points at it (result files).
     """
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
+    with temp_beside(path) as tmp:
         write(tmp)
         _public(tmp)
         if durable:
             _fsync(tmp)
         os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
     return path
 
 

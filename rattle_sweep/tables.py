@@ -14,12 +14,12 @@ sees a partial one. An unreadable or unwritable cache is skipped, not an error.
 
 import hashlib
 import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from .kernels.tables import line_integral_table
+from .tempfiles import temp_beside
 
 _MEMORY = {}  # key -> read-only table, this process
 _GEOMETRY_SOURCE = (Path(__file__).resolve().parent / "geometry.py").read_bytes()
@@ -73,15 +73,12 @@ def save_array(path, table):
     """Store ``table`` at ``path`` atomically (a temp file, renamed); any OSError: skipped."""
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".tmp", dir=path.parent)
+        with temp_beside(path) as tmp:
+            with open(tmp, "wb") as fh:  # a file object: np.save would append ".npy" to a name
+                np.save(fh, table, allow_pickle=False)
+            os.replace(tmp, path)
     except OSError:
         return
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            np.save(fh, table, allow_pickle=False)
-        os.replace(tmp, path)
-    except OSError:
-        Path(tmp).unlink(missing_ok=True)
 
 
 def cached_array(memory, key, path, build, usable):
