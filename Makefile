@@ -6,7 +6,7 @@ STAMP  := $(VENV)/.installed-stamp
 
 FIGURES := fig06-07 fig08 fig09 fig10 fig11 fig12 fig14-15 fig16 fig18-19
 
-.PHONY: run test lint bench studies readme-figures docs damper-study clean $(FIGURES) \
+.PHONY: run test test-fast lint bench studies readme-figures docs damper-study clean $(FIGURES) \
 	grid-example sample-example onset-example
 
 $(STAMP): pyproject.toml
@@ -19,6 +19,11 @@ run: $(STAMP)
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
+	$(BIN)/mypy
+
+# Kernels, records, parsers and CLI errors, no sweep (tests/conftest.py FAST_MODULES): < 1 min.
+test-fast: $(STAMP)
+	$(BIN)/python -m pytest -m fast -q
 
 test: $(STAMP) lint
 	$(BIN)/python -m pytest

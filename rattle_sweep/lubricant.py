@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 import numbers
 from collections.abc import Mapping
+from typing import Any
 from dataclasses import dataclass
 
 import numpy as np
@@ -48,10 +49,10 @@ _CST = 1.0e6  # cSt per m^2/s
 _FIT_RTOL = 1e-9
 
 # Plausibility bounds (issue 13): a gearbox oil's life, not physics' limits.
-_TEMPERATURE = {"low": -100.0, "high": 400.0, "unit": "°C",
-                "why": "beyond it no gear oil is liquid, or it has decomposed"}
+_TEMPERATURE: dict[str, Any] = {"low": -100.0, "high": 400.0, "unit": "°C",
+                                "why": "beyond it no gear oil is liquid, or it has decomposed"}
 MAX_VISCOSITY_PA_S = 1000.0  # a 75W gear oil at -40 °C is below 150 Pa s
-_VISCOSITY = {"low": 1e-4, "high": MAX_VISCOSITY_PA_S,
+_VISCOSITY: dict[str, Any] = {"low": 1e-4, "high": MAX_VISCOSITY_PA_S,
               "why": "a thin oil at 150 °C is above 1e-3 Pa s, a 75W one at -40 °C below 150"}
 
 LUBRICANT_FIELDS: dict[str, Field] = {
@@ -354,6 +355,7 @@ def lubricant_from_table(table: dict, path: str = "lubricant") -> Lubricant:
 
     if problems:
         raise InputError(problems)
+    assert coefficients is not None  # every path that records no problem has fitted
     return Lubricant(law=law, coefficients=coefficients, density_kg_m3=rho_ref,
                      density_reference_c=t_ref, expansion_per_k=alpha,
                      min_temperature_c=t_min, max_temperature_c=t_max)

@@ -15,7 +15,7 @@ import numpy as np
 BAND_HZ = 6000.0
 MIN_DECIMATED_RATE_HZ = 12_000.0
 STOPBAND_DB = 90.0
-_TAPS = {}  # key -> read-only taps, this process
+_TAPS: dict[tuple, np.ndarray] = {}  # key -> read-only taps, this process
 _SOURCE = Path(__file__).resolve().read_bytes()  # the filter's design is in this file
 
 

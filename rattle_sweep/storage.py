@@ -36,7 +36,7 @@ from .tempfiles import temp_beside
 try:
     import fcntl
 except ImportError:  # not POSIX: sweeps run without the directory lock
-    fcntl = None
+    fcntl = None  # type: ignore[assignment]
 
 # cases/ is written last; a case is finished only with all its result datasets.
 RESULT_DATASETS = ("metrics", "shafts", "spectra", "peaks", "modes", "lines")
@@ -163,9 +163,9 @@ def locked(out_dir):
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
-            err = _in_use(out_dir, fd)
+            in_use = _in_use(out_dir, fd)
             os.close(fd)
-            raise err from None
+            raise in_use from None
         except OSError:  # a filesystem without locks (ENOLCK): advisory, so run unlocked
             os.close(fd)
             fd = None

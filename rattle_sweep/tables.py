@@ -21,7 +21,7 @@ import numpy as np
 from .kernels.tables import line_integral_table
 from .tempfiles import temp_beside
 
-_MEMORY = {}  # key -> read-only table, this process
+_MEMORY: dict[str, np.ndarray] = {}  # key -> read-only table, this process
 _GEOMETRY_SOURCE = (Path(__file__).resolve().parent / "geometry.py").read_bytes()
 _SHAPE_FIELDS = ("teeth_driver", "teeth_driven", "normal_module", "normal_pressure_angle",
                  "helix_angle", "face_width", "addendum_coefficient", "shift_driver",
