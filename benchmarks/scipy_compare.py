@@ -34,12 +34,12 @@ from rattle_sweep.kernels.layout import (
     TR_MAX_ABS_ACCEL,
     W_ACCEL,
     W_H_DRIVE,
-    W_HDOT_DRIVE,
+    W_LOAD_DRIVE,
 )
 from rattle_sweep.kernels.newmark import forces, make_work
-from rattle_sweep.metrics import impacts, mesh_frequency_hz
+from rattle_sweep.metrics import FLIGHT_FRACTION, flank_impacts, mesh_frequency_hz
 from rattle_sweep.model import Solver, pack, resolve_case
-from rattle_sweep.solve import allocate, drag_film, static_state, step_settings
+from rattle_sweep.solve import allocate, drag_state, static_state, step_settings
 from rattle_sweep.spectra import amplitude_spectrum
 
 TARGET = 0.01  # relative accuracy asked of every quantity
@@ -113,9 +113,9 @@ class Problem:
         self.mesh_hz = np.array([mesh_frequency_hz(case, gb.mesh_driving(w.name))
                                  for w in gb.wheels])
         self.order2_hz = 2.0 * case.idle_rpm / 60.0
-        films = drag_film(self.p, self.x0)
-        self.h_static = np.array([films[gb.meshes.index(gb.mesh_driving(w.name))].min()
-                                  for w in gb.wheels])
+        _, loads = drag_state(self.p, self.x0)
+        self.w_static = np.array([loads[gb.meshes.index(gb.mesh_driving(w.name))].max()
+                                  for w in gb.wheels])  # the drive flank's
 
     def quantities(self, h, acc, abs_acc_max):
         """The compared quantities of every wheel from 20 µs samples over the window."""
@@ -128,10 +128,11 @@ class Problem:
                  line(self.mesh_hz[i], i), line(self.order2_hz, i)] for i in range(h.shape[1])]
         return np.array(rows).ravel()
 
-    def closures(self, h, hdot):
-        """Impacts (closures after a free flight, metrics.impacts) over all wheels."""
-        return sum(impacts(h[:, i], hdot[:, i], self.h_static[i])[0].size
-                   for i in range(h.shape[1]))
+    def closures(self, load):
+        """Drive-flank impacts (closures after a free flight, metrics.flank_impacts)."""
+        return sum(flank_impacts(load[:, i], self.w_static[i],
+                                 FLIGHT_FRACTION * self.w_static[i], SAMPLE_S)[0].size
+                   for i in range(load.shape[1]))
 
 
 def _block_means(a):
@@ -152,7 +153,7 @@ def newmark_run(prob, dt, solver=None):
     wall = time.perf_counter() - start
     w = out.wheel[-(n_window // block):, :, :]
     q = prob.quantities(w[:, :, W_H_DRIVE], w[:, :, W_ACCEL], out.trackers[:, TR_MAX_ABS_ACCEL])
-    return (q, wall, prob.closures(w[:, :, W_H_DRIVE], w[:, :, W_HDOT_DRIVE]),
+    return (q, wall, prob.closures(w[:, :, W_LOAD_DRIVE]),
             out.info[INFO_EVALUATIONS] / n_steps)
 
 

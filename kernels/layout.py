@@ -24,12 +24,13 @@ TABLE_COLUMNS = ("length", "s_rp", "s_rw", "s_r32", "a_lo", "b_lo", "c_lo", "a_h
 
 # Per-wheel stored channels (block means over ``block`` steps), in this order.
 WHEEL_CHANNELS = ("h_drive", "h_coast", "hdot_drive", "hdot_coast", "accel", "abs_accel",
-                  "sr", "abs_driver_accel")
+                  "sr", "abs_driver_accel", "w_drive", "w_coast")
 (W_H_DRIVE, W_H_COAST, W_HDOT_DRIVE, W_HDOT_COAST,
  W_ACCEL,  # relative angular acceleration q̈ [rad/s^2]
  W_ABS_ACCEL,  # |φ̈| absolute [rad/s^2]
  W_SR,  # squeeze-to-roll ratio of the flank carrying the larger load
  W_ABS_DRIVER_ACCEL,  # |φ̈| of the driver [rad/s^2]
+ W_LOAD_DRIVE, W_LOAD_COAST,  # flank load W = roll + squeeze over the contact lines [N]
  ) = range(len(WHEEL_CHANNELS))
 
 # Per lateral shaft DOF stored channels.

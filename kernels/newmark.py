@@ -60,6 +60,8 @@ from .layout import (
     W_H_DRIVE,
     W_HDOT_COAST,
     W_HDOT_DRIVE,
+    W_LOAD_COAST,
+    W_LOAD_DRIVE,
     W_SR,
 )
 
@@ -661,6 +663,8 @@ def _record(n, settings, p, wk, a, mesh_of, acc_w, acc_s, trackers, x, weight):
         acc_w[i, W_ABS_ACCEL] += (abs(acc_abs)) * weight
         acc_w[i, W_SR] += (sr) * weight
         acc_w[i, W_ABS_DRIVER_ACCEL] += (drv_acc) * weight
+        acc_w[i, W_LOAD_DRIVE] += (load_d) * weight
+        acc_w[i, W_LOAD_COAST] += (load_c) * weight
         if n >= settings.n_settle:
             trackers[i, TR_MAX_ABS_ACCEL] = max(trackers[i, TR_MAX_ABS_ACCEL], abs(acc_abs))
             trackers[i, TR_MAX_ABS_DRIVER_ACCEL] = max(trackers[i, TR_MAX_ABS_DRIVER_ACCEL],

@@ -6,41 +6,60 @@ columns with units in their names.
 
 import numpy as np
 
+from .excitation import ENGINE_CYCLE_REVS
 from .kernels import layout as L
 from .spectra import amplitude_spectrum, decimate_window, decimation_factor
 
-SEPARATION_FACTOR = 2.0  # a flank is in free flight once its film exceeds this × static
+FLIGHT_FRACTION = 0.05  # a flank flies while its load is below this × the static load
+FLANKS = ("drive", "coast")
 
 
 def _exceedance(series, threshold):
     return float(np.mean(series > threshold)) if series.size else float("nan")
 
 
-def impacts(h, hdot, h_static):
-    """Closures after a free flight (MODEL.md §8 v3): indices and approach speeds [m/s].
+def flank_impacts(load_n, w_static_n, w_flight_n, store_dt_s):
+    """Closures after a free flight, from a flank's block-mean load (MODEL.md §13).
 
-    A flank is in free flight once its film ``h`` [m] rises above
-    ``SEPARATION_FACTOR × h_static`` (``h_static`` [m]: the film that carries
-    the mean drag, at the mean speed without fluctuation); the flight ends in an impact at the first
-    local minimum of ``h`` below ``h_static``. Mesh ripple on a loaded film that
-    never separates is no impact. The approach speed is the fastest closing
-    ``|ḣ|`` from the start of the flight to the closure.
+    Parameters
+    ----------
+    load_n : ndarray (n,) [N]
+        Block means of the flank's load ``W`` (rolling + squeeze), one per
+        ``store_dt_s``.
+    w_static_n : float [N]
+        The flank's load in the static state (0 for an unloaded flank).
+    w_flight_n : float [N]
+        Below this load the flank is in free flight: ``FLIGHT_FRACTION`` × the
+        static load of the mesh's loaded flank.
+    store_dt_s : float [s]
+
+    Returns
+    -------
+    start, peak : ndarray (k,) int
+        Per impact, the first sample of the closure (the flight's end: the
+        first sample at or above ``w_flight_n`` after one below it) and the
+        first local maximum of the load from there on. A closure still rising
+        at the record's end, or one that started before it, is not counted.
+    impulse_n_s : ndarray (k,) [N s]
+        ``∫ (W − W_static) dt`` from the start of ``start``'s block to the end
+        of ``peak``'s: block means integrate the load exactly.
     """
-    if h.size < 3:
-        return np.zeros(0, dtype=np.int64), np.zeros(0)
-    idx = np.arange(h.size)
-    in_flight = h > SEPARATION_FACTOR * h_static
-    last_flight = np.maximum.accumulate(np.where(in_flight, idx, -1))
-    takeoff = in_flight & ~np.concatenate([[False], in_flight[:-1]])
-    flight_start = np.maximum.accumulate(np.where(takeoff, idx, -1))
-    mid = h[1:-1]
-    minima = np.nonzero((mid < h[:-2]) & (mid <= h[2:]) & (mid < h_static))[0] + 1
-    flight = last_flight[minima]
-    # The first minimum after each flight closes it; minima before any flight are ripple.
-    first = np.concatenate([[True], flight[1:] != flight[:-1]]) & (flight >= 0)
-    closures, starts = minima[first], flight_start[flight[first]]
-    speeds = np.array([max(0.0, -hdot[a:c + 1].min()) for a, c in zip(starts, closures)])
-    return closures, speeds.reshape(-1)
+    none = np.zeros(0, dtype=np.int64)
+    if load_n.size < 3:
+        return none, none, np.zeros(0)
+    flying = load_n < w_flight_n
+    starts = np.nonzero(flying[:-1] & ~flying[1:])[0] + 1
+    # Candidate peaks: a sample above the next one and not below the previous one.
+    falls = load_n[:-1] > load_n[1:]
+    rises = np.concatenate([[True], load_n[1:] >= load_n[:-1]])
+    peaks_all = np.nonzero(falls & rises[:-1])[0]
+    first = np.searchsorted(peaks_all, starts)
+    keep = first < peaks_all.size
+    starts = starts[keep]
+    peaks = peaks_all[first[keep]]  # a start can be its own peak (a graze)
+    csum = np.concatenate([[0.0], np.cumsum(load_n - w_static_n)])
+    impulse = (csum[peaks + 1] - csum[starts]) * store_dt_s
+    return starts, peaks, impulse
 
 
 def wheel_metrics(case, raw):
@@ -48,7 +67,6 @@ def wheel_metrics(case, raw):
     gb = case.gearbox
     w0 = raw.window
     n_win = raw.n_window_steps
-    duration = raw.wheel[w0:].shape[0] * raw.store_dt_s
     sigma3 = 3.0 * gb.model.roughness_um * 1e-6
     # Each wheel's channels as contiguous rows (wheel, channel, sample): the stored
     # layout interleaves them, and every reduction below is ~3x slower on a stride.
@@ -56,7 +74,8 @@ def wheel_metrics(case, raw):
     rows = {}
     for i, wheel in enumerate(gb.wheels):
         mesh = gb.mesh_driving(wheel.name)
-        h_static = float(raw.h_static[gb.meshes.index(mesh)].min())  # the loaded flank
+        m = gb.meshes.index(mesh)
+        h_static = float(raw.h_static[m].min())  # the loaded flank
         g = mesh.geometry
         ch = window[i]
         tr = raw.trackers[i]
@@ -66,9 +85,6 @@ def wheel_metrics(case, raw):
         rr_kin = wheel.inertia * ch[L.W_ABS_DRIVER_ACCEL] * ratio / drag
         sr = ch[L.W_SR]
         hd, hc = ch[L.W_H_DRIVE], ch[L.W_H_COAST]
-        i_d, v_d = impacts(hd, ch[L.W_HDOT_DRIVE], h_static)
-        i_c, v_c = impacts(hc, ch[L.W_HDOT_COAST], h_static)
-        v_all = np.concatenate([v_d, v_c])
         accel = ch[L.W_ACCEL]
         row = {
             "wheel": wheel.name,
@@ -96,13 +112,6 @@ def wheel_metrics(case, raw):
             "pressure_viscosity_max": tr[L.TR_MAX_PRESSURE],
             "accel_rms_rad_s2": float(np.sqrt(np.mean(accel**2))),
             "accel_tangential_rms_m_s2": float(np.sqrt(np.mean(accel**2))) * g.pitch_radius_driven,
-            "impacts_drive": int(i_d.size),
-            "impacts_coast": int(i_c.size),
-            "impact_rate_hz": (i_d.size + i_c.size) / duration,
-            "impact_sides": ("none" if i_d.size + i_c.size == 0
-                             else "two-sided" if i_d.size and i_c.size else "one-sided"),
-            "impact_velocity_mean_mm_s": float(v_all.mean() * 1e3) if v_all.size else 0.0,
-            "impact_velocity_max_mm_s": float(v_all.max() * 1e3) if v_all.size else 0.0,
             "drag_torque_n_m": drag,
             "petrov_torque_n_m": tr[L.TR_PETROV_SUM] / n_win,
             "friction_torque_n_m": tr[L.TR_FRICTION_SUM] / n_win,
@@ -110,9 +119,62 @@ def wheel_metrics(case, raw):
             "passed_torque_n_m": tr[L.TR_PASSED_SUM] / n_win,
             "mesh_frequency_hz": mesh_frequency_hz(case, mesh),
         }
+        row.update(impact_columns(case, wheel, ch, raw.w_static[m], raw.store_dt_s))
         for key, value in row.items():
             rows.setdefault(key, []).append(value)
     return rows
+
+
+def impact_columns(case, wheel, ch, w_static_n, store_dt_s):
+    """Per flank: impacts, their rate, impulse, approach speed and energy (MODEL.md §13).
+
+    ``ch`` (channels, n): the wheel's stored channels over the window;
+    ``w_static_n`` (2,): the drive and coast loads of the static state [N]. The
+    flight threshold is ``FLIGHT_FRACTION`` × the loaded flank's static load
+    (the coast flank carries none in the static state, so its own value would
+    be no threshold). The speed at a closure's start is its first sample's:
+    ``|ḣ|`` of the flank [m/s], along the tooth normal, and the relative
+    angular speed ``φ̇_i − φ̇_driver r_bp/r_bw = (ḣ_drive − ḣ_coast) /
+    (2 r_bw cos β_b)`` (exact on rigid shafts; shaft motion adds its velocity
+    along the pitch tangent, µm/s against mm/s) for the kinetic energy.
+    """
+    g = case.gearbox.mesh_driving(wheel.name).geometry
+    n = ch.shape[1]
+    duration = n * store_dt_s
+    cycles = duration * case.idle_rpm / 60.0 / ENGINE_CYCLE_REVS
+    hdot = {"drive": ch[L.W_HDOT_DRIVE], "coast": ch[L.W_HDOT_COAST]}
+    rel = (hdot["drive"] - hdot["coast"]) / (2.0 * g.base_radius_driven
+                                             * np.cos(g.base_helix_angle))
+    w_flight = FLIGHT_FRACTION * float(np.max(w_static_n))
+    cols, counts, energy = {}, {}, 0.0
+    for f, load in zip(FLANKS, (ch[L.W_LOAD_DRIVE], ch[L.W_LOAD_COAST])):
+        start, _, impulse = flank_impacts(load, float(w_static_n[FLANKS.index(f)]), w_flight,
+                                          store_dt_s)
+        speed = np.maximum(-hdot[f][start], 0.0)
+        kinetic = 0.5 * wheel.inertia * rel[start] ** 2
+        counts[f] = start.size
+        energy += kinetic.sum()
+        cols.update({
+            f"impacts_{f}": int(start.size),
+            f"impact_rate_{f}_hz": start.size / duration,
+            f"impact_impulse_{f}_mean_n_s": _stat(impulse, np.mean),
+            f"impact_speed_{f}_mean_mm_s": _stat(speed, np.mean) * 1e3,
+            f"impact_speed_{f}_max_mm_s": _stat(speed, np.max) * 1e3,
+            f"impact_energy_{f}_mean_uj": _stat(kinetic, np.mean) * 1e6,
+            f"impact_energy_{f}_max_uj": _stat(kinetic, np.max) * 1e6,
+            f"impact_energy_{f}_per_cycle_uj": kinetic.sum() / cycles * 1e6,
+        })
+    total = counts["drive"] + counts["coast"]
+    cols["impact_rate_hz"] = total / duration
+    cols["impact_energy_per_cycle_uj"] = energy / cycles * 1e6
+    cols["impact_sides"] = ("none" if total == 0 else
+                            "two-sided" if counts["drive"] and counts["coast"] else "one-sided")
+    return cols
+
+
+def _stat(values, fn):
+    """``fn(values)`` as a float, 0 for no values (no impacts)."""
+    return float(fn(values)) if values.size else 0.0
 
 
 def mesh_frequency_hz(case, mesh):

@@ -44,6 +44,7 @@ class Raw:
     wall_s: float
     params: object = None  # the kernel's Params (packed once; the modes reuse them)
     driveline: np.ndarray | None = None  # (n, len(DRIVELINE_CHANNELS)); 0 rows: prescribed
+    w_static: np.ndarray | None = None  # (nm, 2) drive, coast loads of that state [N]
 
 
 def evaluate(p, x, t=0.0, v=None):
@@ -199,15 +200,20 @@ def settled(case, wheel, n_settle_samples, store_dt):
 
 
 def drag_film(p, x0):
-    """Films (nm, 2) [m] of the static state at the mean speed, with no fluctuation.
+    """Films (nm, 2) [m] of the static state at the mean speed, with no fluctuation."""
+    return drag_state(p, x0)[0]
 
-    The film that carries the mean drag: the impacts' reference (MODEL.md §8).
-    The state the run starts from also balances ``I κ φ̈_in(0)``, so it depends
-    on the excitation's phase at t = 0 (a measured record's first sample).
+
+def drag_state(p, x0):
+    """Films (nm, 2) [m] and flank loads (nm, 2) [N] at the mean speed, no fluctuation.
+
+    The film and load that carry the mean drag: the impacts' reference (MODEL.md
+    §8, §13). The state the run starts from also balances ``I κ φ̈_in(0)``, so it
+    depends on the excitation's phase at t = 0 (a measured record's first sample).
     """
     steady = p._replace(exc_accel=np.zeros_like(p.exc_accel))
     x_ref, ok = static_state(steady, max_iter=60)
-    return evaluate(steady, x_ref if ok else x0)[1]
+    return evaluate(steady, x_ref if ok else x0)[1:]
 
 
 def describe_failure(case, code, info, dt):
@@ -243,7 +249,7 @@ def run(case: Case):
     out = allocate(p, n_steps // block)
     info = out.info
     x0, ok = static_state(p)
-    h_static = drag_film(p, x0)
+    h_static, w_static = drag_state(p, x0)
     fail_time, where, message = math.nan, "", ""
     if not ok:
         status = "static_failed"
@@ -274,4 +280,4 @@ def run(case: Case):
     wheel, shaft, trackers = out.wheel, out.shaft, out.trackers
     return Raw(status, message, fail_time, where, wheel, shaft, trackers, x0, h_static, dt * block,
                n_settle // block, n_window, float(evals), time.perf_counter() - start, p,
-               out.driveline)
+               out.driveline, w_static)
