@@ -41,11 +41,18 @@ def flank_impacts(load_n, w_static_n, w_flight_n, store_dt_s):
         first local maximum of the load from there on. A closure still rising
         at the record's end, or one that started before it, is not counted.
     impulse_n_s : ndarray (k,) [N s]
-        ``∫ (W − W_static) dt`` from the start of ``start``'s block to the end
-        of ``peak``'s: block means integrate the load exactly.
+        ``∫ (W − W_static) dt`` from the flight's end to the load's maximum.
+        Block means integrate the load exactly over whole blocks; inside the
+        two end blocks the ends are located from the neighbouring means: the
+        crossing as a step from the flight's load to the next block's (the
+        share ``α`` of the start block after it), the maximum as the vertex of
+        the parabola through the three means around it (the share ``β`` of
+        the peak block before it). Without that, a sharp squeeze peak put ~9 %
+        into one 20 µs block (tests/test_impacts_load.py).
     """
     none = np.zeros(0, dtype=np.int64)
-    if load_n.size < 3:
+    n = load_n.size
+    if n < 3:
         return none, none, np.zeros(0)
     flying = load_n < w_flight_n
     starts = np.nonzero(flying[:-1] & ~flying[1:])[0] + 1
@@ -57,9 +64,17 @@ def flank_impacts(load_n, w_static_n, w_flight_n, store_dt_s):
     keep = first < peaks_all.size
     starts = starts[keep]
     peaks = peaks_all[first[keep]]  # a start can be its own peak (a graze)
-    csum = np.concatenate([[0.0], np.cumsum(load_n - w_static_n)])
-    impulse = (csum[peaks + 1] - csum[starts]) * store_dt_s
-    return starts, peaks, impulse
+    excess = load_n - w_static_n
+    csum = np.concatenate([[0.0], np.cumsum(excess)])
+    before, after = load_n[starts - 1], load_n[np.minimum(starts + 1, n - 1)]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        alpha = np.clip(np.nan_to_num((load_n[starts] - before) / (after - before), nan=1.0),
+                        0.0, 1.0)
+        a, b, c = load_n[peaks - 1], load_n[peaks], load_n[peaks + 1]
+        beta = np.clip(0.5 + np.nan_to_num(0.5 * (a - c) / (a - 2.0 * b + c)), 0.0, 1.0)
+    blocks = csum[peaks + 1] - csum[starts]
+    impulse = blocks - (1.0 - alpha) * (before - w_static_n) - (1.0 - beta) * excess[peaks]
+    return starts, peaks, impulse * store_dt_s
 
 
 def wheel_metrics(case, raw):
