@@ -2,20 +2,23 @@
 
 A flank flies while its load is below ``FLIGHT_FRACTION`` of the static load;
 the impact is the closure that ends the flight, from the flight's end to the
-first maximum of the load. Measured on the pair (0.3 s windows, 0.6 s settling):
+first maximum of the load. Measured on the pair with ``simulate("pair",
+temperature_c=T, gearbox_overrides={"excitation": {"scale": s}})`` (1.2 s windows,
+0.6 s settling; the minimum load and the v3 film rule's counts over 0.6 s):
 
-==========================  ======  ==================  =====================
-case                        RR max  min W_drive / W_s   impacts (drive, coast)
-==========================  ======  ==================  =====================
-20 °C                       0.15    0.84                0, 0
-39.4 °C                     0.24    0.77                0, 0
-80 °C, 0.9× amplitude       0.83    0.40                0, 0 (film rule: 15)
-80 °C, 1.0×                 1.32    0.32                0, 0 (film rule: 15)
-80 °C, 1.25×                5.5     0                   one per flank and
-                                                        half engine cycle
-==========================  ======  ==================  =====================
+=======================  ======  =================  ======================  ==========
+case                     RR max  min W_drive / W_s  impacts drive, coast    µJ / cycle
+=======================  ======  =================  ======================  ==========
+20 °C                    0.15    0.84               0, 0                    0
+39.4 °C                  0.24    0.77               0, 0                    0
+80 °C, 0.9× amplitude    0.83    0.40               0, 0 (film rule: 15)    0
+80 °C, 1.0×              1.32    0.32               0, 0 (film rule: 15)    0
+80 °C, 1.1×              2.45    --                 0, 0                    0
+80 °C, 1.25×             5.51    0                  16, 16 (dt 1, 0.5 µs:   0.80
+                                                    16, 16)
+=======================  ======  =================  ======================  ==========
 
-(0.6 s windows for the film rule's counts, ``metrics.impacts`` before v4.)
+The tests use 0.3 s windows (80 °C 1.25×: 4, 4 at dt 2 and 1 µs).
 """
 
 import numpy as np

@@ -1,4 +1,4 @@
-"""MODEL.md v3: impacts as closures after a free flight (§8), cycle-to-cycle variability (§2)."""
+"""Impacts on the pair (MODEL.md §13, v4: from the load), cycle-to-cycle variability (§2)."""
 
 import math
 
@@ -12,57 +12,11 @@ from rattle_sweep.excitation import (
     series_from_orders,
     with_cycle_variability,
 )
-from rattle_sweep.metrics import SEPARATION_FACTOR, impacts
 from rattle_sweep.model import Solver
 from rattle_sweep.sweep import SweepSpec, execute
 
-H_STATIC = 2e-6  # [m]
-DT = 20e-6  # stored sample interval [s]
-
-
-def _hdot(h):
-    return np.gradient(h, DT)
-
-
 # ------------------------------------------------------------------ impacts
-def test_a_loaded_film_with_mesh_ripple_has_no_impact():
-    # The pair at 20 °C with C = 10 µm: a 2 µm film with ±0.4 µm mesh ripple.
-    t = np.arange(60_000) * DT
-    h = H_STATIC * (1.0 + 0.2 * np.sin(2 * np.pi * 466.7 * t) + 0.15 * np.sin(2 * np.pi * 933 * t))
-    idx, speeds = impacts(h, _hdot(h), H_STATIC)
-    assert idx.size == 0 and speeds.size == 0
-    # The old rule (a film minimum below an absolute 5 µm) would have counted every ripple.
-    mid = h[1:-1]
-    assert np.sum((mid < h[:-2]) & (mid <= h[2:]) & (mid < 5e-6)) > 500
-
-
-@pytest.mark.parametrize("flights", [1, 3, 7])
-def test_n_free_flights_give_n_closures(flights):
-    # Loaded film with ripple, interrupted by free flights of 30 µm, each closing
-    # with a squeeze dip to half the static film, then ripple again.
-    t = np.arange(40_000) * DT
-    h = H_STATIC * (1.0 + 0.1 * np.sin(2 * np.pi * 466.7 * t))
-    starts = np.linspace(2_000, 36_000, flights).astype(int)
-    for s in starts:
-        bump = np.arange(1000)
-        h[s:s + 1000] += 30e-6 * np.sin(np.pi * bump / 1000) ** 2
-        h[s + 1000:s + 1100] -= 0.5 * H_STATIC * np.sin(np.pi * np.arange(100) / 100)
-    idx, speeds = impacts(h, _hdot(h), H_STATIC)
-    assert idx.size == flights
-    assert np.all(idx > starts) and np.all(idx < starts + 1100)
-    # Approach speed: the fastest closing |ḣ| of the flight, 30 µm·π/(1000 DT) for the
-    # sin² flight, give or take the ripple's own slope (0.1 h_s 2π 466.7 Hz).
-    flight_speed = 30e-6 * np.pi / (1000 * DT)
-    ripple_speed = 0.1 * H_STATIC * 2 * np.pi * 466.7
-    assert np.all(speeds >= flight_speed * 0.99)
-    assert np.all(speeds <= (flight_speed + ripple_speed) * 1.01)
-
-
-def test_a_flight_that_never_closes_below_the_static_film_is_no_impact():
-    h = np.full(5000, H_STATIC)
-    h[1000:2000] = SEPARATION_FACTOR * H_STATIC * 3
-    h[2000:] = 1.5 * H_STATIC  # lands on a thicker film and stays there
-    assert impacts(h, _hdot(h), H_STATIC)[0].size == 0
+# The rule itself (MODEL.md v4 §13, from the load) is tested in test_impacts_load.py.
 
 
 def test_pair_impacts_zero_when_stiff_many_when_rattling():
@@ -70,13 +24,13 @@ def test_pair_impacts_zero_when_stiff_many_when_rattling():
                      timeseries=False).metrics.iloc[0]
     assert stiff.impacts_drive == 0 and stiff.impacts_coast == 0
     assert stiff.impact_sides == "none" and stiff.impact_rate_hz == 0.0
-    # A strong engine at 80 °C (RR max ≈ 5): the wheel leaves its flank every few cycles.
+    # A strong engine at 80 °C (RR max ≈ 5): the wheel crosses its backlash twice a cycle.
     strong = {"excitation": {"accel_rad_s2": [24.0, 160.0, 48.0, 20.0, 10.0]}}
     hot = simulate("pair", temperature_c=80.0, duration_s=0.3, timeseries=False,
                    gearbox_overrides=strong).metrics.iloc[0]
     assert hot.rr_max > 1.0
     assert hot.impacts_drive + hot.impacts_coast >= 4
-    assert hot.impact_velocity_max_mm_s > 0
+    assert hot.impact_speed_drive_max_mm_s > 0 and hot.impact_energy_per_cycle_uj > 0
 
 
 # ------------------------------------------------------------------ variability

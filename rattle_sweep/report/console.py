@@ -54,7 +54,7 @@ def print_case(case, result, out_dir):
     if metrics:
         table = Table()
         for col in ("wheel", "rattles", "RR max", "RR_kin max", "SR max", "h_drive min µm",
-                    "h_drive p-p µm", "impacts/s", "drag N m"):
+                    "h_drive p-p µm", "impacts/s", "impact µJ/cycle", "drag N m"):
             table.add_column(col, justify="right")
         for k, wheel in enumerate(metrics["wheel"]):
             rattles = metrics["rattles"][k]
@@ -63,6 +63,7 @@ def print_case(case, result, out_dir):
                           f"{metrics['sr_max'][k]:.3f}", f"{metrics['h_drive_min_um'][k]:.2f}",
                           f"{metrics['h_drive_pp_um'][k]:.2f}",
                           f"{metrics['impact_rate_hz'][k]:.1f}",
+                          f"{metrics['impact_energy_per_cycle_uj'][k]:.3g}",
                           f"{metrics['drag_torque_n_m'][k]:.4f}")
         console.print(table)
     console.print(f"datasets written to {out_dir}/")
