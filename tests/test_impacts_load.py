@@ -14,11 +14,16 @@ case                     RR max  min W_drive / W_s  impacts drive, coast    µJ 
 80 °C, 0.9× amplitude    0.83    0.40               0, 0 (film rule: 15)    0
 80 °C, 1.0×              1.32    0.32               0, 0 (film rule: 15)    0
 80 °C, 1.1×              2.45    --                 0, 0                    0
+80 °C, 1.24× (0.3 s)     5.81    0.18               0, 0                    0
 80 °C, 1.25×             5.51    0                  16, 16 (dt 1, 0.5 µs:   0.80
                                                     16, 16)
+80 °C, 1.5× (0.3 s)      6.20    0                  7, 8 (dt 1, 0.5 µs:     19.7
+                                                    7, 8)
 =======================  ======  =================  ======================  ==========
 
-The tests use 0.3 s windows (80 °C 1.25×: 4, 4 at dt 2 and 1 µs).
+At 1.24× the wheel comes to the backlash centre (its load there, 0.18 W_s, is
+the lowest a nearer flank can have) and turns back; at 1.25× it crosses at
+1.5 mm/s. The tests use 0.3 s windows and 1.5×, away from that onset.
 """
 
 import numpy as np
@@ -34,7 +39,7 @@ from rattle_sweep.model import Solver, pack, resolve_case
 from rattle_sweep.status import NAME_OF_CODE
 
 WINDOW_S = 0.3
-STRONG = 1.25  # × the calibrated amplitudes: the 80 °C wheel crosses its backlash
+STRONG = 1.5  # × the calibrated amplitudes: the 80 °C wheel crosses its backlash
 
 
 def _pair(temperature_c, scale=1.0, dt_us=None):
@@ -76,8 +81,8 @@ def test_the_calibrated_80c_pair_never_leaves_its_film(pair_runs):
 def test_the_80c_pair_at_a_stronger_engine_impacts_both_flanks(pair_runs):
     m = pair_runs["80 strong"]
     assert m.rr_max > 1.0
-    # The wheel crosses its backlash twice per firing (four firings per 0.3 s).
-    assert m.impacts_drive >= 2 and m.impacts_coast >= 2
+    # The wheel crosses its backlash about four times per engine cycle (two per 0.3 s).
+    assert m.impacts_drive >= 4 and m.impacts_coast >= 4
     assert m.impact_sides == "two-sided"
     for f in ("drive", "coast"):
         assert m[f"impact_energy_{f}_mean_uj"] > 0.0

@@ -19,18 +19,12 @@ from rattle_sweep.sweep import SweepSpec, execute
 # The rule itself (MODEL.md v4 §13, from the load) is tested in test_impacts_load.py.
 
 
-def test_pair_impacts_zero_when_stiff_many_when_rattling():
+def test_pair_impacts_zero_when_stiff():
+    # 20 °C with C = 10 µm: a 2 µm film with mesh ripple (272 impacts under the v2 5 µm rule).
     stiff = simulate("pair", temperature_c=20.0, journal_clearance_um=10.0, duration_s=0.3,
                      timeseries=False).metrics.iloc[0]
     assert stiff.impacts_drive == 0 and stiff.impacts_coast == 0
     assert stiff.impact_sides == "none" and stiff.impact_rate_hz == 0.0
-    # A strong engine at 80 °C (RR max ≈ 5): the wheel crosses its backlash twice a cycle.
-    strong = {"excitation": {"accel_rad_s2": [24.0, 160.0, 48.0, 20.0, 10.0]}}
-    hot = simulate("pair", temperature_c=80.0, duration_s=0.3, timeseries=False,
-                   gearbox_overrides=strong).metrics.iloc[0]
-    assert hot.rr_max > 1.0
-    assert hot.impacts_drive + hot.impacts_coast >= 4
-    assert hot.impact_speed_drive_max_mm_s > 0 and hot.impact_energy_per_cycle_uj > 0
 
 
 # ------------------------------------------------------------------ variability
