@@ -15,6 +15,7 @@ import argparse
 import tempfile
 import time
 
+from rattle_sweep import solve
 from rattle_sweep.compute import CaseResult, case_row
 from rattle_sweep.kernels import newmark
 from rattle_sweep.metrics import (
@@ -29,7 +30,6 @@ from rattle_sweep.modes import modes_columns, natural_modes
 from rattle_sweep.solve import (
     Raw,
     allocate,
-    drag_film,
     settled,
     static_state,
     step_settings,
@@ -53,7 +53,10 @@ def breakdown(gearbox="transaxle", temperature_c=39.4):
     out = allocate(p, n_steps // block)
     start = clock()
     x0, _ = static_state(p)
-    h_static = drag_film(p, x0)
+    if hasattr(solve, "drag_state"):  # the static flank loads too (MODEL.md v4 §13)
+        h_static, w_static = solve.drag_state(p, x0)
+    else:  # the code before issue 21 (run.py --before)
+        h_static, w_static = solve.drag_film(p, x0), None
     t["static state"] = clock() - start
     start = clock()
     code = newmark.integrate(p, x0, step_settings(case.solver, dt, n_steps, n_settle, block),
@@ -64,6 +67,7 @@ def breakdown(gearbox="transaxle", temperature_c=39.4):
     settled(case, out.wheel, n_settle // block, dt * block)
     raw = Raw("ok", "", float("nan"), "", out.wheel, out.shaft, out.trackers, x0, h_static,
               dt * block, n_settle // block, n_window, 1.0, 0.0)
+    raw.w_static = w_static
     metrics = wheel_metrics(case, raw)
     shafts = shaft_metrics(case, raw)
     t["metrics"] = clock() - start
