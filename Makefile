@@ -3,16 +3,29 @@ PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
+# Every dependency's version, extras included (uv pip compile; `make lock` refreshes it).
+# Installs take it as constraints: what an extra needs comes at the locked version.
+LOCK   := requirements.lock
+UV     := uv==0.13.8
 
 FIGURES := fig06-07 fig08 fig09 fig10 fig11 fig12 fig14-15 fig16 fig18-19
 
-.PHONY: run test lint bench studies readme-figures docs damper-study clean $(FIGURES) \
+.PHONY: run test lint lock bench studies readme-figures docs damper-study clean $(FIGURES) \
 	grid-example sample-example onset-example
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml $(LOCK)
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[dev,dask,plots,sensitivity]'
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check -c $(LOCK) \
+		-e '.[dev,dask,plots,sensitivity]'
 	touch $(STAMP)
+
+# Re-resolve every dependency (all extras, any platform, Python 3.11) into $(LOCK);
+# run it after changing pyproject.toml's dependencies or extras, then commit the lock.
+lock:
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check '$(UV)'
+	$(BIN)/uv pip compile pyproject.toml --all-extras --universal --python-version 3.11 \
+		--quiet -o $(LOCK)
 
 run: $(STAMP)
 	$(BIN)/rattle-sweep temperature 20:80:5
@@ -28,7 +41,8 @@ test: $(STAMP) lint
 # next bench). BENCH_ARGS=--scale adds the Dask run.
 BENCH_STAMP := $(VENV)/.bench-stamp
 $(BENCH_STAMP): $(STAMP)
-	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[bench]' && touch $@ \
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check -c $(LOCK) -e '.[bench]' \
+		&& touch $@ \
 		|| echo "compiled peers not installed: the bench reports them as missing"
 
 bench: $(BENCH_STAMP)

@@ -26,6 +26,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
 import before  # noqa: E402
+import lockcheck  # noqa: E402
 from baseline import integrate_direct, lines_of  # noqa: E402
 from driveline_casing import casing_cost, driveline_cost, driveline_cost_fresh  # noqa: E402
 from phases import PHASES, breakdown  # noqa: E402
@@ -219,6 +220,7 @@ def main():
     parser.add_argument("--scale", action="store_true",
                         help="Also the 200-case sweep on a Dask LocalCluster vs joblib (long).")
     args = parser.parse_args()
+    refuse_unlocked()
     res = {"quick": args.quick}
     steps = 200_000 if args.quick else 1_000_000
     res["kernel"] = {}
@@ -287,7 +289,17 @@ def main():
     except OSError:
         load = (float("nan"),) * 3
     res["load"] = load
+    refuse_unlocked()  # again: nothing may have changed the environment meanwhile
     write_readme(res)
+
+
+def refuse_unlocked():
+    """Exit (code 2) when the installed versions are not the lock's: no table is written."""
+    wrong = lockcheck.mismatches()
+    if wrong:
+        sys.exit("benchmarks: installed versions differ from requirements.lock, so no table "
+                 "is written (run `make` to install the locked versions, or `make lock` "
+                 "after changing the dependencies):\n  " + "\n  ".join(wrong))
 
 
 def _cell(r):

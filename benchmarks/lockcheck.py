@@ -1,0 +1,53 @@
+"""The bench's figures belong to the locked versions: compare what is installed with the lock.
+
+``requirements.lock`` (``make lock``) pins every dependency, extras included; ``make``
+installs with it as constraints. A figure measured with other versions (a hand-upgraded
+numba, a stale venv) is not the benchmark of this tree, so ``run.py`` refuses to write
+its tables then. A locked package that is not installed (an optional peer whose install
+failed) is no mismatch: the bench reports that peer as missing.
+"""
+
+import importlib.metadata as metadata
+import re
+from pathlib import Path
+
+LOCK = Path(__file__).resolve().parent.parent / "requirements.lock"
+_PIN = re.compile(r"^([A-Za-z0-9][A-Za-z0-9._-]*)==([^\s;]+)")
+
+
+def locked(path=LOCK):
+    """``{normalised name: version}`` of every pin in the lock file."""
+    pins = {}
+    for line in Path(path).read_text().splitlines():
+        m = _PIN.match(line)
+        if m:
+            pins[_normal(m.group(1))] = m.group(2)
+    return pins
+
+
+def _normal(name):
+    return re.sub(r"[-_.]+", "-", name).lower()
+
+
+def mismatches(path=LOCK):
+    """``"name: installed X, locked Y"`` for every installed package the lock pins otherwise."""
+    out = []
+    for name, version in sorted(locked(path).items()):
+        try:
+            installed = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            continue
+        if installed != version:
+            out.append(f"{name}: installed {installed}, locked {version}")
+    return out
+
+
+def versions(names=("numpy", "numba", "llvmlite", "scipy", "pandas", "pyarrow", "joblib")):
+    """``{name: installed version}`` of the libraries a figure depends on."""
+    found = {}
+    for name in names:
+        try:
+            found[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            found[name] = "not installed"
+    return found
