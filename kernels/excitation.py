@@ -5,7 +5,7 @@ import math
 from .jit import kernel
 
 
-@kernel
+@kernel(inline="always")  # in the time loop: its arrays are the caller's, no call
 def input_motion(t, mean_speed, omega, accel, phase, phi_offset):
     """Angle [rad], speed [rad/s] and acceleration [rad/s^2] of the input at ``t`` [s].
 

@@ -154,6 +154,7 @@ class Work(NamedTuple):
     w_roll: np.ndarray  # (nm, 2) [N]
     w_sq: np.ndarray  # (nm, 2) [N]
     t_fric: np.ndarray  # (nm,) friction torque on the driven wheel [N m]
+    t_fric_driver: np.ndarray  # (nm,) friction torque on the driver [N m]
     t_petrov: np.ndarray  # (nw,)
     t_extra: np.ndarray  # (nw,)
     wheel_acc_abs: np.ndarray  # (nw,) absolute angular acceleration [rad/s^2]
@@ -170,7 +171,7 @@ def make_work(p):
     nm = p.driver.size
     ndof = nw + 2 * p.mass.size + (1 if p.input_dof >= 0 else 0)
     return Work(np.zeros(ndof), np.zeros(ndof), np.zeros((nm, 2)), np.zeros((nm, 2)),
-                np.zeros((nm, 2)), np.zeros((nm, 2)), np.zeros(nm), np.zeros(nw),
+                np.zeros((nm, 2)), np.zeros((nm, 2)), np.zeros(nm), np.zeros(nm), np.zeros(nw),
                 np.zeros(nw), np.zeros(nw), np.zeros(ndof), np.zeros(nw), np.zeros(nm),
                 np.zeros(3))
 
@@ -197,45 +198,54 @@ def _col(table, m, i0, i1, frac, c):
     return table[m, i0, c] * (1.0 - frac) + table[m, i1, c] * frac
 
 
-@kernel(inline="always")  # inside the time loop: no copies of p, wk per call
-def _global_disp(x, p, dof):
+@kernel(inline="always")  # inside the time loop: arrays and scalars only
+def _global_disp(x, frame, nw, dof):
     """Global displacement (x, y) [m] of a lateral shaft from its local DOFs."""
     if dof < 0:
         return 0.0, 0.0
-    k = (dof - p.inertia.size) // 2
+    k = (dof - nw) // 2
     ux, uy = x[dof], x[dof + 1]
-    return (p.frame[k, 0, 0] * ux + p.frame[k, 1, 0] * uy,
-            p.frame[k, 0, 1] * ux + p.frame[k, 1, 1] * uy)
+    return (frame[k, 0, 0] * ux + frame[k, 1, 0] * uy,
+            frame[k, 0, 1] * ux + frame[k, 1, 1] * uy)
 
 
-@kernel(inline="always")  # inside the time loop: no copies of p, wk per call
-def films(x, v, p, h, hdot):
+@kernel(inline="always")  # inside the time loop: arrays and scalars only
+def mesh_films(x, v, nw, input_on, input_slot, driver, driven, r_bp, r_bw, cos_bb,
+               half_backlash, n_drive, n_coast, driver_dof, driven_dof, frame, h, hdot):
     """Drive and coast film thickness and rate of every mesh (MODEL.md §4)."""
-    q_in = p.input_on * x[p.input_slot]  # the input shaft's deviation (0: prescribed)
-    qd_in = p.input_on * v[p.input_slot]
-    for m in range(p.driver.size):
-        d = p.driver[m]
-        w = p.driven[m]
+    q_in = input_on * x[input_slot]  # the input shaft's deviation (0: prescribed)
+    qd_in = input_on * v[input_slot]
+    for m in range(driver.size):
+        d = driver[m]
+        w = driven[m]
         qp = x[d] if d >= 0 else q_in
         qpd = v[d] if d >= 0 else qd_in
-        tors = p.r_bp[m] * qp - p.r_bw[m] * x[w]
-        tors_d = p.r_bp[m] * qpd - p.r_bw[m] * v[w]
-        upx, upy = _global_disp(x, p, p.driver_dof[m])
-        uwx, uwy = _global_disp(x, p, p.driven_dof[m])
-        vpx, vpy = _global_disp(v, p, p.driver_dof[m])
-        vwx, vwy = _global_disp(v, p, p.driven_dof[m])
+        tors = r_bp[m] * qp - r_bw[m] * x[w]
+        tors_d = r_bp[m] * qpd - r_bw[m] * v[w]
+        upx, upy = _global_disp(x, frame, nw, driver_dof[m])
+        uwx, uwy = _global_disp(x, frame, nw, driven_dof[m])
+        vpx, vpy = _global_disp(v, frame, nw, driver_dof[m])
+        vwx, vwy = _global_disp(v, frame, nw, driven_dof[m])
         dux, duy = upx - uwx, upy - uwy
         dvx, dvy = vpx - vwx, vpy - vwy
-        nd0, nd1 = p.n_drive[m, 0], p.n_drive[m, 1]
-        nc0, nc1 = p.n_coast[m, 0], p.n_coast[m, 1]
-        cb = p.cos_bb[m]
-        h[m, DRIVE] = p.half_backlash[m] - (tors + dux * nd0 + duy * nd1) * cb
-        h[m, COAST] = p.half_backlash[m] - (-tors + dux * nc0 + duy * nc1) * cb
+        nd0, nd1 = n_drive[m, 0], n_drive[m, 1]
+        nc0, nc1 = n_coast[m, 0], n_coast[m, 1]
+        cb = cos_bb[m]
+        h[m, DRIVE] = half_backlash[m] - (tors + dux * nd0 + duy * nd1) * cb
+        h[m, COAST] = half_backlash[m] - (-tors + dux * nc0 + duy * nc1) * cb
         hdot[m, DRIVE] = -(tors_d + dvx * nd0 + dvy * nd1) * cb
         hdot[m, COAST] = -(-tors_d + dvx * nc0 + dvy * nc1) * cb
 
 
-@kernel(inline="always")  # a call per force evaluation: no copies of p, wk
+@kernel(inline="always")  # outside the time loop (benchmarks, tests): unpacks ``p``
+def films(x, v, p, h, hdot):
+    """:func:`mesh_films` with the arrays of ``p``."""
+    mesh_films(x, v, p.inertia.size, p.input_on, p.input_slot, p.driver, p.driven, p.r_bp,
+               p.r_bw, p.cos_bb, p.half_backlash, p.n_drive, p.n_coast, p.driver_dof,
+               p.driven_dof, p.frame, h, hdot)
+
+
+@kernel(inline="always")  # a call per force evaluation: arrays and scalars only
 def loaded_flanks(h_drive, h_coast, both_flanks):
     """Which films carry load (MODEL.md §5, eq. 3): ``(drive, coast)`` booleans.
 
@@ -245,127 +255,143 @@ def loaded_flanks(h_drive, h_coast, both_flanks):
     return both_flanks or h_drive <= h_coast, both_flanks or h_coast < h_drive
 
 
-@kernel(inline="always")  # a call per force evaluation: no copies of p, wk
-def mesh_loads(x, v, p, wk, phi_in, w_in):
-    """Film loads and friction of every mesh, and their generalised forces.
+@kernel(inline="always")  # a call per force evaluation: arrays and scalars only
+def mesh_loads(x, v, phi_in, w_in, eta, both_flanks, signed_friction, input_on, input_slot,
+               kin_ratio, driver, driven, r_bp, base_pitch, inv_base_pitch, phase, coast_shift,
+               tab, h, hdot, w_roll, w_sq, t_fric, t_fric_driver, length):
+    """Film loads and friction of every mesh's flanks.
 
     Per flank: rolling and squeeze load from the tabulated line integrals
-    (eq. 2, MODEL.md §3, §5), friction torques (eq. 4); on the wheels the net
-    LOA load times ``r_b cos β_b`` plus friction (eqs. 1, 6, 7), on the lateral
-    shafts the film force along each flank's line of action (eqs. 8, 9).
-    Fills ``wk.w_roll, wk.w_sq, wk.t_fric, wk.t_passed, wk.length`` and adds to
-    ``wk.force``.
+    (eq. 2, MODEL.md §3, §5), friction torques (eq. 4). Fills ``w_roll, w_sq,
+    t_fric`` (on the driven wheel), ``t_fric_driver`` and ``length``.
     """
-    nw = p.inertia.size
-    eta = p.eta
-    tab = p.table
-    q_in = p.input_on * x[p.input_slot]  # the input shaft's deviation (0: prescribed)
-    qd_in = p.input_on * v[p.input_slot]
-    for m in range(p.driver.size):
-        d = p.driver[m]
-        w = p.driven[m]
+    q_in = input_on * x[input_slot]  # the input shaft's deviation (0: prescribed)
+    qd_in = input_on * v[input_slot]
+    for m in range(driver.size):
+        d = driver[m]
+        w = driven[m]
         if d >= 0:
-            phi_p = p.kin_ratio[d] * phi_in + x[d]
-            om_p = p.kin_ratio[d] * w_in + v[d]
+            phi_p = kin_ratio[d] * phi_in + x[d]
+            om_p = kin_ratio[d] * w_in + v[d]
         else:
             phi_p = phi_in + q_in
             om_p = w_in + qd_in
-        om_w = p.kin_ratio[w] * w_in + v[w]
-        pitch = p.base_pitch[m]
-        inv_pitch = p.inv_base_pitch[m]
-        off_d = floor_mod(p.r_bp[m] * phi_p + p.phase[m], pitch, inv_pitch)
-        off_c = floor_mod(p.coast_shift[m] - off_d, pitch, inv_pitch)
-        load_d, load_c = loaded_flanks(wk.h[m, DRIVE], wk.h[m, COAST], p.both_flanks)
+        om_w = kin_ratio[w] * w_in + v[w]
+        pitch = base_pitch[m]
+        inv_pitch = inv_base_pitch[m]
+        off_d = floor_mod(r_bp[m] * phi_p + phase[m], pitch, inv_pitch)
+        off_c = floor_mod(coast_shift[m] - off_d, pitch, inv_pitch)
+        load_d, load_c = loaded_flanks(h[m, DRIVE], h[m, COAST], both_flanks)
         t_w = 0.0
         t_p = 0.0
         for f in range(2):
-            wk.w_roll[m, f] = 0.0
-            wk.w_sq[m, f] = 0.0
+            w_roll[m, f] = 0.0
+            w_sq[m, f] = 0.0
         for f in range(2):
             if (f == DRIVE and not load_d) or (f == COAST and not load_c):
                 continue
-            hf = wk.h[m, f]
+            hf = h[m, f]
             i0, i1, fr = _interp(tab, off_d if f == DRIVE else off_c, pitch)
-            wr, ws = flank_loads(eta, hf, wk.hdot[m, f], om_p, om_w,
+            wr, ws = flank_loads(eta, hf, hdot[m, f], om_p, om_w,
                                  _col(tab, m, i0, i1, fr, T_S_RP),
                                  _col(tab, m, i0, i1, fr, T_S_RW),
                                  _col(tab, m, i0, i1, fr, T_S_R32))
-            wk.w_roll[m, f] = wr
-            wk.w_sq[m, f] = ws
+            w_roll[m, f] = wr
+            w_sq[m, f] = ws
             tw, tp = flank_friction_torques(
                 eta, hf, om_p, om_w, _col(tab, m, i0, i1, fr, T_A_LO),
                 _col(tab, m, i0, i1, fr, T_B_LO), _col(tab, m, i0, i1, fr, T_C_LO),
                 _col(tab, m, i0, i1, fr, T_A_HI), _col(tab, m, i0, i1, fr, T_B_HI),
-                _col(tab, m, i0, i1, fr, T_C_HI), p.signed_friction)
+                _col(tab, m, i0, i1, fr, T_C_HI), signed_friction)
             t_w += tw
             t_p += tp
-            if wr + ws >= wk.w_roll[m, 1 - f] + wk.w_sq[m, 1 - f]:  # the flank carrying most
-                wk.length[m] = _col(tab, m, i0, i1, fr, T_LENGTH)
-        wd = wk.w_roll[m, DRIVE] + wk.w_sq[m, DRIVE]
-        wc = wk.w_roll[m, COAST] + wk.w_sq[m, COAST]
-        cb = p.cos_bb[m]
-        wk.t_fric[m] = t_w
-        wk.force[w] += p.r_bw[m] * cb * (wd - wc) + t_w
+            if wr + ws >= w_roll[m, 1 - f] + w_sq[m, 1 - f]:  # the flank carrying most
+                length[m] = _col(tab, m, i0, i1, fr, T_LENGTH)
+        t_fric[m] = t_w
+        t_fric_driver[m] = t_p
+
+
+@kernel(inline="always")  # a call per force evaluation: arrays and scalars only
+def mesh_forces(nw, driver_reaction, driver, driven, r_bp, r_bw, cos_bb, n_drive, n_coast,
+                driver_dof, driven_dof, frame, w_roll, w_sq, t_fric, t_fric_driver, force,
+                t_passed):
+    """The meshes' generalised forces, from :func:`mesh_loads`.
+
+    On the wheels the net LOA load times ``r_b cos β_b`` plus friction (eqs. 1,
+    6, 7), on the lateral shafts the film force along each flank's line of
+    action (eqs. 8, 9). Adds to ``force`` and ``t_passed``.
+    """
+    for m in range(driver.size):
+        d = driver[m]
+        w = driven[m]
+        wd = w_roll[m, DRIVE] + w_sq[m, DRIVE]
+        wc = w_roll[m, COAST] + w_sq[m, COAST]
+        cb = cos_bb[m]
+        force[w] += r_bw[m] * cb * (wd - wc) + t_fric[m]
         if d >= 0:
-            wk.force[d] -= p.r_bp[m] * cb * (wd - wc)
-            wk.t_passed[d] += p.r_bp[m] * cb * abs(wd - wc)
-            if p.driver_reaction:
-                wk.force[d] += t_p
-        fx = cb * (wd * p.n_drive[m, 0] + wc * p.n_coast[m, 0])
-        fy = cb * (wd * p.n_drive[m, 1] + wc * p.n_coast[m, 1])
-        for dof, sign in ((p.driven_dof[m], 1.0), (p.driver_dof[m], -1.0)):
+            force[d] -= r_bp[m] * cb * (wd - wc)
+            t_passed[d] += r_bp[m] * cb * abs(wd - wc)
+            if driver_reaction:
+                force[d] += t_fric_driver[m]
+        fx = cb * (wd * n_drive[m, 0] + wc * n_coast[m, 0])
+        fy = cb * (wd * n_drive[m, 1] + wc * n_coast[m, 1])
+        for dof, sign in ((driven_dof[m], 1.0), (driver_dof[m], -1.0)):
             if dof >= 0:
                 k = (dof - nw) // 2
-                wk.force[dof] += sign * (p.frame[k, 0, 0] * fx + p.frame[k, 0, 1] * fy)
-                wk.force[dof + 1] += sign * (p.frame[k, 1, 0] * fx + p.frame[k, 1, 1] * fy)
+                force[dof] += sign * (frame[k, 0, 0] * fx + frame[k, 0, 1] * fy)
+                force[dof + 1] += sign * (frame[k, 1, 0] * fx + frame[k, 1, 1] * fy)
 
 
-@kernel(inline="always")  # a call per force evaluation: no copies of p, wk
-def wheel_drag(v, p, wk, w_in, a_in):
+@kernel(inline="always")  # a call per force evaluation: arrays and scalars only
+def wheel_drag(v, w_in, a_in, eta, inertia, kin_ratio, petrov, extra_t0, extra_c1, force, acc,
+               t_petrov, t_extra, wheel_acc_abs):
     """Journal drag and the wheels' accelerations.
 
     Petrov drag (eq. 5) with its coefficient ``r_s³ l / C``, the optional
     constant and viscous drag ``T_0 sgn ω + c_1 ω``, then
-    ``q̈_i = T_i / I_i − κ_i φ̈_in`` (eqs. 1, 6, 7). Fills ``wk.t_petrov,
-    wk.t_extra, wk.acc[:nw], wk.wheel_acc_abs``.
+    ``q̈_i = T_i / I_i − κ_i φ̈_in`` (eqs. 1, 6, 7). Fills ``t_petrov, t_extra,
+    acc[:nw], wheel_acc_abs``.
     """
-    for i in range(p.inertia.size):
-        om = p.kin_ratio[i] * w_in + v[i]
-        tp = petrov_drag(p.eta, om, p.petrov[i])
+    for i in range(inertia.size):
+        om = kin_ratio[i] * w_in + v[i]
+        tp = petrov_drag(eta, om, petrov[i])
         sense = 1.0 if om >= 0.0 else -1.0
-        te = -(p.extra_t0[i] * sense + p.extra_c1[i] * om)
-        wk.t_petrov[i] = tp
-        wk.t_extra[i] = te
-        wk.force[i] += tp + te
-        wk.acc[i] = wk.force[i] / p.inertia[i] - p.kin_ratio[i] * a_in
-        wk.wheel_acc_abs[i] = wk.force[i] / p.inertia[i]
+        te = -(extra_t0[i] * sense + extra_c1[i] * om)
+        t_petrov[i] = tp
+        t_extra[i] = te
+        force[i] += tp + te
+        acc[i] = force[i] / inertia[i] - kin_ratio[i] * a_in
+        wheel_acc_abs[i] = force[i] / inertia[i]
 
 
-@kernel(inline="always")  # a call per force evaluation: no copies of p, wk
-def shaft_forces(x, v, p, wk):
+@kernel(inline="always")  # a call per force evaluation: arrays and scalars only
+def shaft_forces(x, v, nw, mass, bearing_dof, bearing_k, bearing_gap, bearing_c, force, acc,
+                 bearing):
     """Bearing reactions (eqs. 10-15) and the lateral shafts' accelerations (eqs. 8, 9)."""
-    nw = p.inertia.size
-    for i in range(wk.bearing.size):  # loops, not slices: no views in the time loop
-        wk.bearing[i] = 0.0
-    for b in range(p.bearing_dof.size):
-        dof = p.bearing_dof[b]
+    for i in range(bearing.size):  # loops, not slices: no views in the time loop
+        bearing[i] = 0.0
+    for b in range(bearing_dof.size):
+        dof = bearing_dof[b]
         for j in range(2):
-            lam = bearing_force(x[dof + j], p.bearing_k[b], p.bearing_gap[b])
-            lam += p.bearing_c[b] * v[dof + j]
-            wk.bearing[dof + j] += lam
-            wk.force[dof + j] -= lam
-    for s in range(p.mass.size):
+            lam = bearing_force(x[dof + j], bearing_k[b], bearing_gap[b])
+            lam += bearing_c[b] * v[dof + j]
+            bearing[dof + j] += lam
+            force[dof + j] -= lam
+    for s in range(mass.size):
         for j in range(2):
             dof = nw + 2 * s + j
-            wk.acc[dof] = wk.force[dof] / p.mass[s]
+            acc[dof] = force[dof] / mass[s]
 
 
-@kernel(inline="always")  # inside the time loop: no copies of p, wk per call
+@kernel(inline="always")  # outside the time loop: the tuples' members, taken per call
 def forces(t, x, v, p, wk):
     """Evaluate every force at ``(t, x, v)``; accelerations of the DOFs into ``wk.acc``.
 
     The input's motion (MODEL.md §2), the films (§4), then the mesh loads,
     the wheels' drag and the shafts' bearings. Returns the input's ``(φ, φ̇, φ̈)``.
+    The time loop makes the same calls on arrays it took from ``p`` and ``wk``
+    once (``integrate``; a call passes at most 30 arguments: beyond, Python
+    packs them into one ``*args`` tuple, which Numba cannot inline).
     """
     phi_in, w_in, a_in = input_motion(t, p.mean_speed, p.exc_omega, p.exc_accel,
                                       p.exc_phase, p.exc_offset)
@@ -374,9 +400,17 @@ def forces(t, x, v, p, wk):
         wk.force[i] = 0.0
     for i in range(wk.t_passed.size):
         wk.t_passed[i] = 0.0
-    mesh_loads(x, v, p, wk, phi_in, w_in)
-    wheel_drag(v, p, wk, w_in, a_in)
-    shaft_forces(x, v, p, wk)
+    mesh_loads(x, v, phi_in, w_in, p.eta, p.both_flanks, p.signed_friction, p.input_on,
+               p.input_slot, p.kin_ratio, p.driver, p.driven, p.r_bp, p.base_pitch,
+               p.inv_base_pitch, p.phase, p.coast_shift, p.table, wk.h, wk.hdot, wk.w_roll,
+               wk.w_sq, wk.t_fric, wk.t_fric_driver, wk.length)
+    mesh_forces(p.inertia.size, p.driver_reaction, p.driver, p.driven, p.r_bp, p.r_bw,
+                p.cos_bb, p.n_drive, p.n_coast, p.driver_dof, p.driven_dof, p.frame, wk.w_roll,
+                wk.w_sq, wk.t_fric, wk.t_fric_driver, wk.force, wk.t_passed)
+    wheel_drag(v, w_in, a_in, p.eta, p.inertia, p.kin_ratio, p.petrov, p.extra_t0, p.extra_c1,
+               wk.force, wk.acc, wk.t_petrov, wk.t_extra, wk.wheel_acc_abs)
+    shaft_forces(x, v, p.inertia.size, p.mass, p.bearing_dof, p.bearing_k, p.bearing_gap,
+                 p.bearing_c, wk.force, wk.acc, wk.bearing)
     return phi_in, w_in, a_in
 
 
@@ -456,7 +490,6 @@ def integrate(p, x0, settings, out):
     """
     dt, n_steps, max_iter, tol = settings.dt, settings.n_steps, settings.max_iter, settings.tol
     beta, gamma = settings.beta, settings.gamma
-    info = out.info
     nw = p.inertia.size
     nm = p.driver.size
     ndof = x0.size
@@ -474,29 +507,55 @@ def integrate(p, x0, settings, out):
     h_old = np.empty((nm, 2))
     acc_block_w = np.zeros((nw, out.wheel.shape[2]))
     acc_block_s = np.zeros((2 * p.mass.size, out.shaft.shape[2]))
-    out.trackers[:, :] = 0.0
-    # The outputs written every step, as arrays: see _record.
-    trackers, wheel_out, shaft_out = out.trackers, out.wheel, out.shaft
-    out.trackers[:, TR_MIN_H] = 1e300
     mesh_of = np.empty(nw, dtype=np.int64)
     for m in range(nm):
         mesh_of[p.driven[m]] = m
-    evaluations = 0
     u_old = np.empty(ndof - nw)  # lateral DOFs, then the input shaft's (if a DOF)
     acc_block_d = np.zeros(out.driveline.shape[1])
-    a_f = 0.0
-    adaptive = settings.err_tol > 0.0
     saved = np.empty((4, ndof))
-    h_prev = dt  # size of the previous (sub-)step, for the predictor
     # Step control: which flank of each mesh is the thinner one, at the last accepted step.
     drive_thinner = np.empty(nm, dtype=np.bool_)
     for m in range(nm):
         drive_thinner[m] = wk.h[m, DRIVE] <= wk.h[m, COAST]
+    # No reference counts in the time loop (benchmarks/NOTES.md): every array it touches
+    # is one of these variables, taken once from the tuples here, and every helper it
+    # calls gets arrays and scalars, never a tuple of arrays.
+    info, trackers, wheel_out, shaft_out = out.info, out.trackers, out.wheel, out.shaft
+    driveline_out = out.driveline
+    for i in range(nw):
+        for c in range(trackers.shape[1]):
+            trackers[i, c] = 1e300 if c == TR_MIN_H else 0.0
+    mean_speed, exc_offset, eta = p.mean_speed, p.exc_offset, p.eta
+    both_flanks, signed_friction, driver_reaction = (p.both_flanks, p.signed_friction,
+                                                     p.driver_reaction)
+    input_on, input_slot, input_dof, pv_coeff = p.input_on, p.input_slot, p.input_dof, p.pv_coeff
+    exc_omega, exc_accel, exc_phase = p.exc_omega, p.exc_accel, p.exc_phase
+    inertia, kin_ratio, petrov, extra_t0, extra_c1 = (p.inertia, p.kin_ratio, p.petrov,
+                                                      p.extra_t0, p.extra_c1)
+    driver, driven, r_bp, r_bw, cos_bb = p.driver, p.driven, p.r_bp, p.r_bw, p.cos_bb
+    half_backlash, base_pitch, inv_base_pitch = p.half_backlash, p.base_pitch, p.inv_base_pitch
+    phase, coast_shift, table, n_drive, n_coast = (p.phase, p.coast_shift, p.table, p.n_drive,
+                                                   p.n_coast)
+    driver_dof, driven_dof, r_eq_pitch, frame = (p.driver_dof, p.driven_dof, p.r_eq_pitch,
+                                                 p.frame)
+    mass, bearing_dof, bearing_k, bearing_gap, bearing_c = (p.mass, p.bearing_dof, p.bearing_k,
+                                                            p.bearing_gap, p.bearing_c)
+    driveline = p.driveline
+    acc, force, h, hdot, w_roll, w_sq = wk.acc, wk.force, wk.h, wk.hdot, wk.w_roll, wk.w_sq
+    t_fric, t_fric_driver, t_petrov = wk.t_fric, wk.t_fric_driver, wk.t_petrov
+    t_extra, wheel_acc_abs = wk.t_extra, wk.wheel_acc_abs
+    bearing, t_passed, length, damper = wk.bearing, wk.t_passed, wk.length, wk.damper
+    block, n_settle, err_tol, max_halvings = (settings.block, settings.n_settle,
+                                              settings.err_tol, settings.max_halvings)
+    evaluations = 0
+    a_f = 0.0
+    adaptive = err_tol > 0.0
+    h_prev = dt  # size of the previous (sub-)step, for the predictor
     since_block = 0  # steps since the last stored block
     for n in range(n_steps):
         # Whether step n closes a block: a counter, not (n + 1) % block (an idiv a step).
         since_block += 1
-        closes_block = since_block == settings.block
+        closes_block = since_block == block
         if closes_block:
             since_block = 0
         if adaptive:
@@ -527,15 +586,36 @@ def integrate(p, x0, settings, out):
                 err = 0.0
                 for it in range(max_iter):
                     place(x, v, a, a_new, hs, beta, gamma, x_new, v_new)
-                    _, w_f, a_f = forces(t1, x_new, v_new, p, wk)
-                    if p.input_dof >= 0:  # here, not in forces(): see driveline.py
-                        _input_shaft(x_new, v_new, w_f, a_f, p, wk)
+                    # forces(t1, x_new, v_new, p, wk) on the arrays taken above:
+                    phi_f, w_f, a_f = input_motion(t1, mean_speed, exc_omega, exc_accel,
+                                                   exc_phase, exc_offset)
+                    mesh_films(x_new, v_new, nw, input_on, input_slot, driver, driven, r_bp,
+                               r_bw, cos_bb, half_backlash, n_drive, n_coast, driver_dof,
+                               driven_dof, frame, h, hdot)
+                    for i in range(ndof):
+                        force[i] = 0.0
+                    for i in range(nw):
+                        t_passed[i] = 0.0
+                    mesh_loads(x_new, v_new, phi_f, w_f, eta, both_flanks, signed_friction,
+                               input_on, input_slot, kin_ratio, driver, driven, r_bp, base_pitch,
+                               inv_base_pitch, phase, coast_shift, table, h, hdot, w_roll, w_sq,
+                               t_fric, t_fric_driver, length)
+                    mesh_forces(nw, driver_reaction, driver, driven, r_bp, r_bw, cos_bb, n_drive,
+                                n_coast, driver_dof, driven_dof, frame, w_roll, w_sq, t_fric,
+                                t_fric_driver, force, t_passed)
+                    wheel_drag(v_new, w_f, a_f, eta, inertia, kin_ratio, petrov, extra_t0,
+                               extra_c1, force, acc, t_petrov, t_extra, wheel_acc_abs)
+                    shaft_forces(x_new, v_new, nw, mass, bearing_dof, bearing_k, bearing_gap,
+                                 bearing_c, force, acc, bearing)
+                    if input_dof >= 0:  # here, not in forces(): see driveline.py
+                        input_shaft(input_dof, driveline, x_new, v_new, w_f, a_f, driver, r_bp,
+                                    cos_bb, w_roll, w_sq, force, acc, damper)
                     evaluations += 1
                     for m in range(nm):  # films at the trial state, as the forces saw them
-                        h_old[m, DRIVE] = wk.h[m, DRIVE]
-                        h_old[m, COAST] = wk.h[m, COAST]
+                        h_old[m, DRIVE] = h[m, DRIVE]
+                        h_old[m, COAST] = h[m, COAST]
                     for i in range(ndof):
-                        a_new[i] = wk.acc[i]
+                        a_new[i] = acc[i]
                     # Re-place with the new accelerations and compare films and shafts.
                     for j in range(ndof - nw):
                         u_old[j] = x_new[nw + j]
@@ -544,10 +624,12 @@ def integrate(p, x0, settings, out):
                     for j in range(ndof - nw):
                         if abs(x_new[nw + j] - u_old[j]) > tol * max(abs(x_new[nw + j]), 1e-9):
                             ok_u = False
-                    films(x_new, v_new, p, wk.h, wk.hdot)
+                    mesh_films(x_new, v_new, nw, input_on, input_slot, driver, driven, r_bp,
+                               r_bw, cos_bb, half_backlash, n_drive, n_coast, driver_dof,
+                               driven_dof, frame, h, hdot)
                     if adaptive and it == 0:  # predictor-corrector difference: the estimate
-                        err = _film_error(wk.h, h_old, p.both_flanks)
-                    if ok_u and _film_change(wk.h, h_old, tol, p.both_flanks):
+                        err = _film_error(h, h_old, both_flanks)
+                    if ok_u and _film_change(h, h_old, tol, both_flanks):
                         step_ok = True
                         break
                 # Final state of the step: forces consistent with the accepted x_new.
@@ -560,32 +642,33 @@ def integrate(p, x0, settings, out):
                     v[i] = v_new[i]
                 h_prev = hs
                 if replayed:
-                    _record(n, settings, p, wk, a, mesh_of, acc_block_w, acc_block_s, trackers, x,
-                            hs / dt)
+                    _record(n, n_settle, input_dof, driver, kin_ratio, r_eq_pitch, pv_coeff,
+                            wheel_acc_abs, w_roll, w_sq, h, hdot, t_passed, t_petrov, t_fric,
+                            t_extra, length, bearing, a, mesh_of, acc_block_w, acc_block_s,
+                            trackers, x, hs / dt)
                     if k == n_sub - 1 and closes_block:
-                        _store_block(n, settings.block, acc_block_w, acc_block_s, wheel_out,
-                                     shaft_out)
-                    if p.input_dof >= 0 and k == n_sub - 1:  # at the base step's end
-                        record_driveline(n, settings.block, p.input_dof, wk.damper, a, a_f,
-                                         acc_block_d, out.driveline)
+                        _store_block(n, block, acc_block_w, acc_block_s, wheel_out, shaft_out)
+                    if input_dof >= 0 and k == n_sub - 1:  # at the base step's end
+                        record_driveline(n, block, input_dof, damper, a, a_f, acc_block_d,
+                                         driveline_out)
                 worst = max(worst, err)
                 if not step_ok:
                     converged = False
                     break
-                if not replayed and level < settings.max_halvings and err > settings.err_tol:
+                if not replayed and level < max_halvings and err > err_tol:
                     break  # rejected: no need to finish this level
             if not adaptive or replayed:
                 break
-            if level == 0 and converged and not p.both_flanks:
+            if level == 0 and converged and not both_flanks:
                 # A flank switch inside the step (the load jumps from one film to the
                 # other): first order for any fixed step, so it is located to dt / 2^max.
                 for m in range(nm):
-                    if (wk.h[m, DRIVE] <= wk.h[m, COAST]) != drive_thinner[m]:
+                    if (h[m, DRIVE] <= h[m, COAST]) != drive_thinner[m]:
                         converged = False
                 if not converged:
                     worst = 1e300
-                    level = settings.max_halvings - 1
-            accept = level >= settings.max_halvings or (converged and worst <= settings.err_tol)
+                    level = max_halvings - 1
+            accept = level >= max_halvings or (converged and worst <= err_tol)
             if accept and level == 0:
                 break
             for i in range(ndof):
@@ -600,12 +683,12 @@ def integrate(p, x0, settings, out):
                 level += 1
         if adaptive:
             for m in range(nm):
-                drive_thinner[m] = wk.h[m, DRIVE] <= wk.h[m, COAST]
+                drive_thinner[m] = h[m, DRIVE] <= h[m, COAST]
         for m in range(nm):
-            if not (wk.h[m, DRIVE] > 0.0 and wk.h[m, COAST] > 0.0):
+            if not (h[m, DRIVE] > 0.0 and h[m, COAST] > 0.0):
                 info[INFO_FAIL_STEP], info[INFO_FAIL_INDEX] = n + 1, m
                 info[INFO_EVALUATIONS], info[INFO_FAIL_ON_MESH] = evaluations, 1.0
-                if math.isnan(wk.h[m, DRIVE]) or math.isnan(wk.h[m, COAST]):
+                if math.isnan(h[m, DRIVE]) or math.isnan(h[m, COAST]):
                     return NON_FINITE
                 return FILM_COLLAPSE
         for i in range(ndof):
@@ -618,72 +701,76 @@ def integrate(p, x0, settings, out):
             info[INFO_EVALUATIONS], info[INFO_FAIL_ITER] = evaluations, max_iter
             return NO_CONVERGENCE
         if not replayed:  # a refined step was recorded sub-step by sub-step
-            _record(n, settings, p, wk, a, mesh_of, acc_block_w, acc_block_s, trackers, x, 1.0)
+            _record(n, n_settle, input_dof, driver, kin_ratio, r_eq_pitch, pv_coeff,
+                    wheel_acc_abs, w_roll, w_sq, h, hdot, t_passed, t_petrov, t_fric, t_extra,
+                    length, bearing, a, mesh_of, acc_block_w, acc_block_s, trackers, x, 1.0)
             if closes_block:
-                _store_block(n, settings.block, acc_block_w, acc_block_s, wheel_out, shaft_out)
-            if p.input_dof >= 0:
-                record_driveline(n, settings.block, p.input_dof, wk.damper, a, a_f,
-                                 acc_block_d, out.driveline)
+                _store_block(n, block, acc_block_w, acc_block_s, wheel_out, shaft_out)
+            if input_dof >= 0:
+                record_driveline(n, block, input_dof, damper, a, a_f, acc_block_d,
+                                 driveline_out)
     info[INFO_EVALUATIONS] = evaluations
     return OK
 
 
-@kernel(inline="always")  # inside the time loop: no copies of p, wk per call
-def _record(n, settings, p, wk, a, mesh_of, acc_w, acc_s, trackers, x, weight):
+@kernel(inline="always")  # inside the time loop: arrays and scalars only
+def _record(n, n_settle, input_dof, driver, kin_ratio, r_eq_pitch, pv_coeff, wheel_acc_abs,
+            w_roll, w_sq, h, hdot, t_passed, t_petrov, t_fric, t_extra, length, bearing, a,
+            mesh_of, acc_w, acc_s, trackers, x, weight):
     """Accumulate block means and, inside the window, the per-step trackers.
 
-    The stored state is the last force evaluation's (``wk``), one fixed-point
+    The stored state is the last force evaluation's (the Work arrays), one fixed-point
     iterate behind the accepted step, which is within the convergence tolerance.
     ``weight``: this (sub-)step's share of a step (1 for the fixed step). The
-    time loop stores the block means (``_store_block``). Every array it writes is
-    an argument, not a member of the Outputs tuple: a tuple passed to an inlined
-    helper costs a reference-count pair (atomic operations) per member and call.
+    time loop stores the block means (``_store_block``). Arrays and scalars only:
+    a tuple passed to an inlined helper costs a reference-count pair (atomic
+    operations) per member and call unless the pruning removes them.
     """
-    nw = p.inertia.size
+    nw = mesh_of.size
     for i in range(nw):
         m = mesh_of[i]
-        acc_abs = wk.wheel_acc_abs[i]
-        d = p.driver[m]
-        drv_acc = abs(wk.wheel_acc_abs[d]) if d >= 0 else abs(
-            wk.wheel_acc_abs[i] - a[i]) / p.kin_ratio[i]
-        if d < 0 and p.input_dof >= 0:  # the input shaft's own acceleration
-            drv_acc = abs((wk.wheel_acc_abs[i] - a[i]) / p.kin_ratio[i] + a[p.input_dof])
-        load_d = wk.w_roll[m, DRIVE] + wk.w_sq[m, DRIVE]
-        load_c = wk.w_roll[m, COAST] + wk.w_sq[m, COAST]
+        acc_abs = wheel_acc_abs[i]
+        d = driver[m]
+        drv_acc = abs(wheel_acc_abs[d]) if d >= 0 else abs(
+            wheel_acc_abs[i] - a[i]) / kin_ratio[i]
+        if d < 0 and input_dof >= 0:  # the input shaft's own acceleration
+            drv_acc = abs((wheel_acc_abs[i] - a[i]) / kin_ratio[i] + a[input_dof])
+        load_d = w_roll[m, DRIVE] + w_sq[m, DRIVE]
+        load_c = w_roll[m, COAST] + w_sq[m, COAST]
         # Squeeze-to-roll on the flank carrying the larger load (eq. 16).
         f = DRIVE if load_d >= load_c else COAST
-        sr = wk.w_sq[m, f] / wk.w_roll[m, f] if wk.w_roll[m, f] > 0.0 else 0.0
-        acc_w[i, W_H_DRIVE] += (wk.h[m, DRIVE]) * weight
-        acc_w[i, W_H_COAST] += (wk.h[m, COAST]) * weight
-        acc_w[i, W_HDOT_DRIVE] += (wk.hdot[m, DRIVE]) * weight
-        acc_w[i, W_HDOT_COAST] += (wk.hdot[m, COAST]) * weight
+        sr = w_sq[m, f] / w_roll[m, f] if w_roll[m, f] > 0.0 else 0.0
+        acc_w[i, W_H_DRIVE] += (h[m, DRIVE]) * weight
+        acc_w[i, W_H_COAST] += (h[m, COAST]) * weight
+        acc_w[i, W_HDOT_DRIVE] += (hdot[m, DRIVE]) * weight
+        acc_w[i, W_HDOT_COAST] += (hdot[m, COAST]) * weight
         acc_w[i, W_ACCEL] += (acc_abs) * weight
         acc_w[i, W_ABS_ACCEL] += (abs(acc_abs)) * weight
         acc_w[i, W_SR] += (sr) * weight
         acc_w[i, W_ABS_DRIVER_ACCEL] += (drv_acc) * weight
-        if n >= settings.n_settle:
+        if n >= n_settle:
             trackers[i, TR_MAX_ABS_ACCEL] = max(trackers[i, TR_MAX_ABS_ACCEL], abs(acc_abs))
             trackers[i, TR_MAX_ABS_DRIVER_ACCEL] = max(trackers[i, TR_MAX_ABS_DRIVER_ACCEL],
                                                        drv_acc)
             trackers[i, TR_MAX_SR] = max(trackers[i, TR_MAX_SR], sr)
-            trackers[i, TR_MIN_H] = min(trackers[i, TR_MIN_H], min(wk.h[m, DRIVE], wk.h[m, COAST]))
-            passed = wk.t_passed[i]
-            trackers[i, TR_DRAG_SUM] += (abs(wk.t_petrov[i]) + abs(wk.t_fric[m])
-                                         + abs(wk.t_extra[i]) + passed) * weight
+            trackers[i, TR_MIN_H] = min(trackers[i, TR_MIN_H], min(h[m, DRIVE], h[m, COAST]))
+            passed = t_passed[i]
+            trackers[i, TR_DRAG_SUM] += (abs(t_petrov[i]) + abs(t_fric[m])
+                                         + abs(t_extra[i]) + passed) * weight
             wmax = max(load_d, load_c)
-            hmin = min(wk.h[m, DRIVE], wk.h[m, COAST])
-            pressure = 0.46 * wmax / wk.length[m] / math.sqrt(p.r_eq_pitch[m] * hmin)
-            trackers[i, TR_MAX_PRESSURE] = max(trackers[i, TR_MAX_PRESSURE], pressure * p.pv_coeff)
-            trackers[i, TR_PETROV_SUM] += (abs(wk.t_petrov[i])) * weight
-            trackers[i, TR_FRICTION_SUM] += (abs(wk.t_fric[m])) * weight
-            trackers[i, TR_EXTRA_SUM] += (abs(wk.t_extra[i])) * weight
+            hmin = min(h[m, DRIVE], h[m, COAST])
+            pressure = 0.46 * wmax / length[m] / math.sqrt(r_eq_pitch[m] * hmin)
+            trackers[i, TR_MAX_PRESSURE] = max(trackers[i, TR_MAX_PRESSURE], pressure * pv_coeff)
+            trackers[i, TR_PETROV_SUM] += (abs(t_petrov[i])) * weight
+            trackers[i, TR_FRICTION_SUM] += (abs(t_fric[m])) * weight
+            trackers[i, TR_EXTRA_SUM] += (abs(t_extra[i])) * weight
             trackers[i, TR_PASSED_SUM] += (passed) * weight
     ns2 = acc_s.shape[0]
     for j in range(ns2):
         dof = nw + j
         acc_s[j, S_DISP] += (x[dof]) * weight
         acc_s[j, S_ACCEL] += (a[dof]) * weight
-        acc_s[j, S_BEARING_FORCE] += (wk.bearing[dof]) * weight
+        acc_s[j, S_BEARING_FORCE] += (bearing[dof]) * weight
 
 
 @kernel(inline="always")  # inside the time loop: no copies of p, wk per call
