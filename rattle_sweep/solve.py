@@ -166,36 +166,59 @@ def _cycle_means(h_drive, start, stop, cycle):
     return h_drive[start:start + n * cycle].reshape(n, cycle, h_drive.shape[1]).mean(axis=1)
 
 
-def settled(case, wheel, n_settle_samples, store_dt):
-    """Whether the settling transient is over; returns ``(ok, worst wheel name)``.
+def _series_settled(series, n_settle, cycle, scale):
+    """Per column of ``series`` (n, k): whether its settling transient is over (MODEL.md §7).
 
-    MODEL.md §7: the cycle-mean ``h_drive`` must change by less than 1 % between
-    the last two engine cycles of the settling time (taken relative to half the
-    backlash, the film's scale). A chaotic rattling wheel never meets that: its
-    cycle mean keeps wandering by a few % in the stationary state. Such a wheel
-    is settled when its last settling cycle is statistically one of the
-    stationary ones: within 4 standard deviations (estimated from successive
-    differences) of the analysis window's cycle means (docs/numerics.md).
+    The cycle mean must change by less than 1 % of ``scale`` between the last two
+    engine cycles of the settling time, or the last settling cycle must be one of
+    the stationary ones: within 4 standard deviations (from successive
+    differences) of the analysis window's cycle means. Returns ``(ok, change /
+    scale)``.
     """
-    cycle = int(round(2.0 * 60.0 / case.idle_rpm / store_dt))  # engine cycle: two revs
-    if n_settle_samples < 2 * cycle:  # nothing to compare (budget.check_case refuses it)
-        return False, ""
-    h_drive = wheel[:, :, layout.W_H_DRIVE]
-    last_two = _cycle_means(h_drive, n_settle_samples - 2 * cycle, n_settle_samples, cycle)
-    window = _cycle_means(h_drive, n_settle_samples, h_drive.shape[0], cycle)
-    half_gap = np.array([case.gearbox.mesh_driving(w.name).geometry.backlash / 2
-                         for w in case.gearbox.wheels])
+    last_two = _cycle_means(series, n_settle - 2 * cycle, n_settle, cycle)
+    window = _cycle_means(series, n_settle, series.shape[0], cycle)
     change = np.abs(last_two[1] - last_two[0])
-    ok = change < 0.01 * half_gap
+    ok = change < 0.01 * scale
     if window.shape[0] >= 3:
         # Spread from successive differences (von Neumann): a slow trend left in the
         # window does not inflate it the way it would a plain standard deviation.
         spread = np.sqrt(0.5 * np.mean(np.diff(window, axis=0) ** 2, axis=0))
         ok |= np.abs(last_two[1] - window.mean(axis=0)) <= 4.0 * spread
-    if ok.all():
-        return True, ""
-    worst = int(np.argmax(np.where(ok, -np.inf, change / half_gap)))
-    return False, case.gearbox.wheels[worst].name
+    return ok, change / scale
+
+
+def settled(case, wheel, n_settle_samples, store_dt, shaft=None, driveline=None):
+    """Whether the settling transient is over in every DOF; ``(ok, worst DOF name)``.
+
+    MODEL.md §7 on the cycle means of one channel per DOF (``_series_settled``):
+    each wheel's ``h_drive`` (scale: half its backlash, the film's), each lateral
+    shaft DOF's displacement (scale: half the smallest backlash of the gearbox:
+    a shaft's motion moves the films by as much) and, with a clutch damper, its
+    wind-up θ, the input shaft's DOF (scale: the pre-damper travel θ_1). A
+    chaotic rattling wheel never meets the 1 % rule: its cycle mean keeps
+    wandering by a few % in the stationary state; the 4σ rule accepts it when
+    its last settling cycle is one of the stationary ones (docs/numerics.md).
+    The worst DOF is named ``W1``, ``S2.x`` or ``input`` (the input shaft).
+    """
+    cycle = int(round(2.0 * 60.0 / case.idle_rpm / store_dt))  # engine cycle: two revs
+    if n_settle_samples < 2 * cycle:  # nothing to compare (budget.check_case refuses it)
+        return False, ""
+    gb = case.gearbox
+    half_gap = np.array([gb.mesh_driving(w.name).geometry.backlash / 2 for w in gb.wheels])
+    groups = [(wheel[:, :, layout.W_H_DRIVE], half_gap, [w.name for w in gb.wheels])]
+    if shaft is not None and shaft.shape[1] > 0:
+        names = [f"{sh.name}.{ax}" for sh in gb.shafts if sh.lateral for ax in "xy"]
+        groups.append((shaft[:, :, layout.S_DISP], np.full(len(names), half_gap.min()), names))
+    if driveline is not None and driveline.shape[0] > 0 and gb.driveline is not None:
+        groups.append((driveline[:, layout.DL_ANGLE:layout.DL_ANGLE + 1],
+                       np.array([gb.driveline.theta1]), ["input"]))
+    worst, worst_name = -np.inf, ""
+    for series, scale, names in groups:
+        ok, change = _series_settled(series, n_settle_samples, cycle, scale)
+        for good, c, name in zip(ok, change, names):
+            if not good and c > worst:
+                worst, worst_name = c, name
+    return (worst_name == ""), worst_name
 
 
 def drag_film(p, x0):
@@ -262,12 +285,15 @@ def run(case: Case):
         if failed:
             fail_time, where, message = describe_failure(case, code, info, dt)
         else:
-            good, worst = settled(case, out.wheel, n_settle // block, dt * block)
+            good, worst = settled(case, out.wheel, n_settle // block, dt * block, out.shaft,
+                                  out.driveline)
             if not good:
                 status = "not_settled"
-                where = f"wheel {worst}" if worst else "settling"
-                message = (f"cycle-mean h_drive of {worst} still drifted at the end of settling "
-                           f"(by more than 1 % of half the backlash, and away from its "
+                kind = ("input shaft" if worst == "input" else
+                        "shaft DOF" if "." in worst else "wheel")
+                where = f"{kind} {worst}" if worst else "settling"
+                message = (f"the cycle mean of {kind} {worst} still drifted at the end of "
+                           f"settling (by more than 1 % of its scale, and away from its "
                            f"stationary cycle means); raise settle_s" if worst else
                            "the settling span holds fewer than two engine cycles; raise "
                            "settle_s")
