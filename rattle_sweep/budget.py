@@ -70,6 +70,8 @@ def estimate(case):
                   + 2 * sum(s.lateral for s in gb.shafts) * len(layout.SHAFT_CHANNELS))
     n_store = (n_settle + n_window) // block
     gib = MEMORY_FACTOR * n_store * per_sample * BYTES_PER_FLOAT / 2**30
+    if gb.casing is not None:  # its tables, and the accelerance at every FFT bin (§12)
+        gib += (gb.casing.nbytes() + gb.casing.response_bytes(n_store)) / 2**30
     return n_settle + n_window, gib
 
 

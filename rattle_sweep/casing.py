@@ -48,6 +48,22 @@ class Casing:
     frf_hz: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (nf,)
     frf: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 0, 2), complex))
     file: str | None = None
+    sha256: str | None = None  # of the FRF file's content (the case id hashes it)
+
+    def nbytes(self):
+        """Memory of the casing's own tables (an FRF's, shared by every case of a file)."""
+        return sum(a.nbytes for a in (self.mode_hz, self.damping, self.psi_load,
+                                      self.psi_sensor, self.frf_hz, self.frf))
+
+    def response_bytes(self, n_store):
+        """Peak memory of :meth:`response` on ``n_store`` samples [bytes].
+
+        The accelerance at every FFT bin (``A`` and its interpolation buffer,
+        complex) and the spectra of the loads and the sensors.
+        """
+        nf = n_store // 2 + 1
+        loads = 2 * len(self.bearings)
+        return 16 * nf * (2 * len(self.sensors) * loads + loads + len(self.sensors))
 
     def accelerance(self, freq_hz):
         """``A[f, s, k, d]`` [m/s²/N] at ``freq_hz`` (nf,): sensor ``s`` per load ``(k, d)``."""
@@ -174,10 +190,9 @@ def check_casing_table(raw, bearing_names, base_dir, problems):
     if not file.is_absolute() and base_dir is not None:
         file = Path(base_dir) / file
     from .errors import InputError
-    from .readers import read_frf
 
     try:
-        freq, columns = read_frf(file, f"{path}.file")
+        sha, freq, columns = _read_frf_once(file, f"{path}.file")
     except InputError as err:
         problems.extend(err.problems)
         return None, None
@@ -201,13 +216,52 @@ def check_casing_table(raw, bearing_names, base_dir, problems):
             return None, None
     if problems:
         return None, None
-    sensors = tuple(dict.fromkeys(s for s, *_ in parsed))
-    frf = np.zeros((freq.size, len(sensors), len(keys), 2), complex)
-    for (s, k, d, part), values in parsed.items():
-        idx = (slice(None), sensors.index(s), keys.index(k), DIRECTIONS.index(d))
-        frf[idx] += values if part == "re" else 1j * values
     resolved["file"] = str(file)
-    return Casing("frf", sensors, keys, frf_hz=freq, frf=frf, file=str(file)), resolved
+    return _frf_casing(sha, keys, freq, parsed, str(file)), resolved
+
+
+# One FRF table per file content and bearing set in this process: every case of a
+# sweep (a sample plans thousands) shares it instead of reading and holding a copy.
+_FRF_FILES = {}  # (path, size, mtime_ns) -> (sha256, freq, columns)
+_FRF_TABLES = {}  # (sha256, bearings, columns) -> Casing
+_CACHE_ENTRIES = 8
+
+
+def _read_frf_once(file, field):
+    """``(sha256, freq, columns)`` of an FRF file, read and parsed once per process."""
+    import hashlib
+
+    from .readers import read_frf
+
+    try:
+        st = Path(file).stat()
+        key = (str(Path(file).resolve()), st.st_size, st.st_mtime_ns)
+    except OSError:
+        key = None  # read_frf says what is wrong with it
+    if key is None or key not in _FRF_FILES:
+        freq, columns = read_frf(file, field)
+        with open(file, "rb") as fh:
+            sha = hashlib.sha256(fh.read()).hexdigest()
+        if len(_FRF_FILES) >= _CACHE_ENTRIES:
+            _FRF_FILES.clear()
+        _FRF_FILES[key] = (sha, freq, columns)
+    return _FRF_FILES[key]
+
+
+def _frf_casing(sha, keys, freq, parsed, file):
+    key = (sha, keys, tuple(parsed), file)
+    if key not in _FRF_TABLES:
+        sensors = tuple(dict.fromkeys(s for s, *_ in parsed))
+        frf = np.zeros((freq.size, len(sensors), len(keys), 2), complex)
+        for (s, k, d, part), values in parsed.items():
+            idx = (slice(None), sensors.index(s), keys.index(k), DIRECTIONS.index(d))
+            frf[idx] += values if part == "re" else 1j * values
+        frf.setflags(write=False)  # shared by every case: nobody writes into it
+        if len(_FRF_TABLES) >= _CACHE_ENTRIES:
+            _FRF_TABLES.clear()
+        _FRF_TABLES[key] = Casing("frf", sensors, keys, frf_hz=freq, frf=frf, file=file,
+                                  sha256=sha)
+    return _FRF_TABLES[key]
 
 
 def bearing_loads(case, raw):
@@ -247,4 +301,8 @@ def sensor_accelerations(case, raw):
     casing = case.gearbox.casing
     if casing is None:
         return (), None
-    return casing.sensors, casing.response(bearing_loads(case, raw), raw.store_dt_s)
+    acc = casing.response(bearing_loads(case, raw), raw.store_dt_s)
+    if not np.all(np.isfinite(acc)):  # the case's row says so: never "ok" with NaN spectra
+        raise FloatingPointError("the casing response is not finite (overflow of the loads "
+                                 "times the accelerance)")
+    return casing.sensors, acc

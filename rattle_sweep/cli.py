@@ -39,13 +39,24 @@ def fail_input(err: InputError):
 
 @contextmanager
 def input_errors(debug):
-    """Turn an InputError inside the block into a clean exit 2, unless ``--debug``."""
+    """Turn an InputError inside the block into a clean exit 2, unless ``--debug``.
+
+    A Ctrl-C or SIGTERM that no sweep caught (it landed outside a sweep's run)
+    exits 130 or 143 with a line: every result file is written whole or not at all.
+    """
     try:
         yield
     except InputError as err:
         if debug:
             raise
         fail_input(err)
+    except KeyboardInterrupt as err:
+        if debug:
+            raise
+        name = "SIGTERM" if isinstance(err, Terminated) else "SIGINT"
+        typer.echo(f"interrupted ({name}): every result file written so far is kept whole",
+                   err=True)
+        raise typer.Exit(EXIT_SIGTERM if name == "SIGTERM" else EXIT_SIGINT) from None
 
 
 DebugOpt = typer.Option(False, "--debug", help="Show tracebacks.")
@@ -212,6 +223,10 @@ def report(
             spectrum = read_measured(measured)
         if markdown is not None and markdown.parent.exists() and not markdown.parent.is_dir():
             raise InputError(("markdown", f"{markdown.parent} is not a directory"))
+        if plots or spectrum is not None:
+            from .storage import check_folder
+
+            check_folder(results.directory / "figures", "figures")
         print_report(results)
         figures, notes = [], []
         if plots or spectrum is not None:
@@ -284,9 +299,12 @@ def gearbox_check(
 def _sweep(spec, out, jobs, fresh, retry_failed, scheduler, dask_local, yes):
     """Run a sweep with a progress bar, then print the summary; exit code by outcome."""
     from .report.console import print_sweep, sweep_progress
-    from .sweep import execute, prepare
+    from .sweep import execute, interrupted_planning, prepare
 
-    cases = prepare(spec, jobs, yes, out_dir=out)  # every input error before any output
+    try:
+        cases = prepare(spec, jobs, yes, out_dir=out)  # every input error before any output
+    except KeyboardInterrupt as err:
+        _interrupted(interrupted_planning(err, out))
     with sweep_progress(spec.count()) as advance:
         outcome = execute(spec, out, jobs=jobs, fresh=fresh, retry_failed=retry_failed,
                           scheduler=scheduler, dask_local=dask_local, progress=advance,
@@ -294,7 +312,15 @@ def _sweep(spec, out, jobs, fresh, retry_failed, scheduler, dask_local, yes):
     print_sweep(spec, outcome)
     if outcome.interrupted:
         _interrupted(outcome)
-    if outcome.failed:
+    _exit_if_failed(outcome.failed, len(set(outcome.case_ids)), outcome.out_dir)
+
+
+def _exit_if_failed(failed, total, out_dir):
+    """Exit 1, saying how many cases failed and where their errors are, if any did."""
+    failed = list(dict.fromkeys(failed))
+    if failed:
+        typer.echo(f"{len(failed)} of {total} cases failed: their rows in {out_dir}/cases/ "
+                   "(status, message) say why; --retry-failed reruns them", err=True)
         raise typer.Exit(EXIT_FAILED)
 
 
@@ -437,8 +463,13 @@ def fixed_values(items, temperature_c=None):
 
 def _interrupted(outcome):
     """Say what an interrupted sweep kept and exit 130 (Ctrl-C) or 143 (SIGTERM)."""
-    typer.echo(f"interrupted ({outcome.signal_name}): {outcome.computed} cases finished "
-               f"and kept in {outcome.out_dir}; rerun the same command to resume", err=True)
+    if outcome.planning:
+        typer.echo(f"interrupted ({outcome.signal_name}) while planning the cases: none was "
+                   f"run, nothing was written to {outcome.out_dir}", err=True)
+    else:
+        typer.echo(f"interrupted ({outcome.signal_name}): {outcome.computed} cases finished "
+                   f"and kept in {outcome.out_dir}; rerun the same command to resume",
+                   err=True)
     raise typer.Exit(EXIT_SIGTERM if outcome.signal_name == "SIGTERM" else EXIT_SIGINT)
 
 
@@ -457,14 +488,16 @@ def _run_sample(spec, params, n, method, seed, out, jobs, options, plots):
     from .report.console import print_sample, sweep_progress
 
     with sweep_progress(n) as advance:
-        result = _study_outcome(lambda: run_sample(spec, params, n, method, seed, out,
-                                                   jobs=jobs, progress=advance, **options))
+        result = _study_outcome(lambda: run_sample(
+            spec, params, n, method, seed, out, jobs=jobs, progress=advance,
+            folders=("figures",) if plots else (), **options))
     print_sample(result)
     if plots:
         from .report.plots import histogram_figure
 
-        path, note = histogram_figure(result, out / "figures")
+        path, note = histogram_figure(result, result.out_dir / "figures")
         typer.echo(f"wrote {path}" if path else f"note: {note}")
+    _exit_if_failed(result.outcome.failed, len(result.frame), result.out_dir)
     return result
 
 
@@ -473,14 +506,16 @@ def _run_onset(spec, key, low, high, tol, coarse, wheels, out, jobs, options, pl
     from .report.console import print_onsets, sweep_progress
 
     with sweep_progress(0) as advance:
-        result = _study_outcome(lambda: run_onset(spec, key, low, high, tol, coarse, wheels,
-                                                  out, jobs=jobs, progress=advance, **options))
+        result = _study_outcome(lambda: run_onset(
+            spec, key, low, high, tol, coarse, wheels, out, jobs=jobs, progress=advance,
+            folders=("figures",) if plots else (), **options))
     print_onsets(result)
     if plots:
         from .report.plots import onset_figure
 
-        path, note = onset_figure(result.rows, out / "figures", result.key)
+        path, note = onset_figure(result.rows, result.out_dir / "figures", result.key)
         typer.echo(f"wrote {path}" if path else f"note: {note}")
+    _exit_if_failed(result.failed, len(result.evaluated), result.out_dir)
     return result
 
 
@@ -490,6 +525,9 @@ def _wheels(text):
     wheels = [w.strip() for w in text.split(",") if w.strip()]
     if not wheels:
         raise InputError(("wheel", f"got {text!r}; expected all or a comma list of wheels"))
+    twice = sorted({w for w in wheels if wheels.count(w) > 1})
+    if twice:
+        raise InputError(("wheel", f"{', '.join(twice)} given twice; expected each wheel once"))
     return wheels
 
 
@@ -506,7 +544,7 @@ def sample(
     temperature_c: float = TemperatureOpt,
     fixed: list[str] = SetOpt,
     out: Path = typer.Option(None, help="Output directory (results/<gearbox>-sample-<method>"
-                             "-<seed>)."),
+                             "-<seed>-<hash of the design>)."),
     plots: bool = typer.Option(False, help="Draw the RR max histograms into DIR/figures/."),
     jobs: int = JobsOpt,
     duration_s: float = DurationOpt,
@@ -516,6 +554,9 @@ def sample(
     retry_failed: bool = RetryOpt,
     scheduler: str = SchedulerOpt,
     dask_local: int = DaskLocalOpt,
+    yes: bool = YesOpt,
+    max_steps: float = MaxStepsOpt,
+    max_memory_gib: float = MaxMemoryOpt,
     debug: bool = DebugOpt,
 ):
     """Tolerance Monte Carlo: N cases of sampled gearbox fields; P(RR max > 1) per wheel."""
@@ -524,9 +565,11 @@ def sample(
 
         params = [parse_param(p) for p in param]
         spec = _design_spec(f"sample-{method}-{seed}", gearbox, fixed, temperature_c,
-                            solver_from(duration_s, settle_s, dt_us))
-        _run_sample(spec, params, n, method, seed, out or Path("results") / spec.name, jobs,
-                    _run_options(fresh, retry_failed, scheduler, dask_local), plots)
+                            solver_from(duration_s, settle_s, dt_us),
+                            budget_from(max_steps, max_memory_gib))
+        _run_sample(spec, params, n, method, seed, out, jobs,
+                    {**_run_options(fresh, retry_failed, scheduler, dask_local), "yes": yes},
+                    plots)
 
 
 @app.command()
@@ -542,7 +585,8 @@ def onset(
     gearbox: str = GearboxOpt,
     temperature_c: float = TemperatureOpt,
     fixed: list[str] = SetOpt,
-    out: Path = typer.Option(None, help="Output directory (results/<gearbox>-onset-<axis>)."),
+    out: Path = typer.Option(None, help="Output directory (results/<gearbox>-onset-<axis>-"
+                             "<hash of the search>)."),
     plots: bool = typer.Option(False, help="Draw the onset bars into DIR/figures/."),
     jobs: int = JobsOpt,
     duration_s: float = DurationOpt,
@@ -552,6 +596,8 @@ def onset(
     retry_failed: bool = RetryOpt,
     scheduler: str = SchedulerOpt,
     dask_local: int = DaskLocalOpt,
+    max_steps: float = MaxStepsOpt,
+    max_memory_gib: float = MaxMemoryOpt,
     debug: bool = DebugOpt,
 ):
     """Rattle onset: where each wheel's RR max crosses 1 along AXIS (grid, then bisection)."""
@@ -561,19 +607,19 @@ def onset(
         key = axis_keyword(axis, "axis")
         low, high = parse_span(span)
         spec = _design_spec(f"onset-{axis}", gearbox, fixed, temperature_c,
-                            solver_from(duration_s, settle_s, dt_us))
-        _run_onset(spec, key, low, high, tol, coarse, _wheels(wheel),
-                   out or Path("results") / spec.name, jobs,
+                            solver_from(duration_s, settle_s, dt_us),
+                            budget_from(max_steps, max_memory_gib))
+        _run_onset(spec, key, low, high, tol, coarse, _wheels(wheel), out, jobs,
                    _run_options(fresh, retry_failed, scheduler, dask_local), plots)
 
 
-def _design_spec(kind, gearbox, fixed, temperature_c, solver):
+def _design_spec(kind, gearbox, fixed, temperature_c, solver, budget):
     """The base sweep of a design study: no axes, the ``--set`` point, named by ``kind``."""
     from .sweep import SweepSpec
 
     point = fixed_values(fixed, temperature_c)
     return SweepSpec(name=folder_name(f"{Path(gearbox).stem}-{kind}"), gearbox=gearbox,
-                     axes={}, solver=solver, points=[point] if point else None)
+                     axes={}, solver=solver, points=[point] if point else None, budget=budget)
 
 
 def _run_options(fresh, retry_failed, scheduler, dask_local):
@@ -626,7 +672,7 @@ def study(
 
             params = [parse_param(p, "sample.params") for p in design["params"]]
             _run_sample(spec, params, design["n"], design["method"], design["seed"], out, jobs,
-                        options, plots)
+                        {**options, "yes": yes}, plots)
         elif design.get("kind") == "onset":
             from .axes import axis_keyword
 

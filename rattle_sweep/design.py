@@ -14,9 +14,11 @@ import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from .errors import InputError
-from .storage import atomic_write, prepare_dir
-from .sweep import execute, prepare, resolve_point
+from .errors import InputError, StorageError
+from .storage import atomic_write, check_folder, locked, prepare_dir
+from .sweep import execute, interrupted_planning, prepare, resolve_point
+
+DEFAULT_ROOT = Path("results")
 
 
 class Interrupted(Exception):  # noqa: N818 - an outcome, not an error
@@ -27,7 +29,7 @@ class Interrupted(Exception):  # noqa: N818 - an outcome, not an error
         self.outcome = outcome
 
 
-def _base_table(spec):
+def base_table(spec):
     """The gearbox table a study's paths are looked up in (its overrides merged)."""
     from .gearbox import deep_merge, read_gearbox_table
 
@@ -48,12 +50,38 @@ def _rr_max(out_dir, case_ids):
     return out
 
 
-def _run(spec, cases, out_dir, run_options):
+def _run(spec, cases, out_dir, run_options, held=False):
     """Execute ``cases`` of ``spec``; Interrupted if stopped, keeping what finished."""
-    outcome = execute(spec, out_dir, cases=cases, **run_options)
+    outcome = execute(spec, out_dir, cases=cases, held=held, **run_options)
     if outcome.interrupted:
         raise Interrupted(outcome)
     return outcome
+
+
+def design_digest(spec):
+    """12 hex digits naming a design, so two designs never share a default folder.
+
+    They hash its settings (ranges, method, seed, count; axis, range, tolerance),
+    its fixed values, the gearbox and the solver.
+    """
+    from .sweep import design_key
+
+    text = json.dumps(design_key(spec), sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:12]
+
+
+def default_out(spec):
+    """``results/<spec.name>-<design digest>``: the default folder of a design study."""
+    return DEFAULT_ROOT / f"{spec.name}-{design_digest(spec)}"
+
+
+def _write_summary(write, path):
+    """Write one summary file; StorageError naming it (every case is kept) if it cannot."""
+    try:
+        write()
+    except OSError as err:
+        raise StorageError(("out", f"cannot write {path}: {err.strerror or type(err).__name__}; "
+                            "every finished case is kept, rerun to write it")) from None
 
 
 # --------------------------------------------------------------------------- sample
@@ -86,7 +114,7 @@ def plan_sample(spec, params, n, method="sobol", seed=0):
     keys = [p.key for p in params]
     if len(set(keys)) != len(keys):
         raise InputError(("param", "a parameter is given twice: " + ", ".join(keys)))
-    table = _base_table(spec)
+    table = base_table(spec)
     params = [bounded(p, table) for p in params]
     fixed = dict(spec.points[0]) if spec.points else {}
     both = [k for k in keys if k in fixed]
@@ -94,7 +122,7 @@ def plan_sample(spec, params, n, method="sobol", seed=0):
         raise InputError(("set", f"{', '.join(both)}: sampled and fixed at once; expected one"))
     points = [{**fixed, **p} for p in sample_points(params, n, method, seed)]
     design = {"kind": "sample", "params": [p.text for p in params], "n": n, "method": method,
-              "seed": seed}
+              "seed": seed, "fixed": fixed}
     return replace(spec, points=points, design=design), params
 
 
@@ -102,10 +130,20 @@ def run_sample(spec, params, n, method="sobol", seed=0, out_dir=None, **run_opti
     """Run (or resume) a tolerance sample into ``out_dir`` and summarise it.
 
     ``spec.points``, if given, holds one dict of fixed values (temperature_c,
-    paths) applied to every sampled point. ``run_options`` go to ``execute``.
+    paths) applied to every sampled point. ``run_options`` go to ``execute``
+    (``yes``: allow more than 1000 cases; ``folders``: more sub-folders that must
+    not be files, such as ``figures``). ``out_dir`` defaults to :func:`default_out`.
     """
-    spec, params = plan_sample(spec, params, n, method, seed)
-    cases = prepare(spec, run_options.get("jobs"), yes=True, out_dir=out_dir)
+    yes = run_options.pop("yes", True)
+    folders = run_options.pop("folders", ())
+    try:
+        spec, params = plan_sample(spec, params, n, method, seed)
+        out_dir = Path(out_dir) if out_dir is not None else default_out(spec)
+        for name in ("sample", *folders):
+            check_folder(out_dir / name, f"sample's {name}")
+        cases = prepare(spec, run_options.get("jobs"), yes=yes, out_dir=out_dir)
+    except KeyboardInterrupt as err:  # nothing has run: say so, exit 130/143
+        raise Interrupted(interrupted_planning(err, out_dir)) from None
     outcome = _run(spec, cases, out_dir, run_options)
     return summarise_sample(out_dir, spec, params, cases, outcome)
 
@@ -130,12 +168,14 @@ def summarise_sample(out_dir, spec, params, cases, outcome):
         notes.append(f"{failed} case(s) did not finish ok; cases without RR max are left out "
                      "of the probabilities")
     folder = Path(out_dir) / "sample"
-    folder.mkdir(exist_ok=True)
     import pyarrow as pa
 
-    atomic_write(pa.Table.from_pandas(frame, preserve_index=False), folder / "cases.parquet")
-    atomic_write(pa.Table.from_pylist(probabilities), folder / "rattle_probability.parquet")
-    atomic_write(pa.Table.from_pylist(influence), folder / "influence.parquet")
+    _write_summary(lambda: folder.mkdir(exist_ok=True), folder)
+    for table, name in ((pa.Table.from_pandas(frame, preserve_index=False), "cases"),
+                        (pa.Table.from_pylist(probabilities), "rattle_probability"),
+                        (pa.Table.from_pylist(influence), "influence")):
+        path = folder / f"{name}.parquet"
+        _write_summary(lambda: atomic_write(table, path), path)  # noqa: B023 - called at once
     return SampleResult(Path(out_dir), params, frame, wheels, probabilities, influence, notes,
                         outcome)
 
@@ -152,6 +192,7 @@ class OnsetResult:
     evaluated: dict  # axis value -> {wheel: RR max}
     computed: int = 0
     skipped: int = 0
+    failed: list = field(default_factory=list)  # case ids of the search that did not end ok
 
 
 def run_onset(spec, key, low, high, tol=None, coarse=None, wheels=None, out_dir=None,
@@ -161,8 +202,21 @@ def run_onset(spec, key, low, high, tol=None, coarse=None, wheels=None, out_dir=
     Each round of the search is one ``execute`` of every point so far (the
     finished ones are skipped by case id), so ``sweep.toml`` lists all of them
     and a rerun after an interruption resumes. ``spec.points``, if given, holds
-    one dict of fixed values applied to every point.
+    one dict of fixed values applied to every point. The folder's lock is held
+    from the first round to the last.
     """
+    try:
+        return _run_onset(spec, key, low, high, tol, coarse, wheels, out_dir, run_options)
+    except KeyboardInterrupt as err:  # outside a round (planning one): its cases are kept
+        from .storage import finished_cases
+
+        outcome = interrupted_planning(err, out_dir or DEFAULT_ROOT)
+        done = finished_cases(outcome.out_dir) if out_dir is not None else {}
+        outcome.computed, outcome.planning = len(done), not done
+        raise Interrupted(outcome) from None
+
+
+def _run_onset(spec, key, low, high, tol, coarse, wheels, out_dir, run_options):
     from . import onset
 
     tol = onset.default_tol(key, low, high) if tol is None else tol
@@ -171,17 +225,34 @@ def run_onset(spec, key, low, high, tol=None, coarse=None, wheels=None, out_dir=
     fixed = dict(spec.points[0]) if spec.points else {}
     if key in fixed:
         raise InputError(("set", f"{key} is the searched axis; it cannot also be fixed"))
-    design = {"kind": "onset", "axis": key, "range": [low, high], "tol": tol, "coarse": coarse}
-    (base,) = prepare(replace(spec, points=[{**fixed, key: low}]), run_options.get("jobs"),
+    twice = sorted({w for w in wheels or () if list(wheels).count(w) > 1})
+    if twice:
+        raise InputError(("wheel", f"{', '.join(twice)} given twice; expected each wheel once"))
+    design = {"kind": "onset", "axis": key, "range": [low, high], "tol": tol, "coarse": coarse,
+              "fixed": fixed}
+    designed = replace(spec, design=design)
+    out_dir = Path(out_dir) if out_dir is not None else default_out(designed)
+    for name in ("onsets", *run_options.pop("folders", ())):
+        check_folder(out_dir / name, f"search's {name}")
+    (base,) = prepare(replace(designed, points=[{**fixed, key: low}]), run_options.get("jobs"),
                       yes=True, out_dir=out_dir)  # input errors, a busy folder: before any case
     known = [w.name for w in base.gearbox.wheels]
     unknown = [w for w in wheels or () if w not in known]
     if unknown:
         raise InputError(("wheel", f"{', '.join(unknown)}: not a wheel of this gearbox; "
                           f"accepted: all, {', '.join(known)}"))
-    prepare_dir(out_dir)
+    with locked(prepare_dir(out_dir)):  # across every round: no other sweep in between
+        return _search(designed, key, low, high, tol, coarse, wheels, out_dir, fixed,
+                       run_options)
+
+
+def _search(spec, key, low, high, tol, coarse, wheels, out_dir, fixed, run_options):
+    from . import onset
+
+    design = spec.design
     cases = {}  # axis value -> Case, in the order they were planned
     totals = {"computed": 0, "skipped": 0}
+    statuses = {}
 
     def points():
         return [{**fixed, key: v} for v in cases]
@@ -192,22 +263,25 @@ def run_onset(spec, key, low, high, tol=None, coarse=None, wheels=None, out_dir=
                 cases[v] = resolve_point(spec, {**fixed, key: v})
         if not values:
             return {}
-        round_spec = replace(spec, points=points(), design=design)
-        outcome = _run(round_spec, list(cases.values()), out_dir, run_options)
+        round_spec = replace(spec, points=points())
+        outcome = _run(round_spec, list(cases.values()), out_dir, run_options, held=True)
         totals["computed"] += outcome.computed
+        statuses.update(outcome.statuses)
         rr = _rr_max(out_dir, [cases[v].case_id for v in values])
         return {v: rr[cases[v].case_id] for v in values}
 
     rows, evaluated = onset.search(evaluate, low, high, tol, coarse, wheels)
     totals["skipped"] = len(cases) - totals["computed"]
     first = next(iter(cases.values()))
-    text = json.dumps({"design": design, "fixed": fixed, "wheels": wheels,
+    search = {k: v for k, v in design.items() if k != "fixed"}  # ids as before the field
+    text = json.dumps({"design": search, "fixed": fixed, "wheels": wheels,
                        "base": first.parameters}, sort_keys=True, default=str)
     search_id = hashlib.sha256(text.encode()).hexdigest()[:16]
     rows = [{"search_id": search_id, "axis": key, **r} for r in rows]
-    _write_onsets(out_dir, rows, search_id, design)
+    _write_onsets(out_dir, rows, search_id, search)
+    failed = [c.case_id for c in cases.values() if statuses.get(c.case_id, "ok") != "ok"]
     return OnsetResult(Path(out_dir), key, rows, search_id, evaluated, totals["computed"],
-                       totals["skipped"])
+                       totals["skipped"], list(dict.fromkeys(failed)))
 
 
 ONSET_COLUMNS = ("search_id", "axis", "wheel", "onset", "bracket_low", "bracket_high",
@@ -218,14 +292,15 @@ def _write_onsets(out_dir, rows, search_id, design):
     import pyarrow as pa
 
     folder = Path(out_dir) / "onsets"
-    folder.mkdir(exist_ok=True)
+    _write_summary(lambda: folder.mkdir(exist_ok=True), folder)
     columns = {c: [r[c] for r in rows] for c in ONSET_COLUMNS}
     table = pa.table({c: pa.array(v, pa.float64() if c in ("onset", "bracket_low",
                                                           "bracket_high", "rr_low", "rr_high")
                                   else pa.int64() if c in ("crossing", "crossings")
                                   else pa.string()) for c, v in columns.items()})
     meta = {b"rattle_sweep_onset": json.dumps(design, sort_keys=True).encode()}
-    atomic_write(table.replace_schema_metadata(meta), folder / f"{search_id}.parquet")
+    path = folder / f"{search_id}.parquet"
+    _write_summary(lambda: atomic_write(table.replace_schema_metadata(meta), path), path)
 
 
 def read_onsets(out_dir):

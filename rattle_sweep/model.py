@@ -218,7 +218,7 @@ def resolve_case(gearbox="pair", *, temperature_c=None, viscosity_pa_s=None,
     if gb.excitation.kind == "measured":
         parameters["excitation_file_sha256"] = _file_hash(gb.excitation.file)
     if gb.casing is not None and gb.casing.file:  # a measured FRF: its content, not its name
-        parameters["casing_file_sha256"] = _file_hash(gb.casing.file)
+        parameters["casing_file_sha256"] = gb.casing.sha256 or _file_hash(gb.casing.file)
     case = Case(gb, temp, eta, rpm_eff, solver, parameters, swept, series)
     check_case(case, budget)
     return case

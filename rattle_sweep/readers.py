@@ -155,15 +155,28 @@ def _read_csv(path, field, expected):
     return frame
 
 
+MAX_FRF_BYTES = 64 * 2**20  # 65536 rows of 50 columns
+MAX_FRF_POINTS = 65_536  # frequency rows: 0.5 Hz steps to 32 kHz
+MAX_ACCELERANCE = 1e6  # |re|, |im| [m/s^2/N]: a gearbox casing's peaks are far below
+
+
 def read_frf(path, field="casing.file"):
     """An accelerance FRF CSV: ``(freq_hz, {column: values})``; InputError if unusable.
 
     ``freq_hz`` and any number of ``<sensor>.<bearing>.<x|y>.re`` / ``.im``
-    columns [m/s^2/N] (checked against the gearbox by the caller).
+    columns [m/s^2/N] (checked against the gearbox by the caller). At most
+    :data:`MAX_FRF_BYTES` and :data:`MAX_FRF_POINTS` rows, every value finite
+    and within :data:`MAX_ACCELERANCE` (a larger one overflows the response).
     """
     path = Path(path)
+    if path.is_file() and path.stat().st_size > MAX_FRF_BYTES:
+        raise InputError((field, f"{path}: {path.stat().st_size} bytes; expected an FRF file "
+                          f"of at most {MAX_FRF_BYTES // 2**20} MiB"))
     frame = _read_csv(path, field, "a CSV with freq_hz and <sensor>.<bearing>.<x|y>.re/.im "
                       "columns")
+    if len(frame) > MAX_FRF_POINTS:
+        raise InputError((field, f"{path}: {len(frame)} frequency rows; expected at most "
+                          f"{MAX_FRF_POINTS}"))
     if "freq_hz" not in frame.columns or frame.shape[1] < 2:
         raise InputError((field, f"{path}: columns {list(frame.columns)}; expected freq_hz and "
                           "accelerance columns"))
@@ -174,4 +187,9 @@ def read_frf(path, field="casing.file"):
     if freq.size < 2 or np.any(freq < 0) or not np.all(np.diff(freq) > 0):
         raise InputError((field, f"{path}: freq_hz must be >= 0 and increase strictly (at "
                           "least 2 rows)"))
+    for name, values in zip(names[1:], arrays[1:]):
+        if np.any(np.abs(values) > MAX_ACCELERANCE):
+            raise InputError((field, f"{path}: column {name!r} has |value| up to "
+                              f"{np.max(np.abs(values)):.3g}; expected accelerances within "
+                              f"+-{MAX_ACCELERANCE:g} m/s^2/N"))
     return freq, dict(zip(names[1:], arrays[1:]))

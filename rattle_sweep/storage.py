@@ -41,7 +41,12 @@ except ImportError:  # not POSIX: sweeps run without the directory lock
 # cases/ is written last; a case is finished only with all its result datasets.
 RESULT_DATASETS = ("metrics", "shafts", "spectra", "peaks", "modes", "lines")
 DATASETS = (*RESULT_DATASETS, "timeseries")
-SUMMARIES = ("sample", "onsets")  # written by the design studies, one file per study
+# The design studies' tables: dataset name -> (folder, file pattern). A sample's three
+# tables are one file each; the onsets are one file per search (same columns).
+SUMMARIES = {"sample": ("sample", "cases.parquet"),
+             "sample_probability": ("sample", "rattle_probability.parquet"),
+             "sample_influence": ("sample", "influence.parquet"),
+             "onsets": ("onsets", "*.parquet")}
 META_KEY = b"rattle_sweep"
 LOCK_NAME = ".lock"
 
@@ -126,6 +131,15 @@ def check_out_dir(out_dir):
         raise InputError(("out", f"cannot write into {existing}: permission denied"))
     check_unlocked(out)
     return out
+
+
+def check_folder(path, what):
+    """InputError if ``path`` (a folder results go into) exists as something else."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise InputError(("out", f"{path} is a file; expected a folder for the {what} "
+                          "(move or remove the file)"))
+    return path
 
 
 def prepare_dir(out_dir):
@@ -263,10 +277,10 @@ class CorruptFileWarning(UserWarning):
     """A result file that does not parse was left out of what :func:`load` returns."""
 
 
-def _dataset_frame(folder, columns=None, filters=None, case_ids=None):
+def _dataset_frame(folder, columns=None, filters=None, case_ids=None, pattern="*.parquet"):
     import pyarrow.compute as pc
 
-    files = sorted(str(p) for p in Path(folder).glob("*.parquet"))
+    files = sorted(str(p) for p in Path(folder).glob(pattern) if p.is_file())
     if not files:
         return None
     expr = pq.filters_to_expression(filters) if filters else None
@@ -321,17 +335,20 @@ def load(out_dir, dataset="metrics", columns=None, filters=None):
     ----------
     out_dir : path
     dataset : {"metrics", "shafts", "spectra", "peaks", "modes", "lines", "timeseries", "cases",
-               "sample", "onsets"}
-        The last two are the design studies' summaries (no join to ``cases``).
+               "sample", "sample_probability", "sample_influence", "onsets"}
+        The last four are the design studies' tables (no join to ``cases``): a
+        sample's cases (one row per case), its P(RR max > 1) per wheel, its
+        parameter influence, and every onset search's rows.
     columns : list of str, optional
         Columns to read (of the dataset or of ``cases``); ``case_id`` always.
     filters : list of tuples, optional
         pyarrow filters (``[("temperature_c", ">=", 40)]``) on the dataset's or on
         the cases' columns; only matching rows are read.
 
-    Raises InputError for an unknown dataset or column, or a directory without
-    finished cases; a corrupt file is left out with a :class:`CorruptFileWarning`
-    naming it (its case is unfinished: a rerun of the sweep recomputes it).
+    Raises InputError for an unknown dataset or column, a directory without
+    finished cases, or one without the design study's table asked for; a
+    corrupt file is left out with a :class:`CorruptFileWarning` naming it (its
+    case is unfinished: a rerun of the sweep recomputes it).
     """
     import pandas as pd
 
@@ -340,8 +357,13 @@ def load(out_dir, dataset="metrics", columns=None, filters=None):
                           + ", ".join(("cases", *DATASETS, *SUMMARIES))))
     out = Path(out_dir)
     if dataset in SUMMARIES:  # tables over many cases: nothing to join
-        frame = _dataset_frame(out / dataset, columns=columns, filters=filters)
-        return pd.DataFrame() if frame is None else frame
+        folder, pattern = SUMMARIES[dataset]
+        frame = _dataset_frame(out / folder, columns=columns, filters=filters, pattern=pattern)
+        if frame is None:
+            verb = "sample" if folder == "sample" else "onset"
+            raise InputError(("dir", f"{out} holds no {dataset} table ({folder}/{pattern}); "
+                              f"rattle-sweep {verb} writes it"))
+        return frame
     cases = _dataset_frame(out / "cases")
     if cases is None:
         raise InputError(("dir", f"{out} holds no finished case (no cases/*.parquet)"))

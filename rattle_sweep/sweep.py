@@ -39,6 +39,7 @@ from .storage import atomic_text, check_unlocked, finished_cases, locked, prepar
 from .worker import _worker_version, run_one
 
 CONFIRM_ABOVE = 1000
+MAX_CASES = 100_000  # of any sweep or study, --yes or not: checked before any case is planned
 RETRIES = 2  # reruns, alone, of a case whose joblib worker process died
 
 
@@ -166,6 +167,7 @@ class Outcome:
     statuses: dict  # case_id -> status over every planned case
     interrupted: bool = False
     signal_name: str = ""  # what interrupted it: SIGINT, SIGTERM
+    planning: bool = False  # interrupted before any case ran (nothing was written)
 
     @property
     def failed(self):
@@ -207,34 +209,100 @@ def _dask_client(scheduler, dask_local):
 def prepare(spec, jobs=None, yes=False, out_dir=None):
     """Check the sweep's settings and resolve every case; InputError before any file.
 
-    With ``out_dir``, also refuse a directory that another sweep is using now.
+    The limits (jobs, the number of cases, overlapping axes) are checked before
+    a single case is planned. With ``out_dir``, also refuse a directory that
+    another sweep is using now.
     """
-    if jobs is not None and jobs < 1:
+    if jobs is not None and not (isinstance(jobs, int) and jobs >= 1):
         raise InputError(("jobs", f"got {jobs}; expected a number of workers >= 1"))
     n_cases = spec.count()
+    if n_cases > MAX_CASES:
+        raise InputError(("cases", f"the sweep has {n_cases} cases; expected at most "
+                          f"{MAX_CASES} (split it into several sweeps)"))
     if n_cases > CONFIRM_ABOVE and not yes:
         raise InputError(("cases", f"the sweep has {n_cases} cases; pass --yes to run more "
                           f"than {CONFIRM_ABOVE}"))
+    check_overlaps(spec)
     cases = plan(spec)
     if out_dir is not None:
         check_unlocked(out_dir)
     return cases
 
 
+def interrupted_planning(err, out_dir):
+    """The Outcome of a Ctrl-C or SIGTERM that landed before any case ran."""
+    return Outcome(Path(out_dir) if out_dir is not None else Path("."), [], 0, 0, {},
+                   interrupted=True, planning=True,
+                   signal_name="SIGTERM" if isinstance(err, Terminated) else "SIGINT")
+
+
+# The fields a named axis sets (``journal`` / ``mesh`` restrict the first two).
+NAMED_FIELDS = {"journal_clearance_um": ("journals", "clearance_um"),
+                "backlash_um": ("meshes", "backlash_um"),
+                "idle_rpm": ("excitation", "idle_rpm"),
+                "viscosity_pa_s": ("lubricant", "viscosity_pa_s")}
+
+
+def _fields_set(table, key, spec):
+    """The concrete ``(section, entry, key)`` fields an axis or path ``key`` sets."""
+    from .fields import expand
+
+    if is_path(key):
+        return [f for f, _ in expand(table, key)]
+    if key not in NAMED_FIELDS:
+        return []
+    section, name = NAMED_FIELDS[key]
+    if section in ("excitation", "lubricant"):
+        return [(section, None, name)]
+    only = spec.journal if section == "journals" else spec.mesh
+    return [(section, e, name) for e in (table.get(section) or {}) if only in (None, e)]
+
+
+def check_overlaps(spec):
+    """InputError naming both if two axes, fixed values or parameters set one field.
+
+    ``journals.*.clearance_um`` and ``journals.W5.clearance_um`` both set W5's
+    clearance: one of them would silently win. Only paths that exist are
+    compared (a bad path is the planner's one line).
+    """
+    keys = list(spec.axes)
+    if spec.points:
+        keys += [k for k in spec.points[0] if k not in keys]
+    if not any(is_path(k) for k in keys):
+        return
+    from .design import base_table
+
+    table = base_table(spec)
+    owner = {}
+    for key in keys:
+        try:
+            fields = _fields_set(table, key, spec)
+        except InputError:
+            continue
+        for f in fields:
+            other = owner.setdefault(f, key)
+            if other != key:
+                where = ".".join(p for p in f if p is not None)
+                raise InputError((key, f"overlaps {other}: both set {where}; expected each "
+                                  "field set once (by one axis, --set or --param)"))
+
+
 def execute(spec, out_dir, jobs=None, fresh=False, retry_failed=False, scheduler=None,
-            dask_local=None, yes=False, progress=None, cases=None):
+            dask_local=None, yes=False, progress=None, cases=None, held=False):
     """Run a sweep into ``out_dir``; every finished case is written as it arrives.
 
     ``cases`` are the output of :func:`prepare` (computed here if not given).
     ``progress(done, total, result)`` is called after each case. Returns an
     :class:`Outcome`. A Ctrl-C keeps every finished case and sets ``interrupted``.
-    InputError, before any case runs, if another sweep is using ``out_dir``.
+    InputError, before any case runs, if another sweep is using ``out_dir``;
+    ``held``: the caller holds its lock already (an onset search, across rounds).
     """
     if cases is None:
         cases = prepare(spec, jobs, yes)
     client = _dask_client(scheduler, dask_local) if scheduler or dask_local else None
     try:
-        return _execute(spec, cases, out_dir, jobs, fresh, retry_failed, client, progress)
+        return _execute(spec, cases, out_dir, jobs, fresh, retry_failed, client, progress,
+                        held)
     finally:
         if client is not None:
             cluster = client.cluster if dask_local else None
@@ -243,8 +311,10 @@ def execute(spec, out_dir, jobs=None, fresh=False, retry_failed=False, scheduler
                 cluster.close()
 
 
-def _execute(spec, cases, out_dir, jobs, fresh, retry_failed, client, progress):
+def _execute(spec, cases, out_dir, jobs, fresh, retry_failed, client, progress, held=False):
     out = prepare_dir(out_dir)
+    if held:
+        return _execute_locked(spec, cases, out, jobs, fresh, retry_failed, client, progress)
     with locked(out):  # held until the last case is written: one sweep per directory
         return _execute_locked(spec, cases, out, jobs, fresh, retry_failed, client, progress)
 
@@ -252,6 +322,8 @@ def _execute(spec, cases, out_dir, jobs, fresh, retry_failed, client, progress):
 def _execute_locked(spec, cases, out, jobs, fresh, retry_failed, client, progress):
     import tomli_w
 
+    if spec.design:
+        check_same_design(out, spec)
     ids = [c.case_id for c in cases]
     # The case ids tell the report which files are this sweep's, without re-planning it.
     unique = list({c.case_id: c for c in cases}.values())
@@ -295,6 +367,46 @@ def _execute_locked(spec, cases, out, jobs, fresh, retry_failed, client, progres
             warnings.simplefilter("ignore")
             results.close()  # stops the workers now (joblib kills its loky processes)
     return outcome
+
+
+def design_key(spec):
+    """What makes a design study one design: its settings, the gearbox, solver, fixed values."""
+    table = spec.as_table()
+    return {"design": table.get("design", {}), "gearbox": table["gearbox"],
+            "solver": table["solver"], "gearbox_overrides": table.get("gearbox_overrides", {})}
+
+
+def check_same_design(out, spec):
+    """InputError naming what differs if ``out`` holds another design study's cases."""
+    import tomllib
+
+    try:
+        old = tomllib.loads((Path(out) / "sweep.toml").read_text())
+    except (OSError, tomllib.TOMLDecodeError, UnicodeDecodeError):
+        return  # no study here yet (or an unreadable record: it is rewritten)
+    if not old.get("design"):
+        return  # a plain sweep lends its cases (an onset along its axis)
+    ours = design_key(spec)
+    theirs = {k: old.get(k, {}) if k != "design" else old["design"] for k in ours}
+    flat_ours, flat_theirs = _flat(ours), _flat(theirs)
+    differ = [k for k in dict.fromkeys([*flat_theirs, *flat_ours])
+              if flat_ours.get(k) != flat_theirs.get(k)]
+    if differ:
+        said = "; ".join(f"{k}: {flat_theirs.get(k, 'unset')!r} there, "
+                         f"{flat_ours.get(k, 'unset')!r} asked" for k in differ[:4])
+        raise InputError(("out", f"{out} holds another {old['design'].get('kind', 'design')} "
+                          f"study ({said}); choose another --out (the default folder is "
+                          "named by the design) or remove it"))
+
+
+def _flat(table, prefix=""):
+    out = {}
+    for k, v in table.items():
+        if isinstance(v, dict):
+            out.update(_flat(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
 
 
 def _results(cases, with_ts, jobs, client):
