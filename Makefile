@@ -7,7 +7,7 @@ STAMP  := $(VENV)/.installed-stamp
 FIGURES := fig06-07 fig08 fig09 fig10 fig11 fig12 fig14-15 fig16 fig18-19
 
 .PHONY: run test lint bench studies readme-figures docs damper-study clean $(FIGURES) \
-	grid-example sample-example onset-example
+	grid-example sample-example onset-example fuzz
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -22,6 +22,12 @@ lint: $(STAMP)
 
 test: $(STAMP) lint
 	$(BIN)/python -m pytest
+
+# The CLI property test at length (tests/test_cli_property.py): random examples, failures
+# kept in .hypothesis/ and replayed first next time. FUZZ_EXAMPLES=N to change the count.
+FUZZ_EXAMPLES ?= 2000
+fuzz: $(STAMP)
+	RATTLE_FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) $(BIN)/python -m pytest tests/test_cli_property.py -q
 
 # The compiled peers (CyRK, scikit-sundae) are a benchmark-only extra: tried, not required
 # (run.py reports a missing peer as "not installed"; a failed install is tried again on the
