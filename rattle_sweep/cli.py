@@ -5,6 +5,7 @@ field and what is accepted, with exit code 2 and no files written; ``--debug``
 shows tracebacks instead. Exit code 1 means a case failed numerically.
 """
 
+import errno
 import signal
 import sys
 from contextlib import contextmanager
@@ -26,6 +27,7 @@ EXIT_INPUT = 2
 EXIT_FAILED = 1
 EXIT_SIGINT = 130  # 128 + the signal's number, as a shell reports it
 EXIT_SIGTERM = 143
+PATH_ERRNOS = (errno.ENAMETOOLONG, errno.ELOOP)
 # A range may start with '-' (temperature -30:-20:5): not an option.
 RANGE_COMMAND = {"context_settings": {"ignore_unknown_options": True}}
 
@@ -50,6 +52,13 @@ def input_errors(debug):
         if debug:
             raise
         fail_input(err)
+    except OSError as err:  # a path no file system takes (pathlib's checks raise these)
+        if debug or err.errno not in PATH_ERRNOS:
+            raise
+        shown = str(err.filename)
+        shown = shown if len(shown) <= 80 else shown[:60] + f"... ({len(shown)} characters)"
+        fail_input(InputError(("path", f"{shown}: {err.strerror.lower()}; expected a path "
+                               "of components up to 255 bytes, without symlink loops")))
     except KeyboardInterrupt as err:
         if debug:
             raise
@@ -208,8 +217,9 @@ def report(
         from .report.tables import print_report
         from .storage import atomic_text
 
-        if not fmax_hz > 0:
-            raise InputError(("fmax-hz", f"got {fmax_hz:g}; expected a frequency > 0 Hz"))
+        if not 0 < fmax_hz <= MAX_FMAX_HZ:
+            raise InputError(("fmax-hz", f"got {fmax_hz:g}; expected a frequency in "
+                              f"(0, {MAX_FMAX_HZ:g}] Hz"))
         results = collect(directory)
         # Every choice is checked before anything is printed or written.
         chosen_wheel = choose_wheel(results, wheel)
@@ -223,6 +233,9 @@ def report(
             spectrum = read_measured(measured)
         if markdown is not None and markdown.parent.exists() and not markdown.parent.is_dir():
             raise InputError(("markdown", f"{markdown.parent} is not a directory"))
+        if markdown is not None and markdown.is_dir():
+            raise InputError(("markdown", f"{markdown} is a directory; expected a file name "
+                              "for the markdown report"))
         if plots or spectrum is not None:
             from .storage import check_folder
 
@@ -245,6 +258,9 @@ def report(
             markdown.parent.mkdir(parents=True, exist_ok=True)
             atomic_text(to_markdown(results, figures, markdown.parent, notes), markdown)
             typer.echo(f"wrote {markdown}")
+
+
+MAX_FMAX_HZ = 1e5  # the stored spectra end far below (the analysis band is 6 kHz)
 
 
 def choose_map(results, text):
@@ -572,7 +588,7 @@ def sample(
                     plots)
 
 
-@app.command()
+@app.command(**RANGE_COMMAND)  # a span may start with '-': onset temperature -30:-10
 def onset(
     axis: str = typer.Argument(..., help="temperature, clearance, backlash, speed, "
                                "viscosity or a gearbox path (excitation.scale, "

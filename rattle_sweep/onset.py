@@ -36,8 +36,10 @@ def default_tol(key, low, high):
 
 def check_search(low, high, tol, coarse):
     """InputError naming the bad setting of a search."""
-    if not (math.isfinite(low) and math.isfinite(high) and low < high):
-        raise InputError(("range", f"got {low:g}:{high:g}; expected LOW:HIGH with LOW < HIGH"))
+    if not (math.isfinite(low) and math.isfinite(high) and low < high
+            and math.isfinite(high - low)):
+        raise InputError(("range", f"got {low:g}:{high:g}; expected LOW:HIGH with LOW < HIGH "
+                          "and a finite width"))
     if not (isinstance(tol, (int, float)) and math.isfinite(tol)
             and (high - low) * 1e-9 < tol <= high - low):
         raise InputError(("tol", f"got {tol!r}; expected a tolerance in "

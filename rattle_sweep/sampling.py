@@ -26,6 +26,8 @@ MAX_CASES = 100_000  # of one sample
 DISTRIBUTIONS = {"uniform": ("low", "high"), "normal": ("mean", "sd")}
 PARAM_PATTERN = re.compile(r"\s*([^~\s]+)\s*~\s*([a-z]+)\s*\(([^)]*)\)\s*")
 Z95 = 1.959963984540054  # two-sided 95 % normal quantile
+MIN_RELATIVE_WIDTH = 1e-9  # of a distribution's width (or sd) to its values
+MIN_WIDTH = 1e-300
 
 
 @dataclass(frozen=True)
@@ -84,10 +86,14 @@ def parse_param(text, option="param"):
                           f"{usage}")) from None
     if not (math.isfinite(a) and math.isfinite(b)):
         raise InputError((option, f"{text!r}: expected finite numbers"))
-    if dist == "uniform" and not a < b:
-        raise InputError((option, f"{text!r}: expected low < high"))
-    if dist == "normal" and not b > 0:
-        raise InputError((option, f"{text!r}: expected a standard deviation > 0"))
+    # A width below 1e-9 of the values (or below 1e-300) is no distribution: its CDF
+    # overflows (uniform(0,5e-324)), and rounded to 12 digits every case is the same.
+    least = max(MIN_RELATIVE_WIDTH * max(abs(a), abs(b) if dist == "uniform" else 0.0),
+                MIN_WIDTH)
+    if dist == "uniform" and not b - a >= least:
+        raise InputError((option, f"{text!r}: expected low < high, at least {least:.3g} apart"))
+    if dist == "normal" and not b >= least:
+        raise InputError((option, f"{text!r}: expected a standard deviation >= {least:.3g}"))
     return Param(axis_keyword(key, option), dist, canonical(a), canonical(b))
 
 

@@ -232,6 +232,13 @@ def check(result, args, seconds):
 
 # Regression cases: what the property test found (each failed before its fix).
 REGRESSIONS = [
+    ["report", "a" * 300],  # OSError: File name too long (pathlib's exists() raises it)
+    ["temperature", "20", "--gearbox", "pair", "--out", "a" * 300, *CAP],
+    ["report", "done", "--markdown", "dir"],  # IsADirectoryError
+    ["report", "done", "--plots", "--fmax-hz", "1e308"],  # overflow warning in the figures
+    ["sample", "1", "--param", "excitation.scale~uniform(0,5e-324)", "--gearbox", "pair",
+     *CAP],  # overflow warning in the truncated CDF
+    ["onset", "excitation.scale", "-1e308:1e308", "--gearbox", "pair", *CAP],  # width inf
     ["grid", "journals.*.clearance_um=10:60:50", "journals.W5.clearance_um=20:30:10",
      "--gearbox", "pair", *CAP],
     ["onset", "temperature", "20:80", "--wheel", "W5,W5", "--gearbox", "pair", *CAP],

@@ -340,3 +340,53 @@ def test_cases_of_one_frf_file_share_one_table(tmp_path, monkeypatch):
     assert a.case_id != b.case_id
     assert a.gearbox.casing.frf is b.gearbox.casing.frf and len(reads) == 1
     assert not a.gearbox.casing.frf.flags.writeable
+
+
+def _is_shared(case):
+    """In a worker: whether the case's FRF table arrived as a memory map (sent once)."""
+    import numpy as np
+
+    return isinstance(case.gearbox.casing.frf, np.memmap)
+
+
+def test_a_large_frf_reaches_the_workers_once_not_in_every_case(tmp_path):
+    """joblib's loky backend (what a sweep runs on) dumps an array above 1 MB once per
+    sweep and sends a memory map of it: with one table shared by every case (above), no
+    case carries a copy. 20001 rows x 1 sensor x 5 bearings x 2 directions: 3.2 MB."""
+    from joblib import Parallel, delayed
+
+    table = _frf_table(tmp_path, rows=20001, name="large.csv")
+    cases = [resolve_case(table, temperature_c=t) for t in (30.0, 40.0)]
+    assert cases[0].gearbox.casing.frf.nbytes > 2**20
+    shared = Parallel(n_jobs=2, backend="loky", batch_size=1)(delayed(_is_shared)(c)
+                                                              for c in cases)
+    assert shared == [True, True]
+
+
+# ------------------------------------------------- found by tests/test_cli_property.py
+@pytest.mark.parametrize("args,field,said", [
+    (["report", "a" * 300], "path", "file name too long"),
+    (["gearbox", "check", "b" * 300], "path", "file name too long"),
+    (["temperature", "20", "--gearbox", "pair", "--out", "c" * 300], "path",
+     "file name too long"),
+    (["sample", 1, "--param", "excitation.scale~uniform(0,5e-324)", "--gearbox", "pair"],
+     "param", "at least 1e-300 apart"),
+    (["sample", 1, "--param", "excitation.scale~normal(1,1e-300)", "--gearbox", "pair"],
+     "param", "standard deviation >= 1e-09"),
+    (["onset", "excitation.scale", "-1e308:1e308", "--gearbox", "pair"], "range",
+     "a finite width"),
+    (["onset", "temperature", "-30:-10", "--gearbox", "pair", "--wheel", "W9"], "wheel",
+     "W9: not a wheel"),  # a span starting with '-' was "No such option: -3"
+])
+def test_what_the_property_test_found(args, field, said, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    one_line(invoke(*args), field, said)
+
+
+def test_report_refuses_a_markdown_path_that_is_a_folder_and_a_huge_fmax(tmp_path):
+    out = tmp_path / "t"
+    assert invoke("temperature", "20", "--gearbox", "pair", *FAST, "--out", out).exit_code == 0
+    (tmp_path / "md").mkdir()
+    one_line(invoke("report", out, "--markdown", tmp_path / "md"), "markdown", "is a directory")
+    one_line(invoke("report", out, "--plots", "--fmax-hz", "1e308"), "fmax-hz",
+             "(0, 100000] Hz")
