@@ -17,6 +17,12 @@ frame, and the input shaft's bearings' ``F_in = −Σ_{m driven by the input} F_
 in the global frame. The bearing key ``input`` is the input shaft's two bearings
 together: each takes ``F_in / 2`` (no positions are modelled), both with the
 participation given, so ``ψ_input`` multiplies ``F_in``.
+
+An FRF file is read, hashed and parsed once per process and its read-only table
+shared by every case that names it (:func:`_read_frf_once`); a sweep's loky
+workers receive a table above 1 MB as one memory map per sweep (joblib's
+automatic memmapping), not a copy per case. Its memory and the accelerance at
+every FFT bin count in the case's estimate (:meth:`Casing.response_bytes`).
 """
 
 import math
