@@ -49,9 +49,10 @@ def parse_range(text, field="range"):
         if stop < start:
             raise InputError((field, f"{text!r}: stop {stop:g} is below start {start:g}; "
                               "expected start <= stop"))
-        count = math.floor((stop - start) / step + GRID_TOLERANCE) + 1
+        steps = (stop - start) / step  # inf for 0:1:5e-324, or -1e308:1e308:1
+        count = math.floor(steps + GRID_TOLERANCE) + 1 if math.isfinite(steps) else math.inf
         if count > MAX_VALUES:
-            raise InputError((field, f"{text!r} gives {count} values; at most {MAX_VALUES}"))
+            raise InputError((field, f"{text!r} gives {count:.6g} values; at most {MAX_VALUES}"))
         values = (start + k * step for k in range(count))
         # A grid point meant to be 0 (-0.3:0.3:0.1) is 0, not 5.55e-17.
         return [0.0 if abs(v) <= GRID_TOLERANCE * step else canonical(v) for v in values]

@@ -9,7 +9,7 @@ over the limit. Any real run is capped (``--max-steps``, ``--jobs 1``, a fixed
 ``--out`` by default inside the working folder), so most examples end at
 validation.
 
-The default suite runs :data:`EXAMPLES` examples (about half a minute);
+The default suite runs :data:`EXAMPLES` examples (about 30 s on a loaded machine);
 ``make fuzz`` runs ``RATTLE_FUZZ_EXAMPLES`` (2000). Failing examples are kept
 in hypothesis' database (``.hypothesis/``, git-ignored) and, once fixed, as
 ``@example`` regression cases below.
@@ -30,7 +30,7 @@ from shared import invoke
 
 from rattle_sweep.gearbox import builtin_text
 
-EXAMPLES = int(os.environ.get("RATTLE_FUZZ_EXAMPLES", "25"))
+EXAMPLES = int(os.environ.get("RATTLE_FUZZ_EXAMPLES", "40"))
 LIMIT_S = float(os.environ.get("RATTLE_FUZZ_LIMIT_S", "60"))  # per example, loaded machine
 DATABASE = Path(__file__).resolve().parent.parent / ".hypothesis" / "cli"
 ALLOWED = {0, 1, 2, 130, 143}
@@ -239,6 +239,8 @@ REGRESSIONS = [
     ["sample", "1", "--param", "excitation.scale~uniform(0,5e-324)", "--gearbox", "pair",
      *CAP],  # overflow warning in the truncated CDF
     ["onset", "excitation.scale", "-1e308:1e308", "--gearbox", "pair", *CAP],  # width inf
+    ["backlash", "-1.0:0:5e-324", *CAP],  # OverflowError: (stop - start) / step is inf
+    ["temperature", "-1e308:1e308:1", *CAP],
     ["grid", "journals.*.clearance_um=10:60:50", "journals.W5.clearance_um=20:30:10",
      "--gearbox", "pair", *CAP],
     ["onset", "temperature", "20:80", "--wheel", "W5,W5", "--gearbox", "pair", *CAP],

@@ -375,6 +375,8 @@ def test_a_large_frf_reaches_the_workers_once_not_in_every_case(tmp_path):
      "param", "standard deviation >= 1e-09"),
     (["onset", "excitation.scale", "-1e308:1e308", "--gearbox", "pair"], "range",
      "a finite width"),
+    (["backlash", "-1.0:0:5e-324", "--gearbox", "pair"], "backlash", "gives inf values"),
+    (["temperature", "-1e308:1e308:1", "--gearbox", "pair"], "temperature", "inf values"),
     (["onset", "temperature", "-30:-10", "--gearbox", "pair", "--wheel", "W9"], "wheel",
      "W9: not a wheel"),  # a span starting with '-' was "No such option: -3"
 ])
