@@ -162,7 +162,16 @@ def modes(
         case = resolve_case(gearbox, temperature_c=temperature_c, viscosity_pa_s=viscosity_pa_s,
                             journal_clearance_um=journal_clearance_um, backlash_um=backlash_um,
                             idle_rpm=idle_rpm)
-        print_modes(case, natural_modes(case))
+        import numpy as np
+
+        try:
+            with np.errstate(all="ignore"):
+                found = natural_modes(case)
+        except (np.linalg.LinAlgError, ArithmeticError) as err:  # as a run's static_failed
+            typer.echo(f"static_failed: no static equilibrium at t = 0 for this case, so no "
+                       f"linearised modes ({type(err).__name__}: {err})", err=True)
+            raise typer.Exit(EXIT_FAILED) from None
+        print_modes(case, found)
 
 
 @app.command()

@@ -241,6 +241,7 @@ REGRESSIONS = [
     ["onset", "excitation.scale", "-1e308:1e308", "--gearbox", "pair", *CAP],  # width inf
     ["backlash", "-1.0:0:5e-324", *CAP],  # OverflowError: (stop - start) / step is inf
     ["temperature", "-1e308:1e308:1", *CAP],
+    ["modes", "--temperature-c", "0", "--backlash-um", "1"],  # LinAlgError: SVD did not converge
     ["grid", "journals.*.clearance_um=10:60:50", "journals.W5.clearance_um=20:30:10",
      "--gearbox", "pair", *CAP],
     ["onset", "temperature", "20:80", "--wheel", "W5,W5", "--gearbox", "pair", *CAP],

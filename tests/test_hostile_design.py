@@ -392,3 +392,11 @@ def test_report_refuses_a_markdown_path_that_is_a_folder_and_a_huge_fmax(tmp_pat
     one_line(invoke("report", out, "--markdown", tmp_path / "md"), "markdown", "is a directory")
     one_line(invoke("report", out, "--plots", "--fmax-hz", "1e308"), "fmax-hz",
              "(0, 100000] Hz")
+
+
+def test_modes_without_a_static_state_is_a_failed_case_not_a_traceback():
+    """``modes --temperature-c 0 --backlash-um 1``: LinAlgError (SVD did not converge)."""
+    result = invoke("modes", "--gearbox", "transaxle", "--temperature-c", "0",
+                    "--backlash-um", "1")
+    assert result.exit_code == 1 and isinstance(result.exception, SystemExit), result.output
+    assert result.stderr.startswith("static_failed: no static equilibrium at t = 0")
