@@ -5,6 +5,7 @@ field and what is accepted, with exit code 2 and no files written; ``--debug``
 shows tracebacks instead. Exit code 1 means a case failed numerically.
 """
 
+import errno
 import signal
 import sys
 from contextlib import contextmanager
@@ -26,6 +27,7 @@ EXIT_INPUT = 2
 EXIT_FAILED = 1
 EXIT_SIGINT = 130  # 128 + the signal's number, as a shell reports it
 EXIT_SIGTERM = 143
+PATH_ERRNOS = (errno.ENAMETOOLONG, errno.ELOOP)
 # A range may start with '-' (temperature -30:-20:5): not an option.
 RANGE_COMMAND = {"context_settings": {"ignore_unknown_options": True}}
 
@@ -39,13 +41,31 @@ def fail_input(err: InputError):
 
 @contextmanager
 def input_errors(debug):
-    """Turn an InputError inside the block into a clean exit 2, unless ``--debug``."""
+    """Turn an InputError inside the block into a clean exit 2, unless ``--debug``.
+
+    A Ctrl-C or SIGTERM that no sweep caught (it landed outside a sweep's run)
+    exits 130 or 143 with a line: every result file is written whole or not at all.
+    """
     try:
         yield
     except InputError as err:
         if debug:
             raise
         fail_input(err)
+    except OSError as err:  # a path no file system takes (pathlib's checks raise these)
+        if debug or err.errno not in PATH_ERRNOS:
+            raise
+        shown = str(err.filename)
+        shown = shown if len(shown) <= 80 else shown[:60] + f"... ({len(shown)} characters)"
+        fail_input(InputError(("path", f"{shown}: {err.strerror.lower()}; expected a path "
+                               "of components up to 255 bytes, without symlink loops")))
+    except KeyboardInterrupt as err:
+        if debug:
+            raise
+        name = "SIGTERM" if isinstance(err, Terminated) else "SIGINT"
+        typer.echo(f"interrupted ({name}): every result file written so far is kept whole",
+                   err=True)
+        raise typer.Exit(EXIT_SIGTERM if name == "SIGTERM" else EXIT_SIGINT) from None
 
 
 DebugOpt = typer.Option(False, "--debug", help="Show tracebacks.")
@@ -142,7 +162,16 @@ def modes(
         case = resolve_case(gearbox, temperature_c=temperature_c, viscosity_pa_s=viscosity_pa_s,
                             journal_clearance_um=journal_clearance_um, backlash_um=backlash_um,
                             idle_rpm=idle_rpm)
-        print_modes(case, natural_modes(case))
+        import numpy as np
+
+        try:
+            with np.errstate(all="ignore"):
+                found = natural_modes(case)
+        except (np.linalg.LinAlgError, ArithmeticError) as err:  # as a run's static_failed
+            typer.echo(f"static_failed: no static equilibrium at t = 0 for this case, so no "
+                       f"linearised modes ({type(err).__name__}: {err})", err=True)
+            raise typer.Exit(EXIT_FAILED) from None
+        print_modes(case, found)
 
 
 @app.command()
@@ -197,8 +226,9 @@ def report(
         from .report.tables import print_report
         from .storage import atomic_text
 
-        if not fmax_hz > 0:
-            raise InputError(("fmax-hz", f"got {fmax_hz:g}; expected a frequency > 0 Hz"))
+        if not 0 < fmax_hz <= MAX_FMAX_HZ:
+            raise InputError(("fmax-hz", f"got {fmax_hz:g}; expected a frequency in "
+                              f"(0, {MAX_FMAX_HZ:g}] Hz"))
         results = collect(directory)
         # Every choice is checked before anything is printed or written.
         chosen_wheel = choose_wheel(results, wheel)
@@ -212,6 +242,13 @@ def report(
             spectrum = read_measured(measured)
         if markdown is not None and markdown.parent.exists() and not markdown.parent.is_dir():
             raise InputError(("markdown", f"{markdown.parent} is not a directory"))
+        if markdown is not None and markdown.is_dir():
+            raise InputError(("markdown", f"{markdown} is a directory; expected a file name "
+                              "for the markdown report"))
+        if plots or spectrum is not None:
+            from .storage import check_folder
+
+            check_folder(results.directory / "figures", "figures")
         print_report(results)
         figures, notes = [], []
         if plots or spectrum is not None:
@@ -230,6 +267,9 @@ def report(
             markdown.parent.mkdir(parents=True, exist_ok=True)
             atomic_text(to_markdown(results, figures, markdown.parent, notes), markdown)
             typer.echo(f"wrote {markdown}")
+
+
+MAX_FMAX_HZ = 1e5  # the stored spectra end far below (the analysis band is 6 kHz)
 
 
 def choose_map(results, text):
@@ -284,9 +324,12 @@ def gearbox_check(
 def _sweep(spec, out, jobs, fresh, retry_failed, scheduler, dask_local, yes):
     """Run a sweep with a progress bar, then print the summary; exit code by outcome."""
     from .report.console import print_sweep, sweep_progress
-    from .sweep import execute, prepare
+    from .sweep import execute, interrupted_planning, prepare
 
-    cases = prepare(spec, jobs, yes, out_dir=out)  # every input error before any output
+    try:
+        cases = prepare(spec, jobs, yes, out_dir=out)  # every input error before any output
+    except KeyboardInterrupt as err:
+        _interrupted(interrupted_planning(err, out))
     with sweep_progress(spec.count()) as advance:
         outcome = execute(spec, out, jobs=jobs, fresh=fresh, retry_failed=retry_failed,
                           scheduler=scheduler, dask_local=dask_local, progress=advance,
@@ -294,7 +337,15 @@ def _sweep(spec, out, jobs, fresh, retry_failed, scheduler, dask_local, yes):
     print_sweep(spec, outcome)
     if outcome.interrupted:
         _interrupted(outcome)
-    if outcome.failed:
+    _exit_if_failed(outcome.failed, len(set(outcome.case_ids)), outcome.out_dir)
+
+
+def _exit_if_failed(failed, total, out_dir):
+    """Exit 1, saying how many cases failed and where their errors are, if any did."""
+    failed = list(dict.fromkeys(failed))
+    if failed:
+        typer.echo(f"{len(failed)} of {total} cases failed: their rows in {out_dir}/cases/ "
+                   "(status, message) say why; --retry-failed reruns them", err=True)
         raise typer.Exit(EXIT_FAILED)
 
 
@@ -437,8 +488,13 @@ def fixed_values(items, temperature_c=None):
 
 def _interrupted(outcome):
     """Say what an interrupted sweep kept and exit 130 (Ctrl-C) or 143 (SIGTERM)."""
-    typer.echo(f"interrupted ({outcome.signal_name}): {outcome.computed} cases finished "
-               f"and kept in {outcome.out_dir}; rerun the same command to resume", err=True)
+    if outcome.planning:
+        typer.echo(f"interrupted ({outcome.signal_name}) while planning the cases: none was "
+                   f"run, nothing was written to {outcome.out_dir}", err=True)
+    else:
+        typer.echo(f"interrupted ({outcome.signal_name}): {outcome.computed} cases finished "
+                   f"and kept in {outcome.out_dir}; rerun the same command to resume",
+                   err=True)
     raise typer.Exit(EXIT_SIGTERM if outcome.signal_name == "SIGTERM" else EXIT_SIGINT)
 
 
@@ -457,14 +513,16 @@ def _run_sample(spec, params, n, method, seed, out, jobs, options, plots):
     from .report.console import print_sample, sweep_progress
 
     with sweep_progress(n) as advance:
-        result = _study_outcome(lambda: run_sample(spec, params, n, method, seed, out,
-                                                   jobs=jobs, progress=advance, **options))
+        result = _study_outcome(lambda: run_sample(
+            spec, params, n, method, seed, out, jobs=jobs, progress=advance,
+            folders=("figures",) if plots else (), **options))
     print_sample(result)
     if plots:
         from .report.plots import histogram_figure
 
-        path, note = histogram_figure(result, out / "figures")
+        path, note = histogram_figure(result, result.out_dir / "figures")
         typer.echo(f"wrote {path}" if path else f"note: {note}")
+    _exit_if_failed(result.outcome.failed, len(result.frame), result.out_dir)
     return result
 
 
@@ -473,14 +531,16 @@ def _run_onset(spec, key, low, high, tol, coarse, wheels, out, jobs, options, pl
     from .report.console import print_onsets, sweep_progress
 
     with sweep_progress(0) as advance:
-        result = _study_outcome(lambda: run_onset(spec, key, low, high, tol, coarse, wheels,
-                                                  out, jobs=jobs, progress=advance, **options))
+        result = _study_outcome(lambda: run_onset(
+            spec, key, low, high, tol, coarse, wheels, out, jobs=jobs, progress=advance,
+            folders=("figures",) if plots else (), **options))
     print_onsets(result)
     if plots:
         from .report.plots import onset_figure
 
-        path, note = onset_figure(result.rows, out / "figures", result.key)
+        path, note = onset_figure(result.rows, result.out_dir / "figures", result.key)
         typer.echo(f"wrote {path}" if path else f"note: {note}")
+    _exit_if_failed(result.failed, len(result.evaluated), result.out_dir)
     return result
 
 
@@ -490,6 +550,9 @@ def _wheels(text):
     wheels = [w.strip() for w in text.split(",") if w.strip()]
     if not wheels:
         raise InputError(("wheel", f"got {text!r}; expected all or a comma list of wheels"))
+    twice = sorted({w for w in wheels if wheels.count(w) > 1})
+    if twice:
+        raise InputError(("wheel", f"{', '.join(twice)} given twice; expected each wheel once"))
     return wheels
 
 
@@ -506,7 +569,7 @@ def sample(
     temperature_c: float = TemperatureOpt,
     fixed: list[str] = SetOpt,
     out: Path = typer.Option(None, help="Output directory (results/<gearbox>-sample-<method>"
-                             "-<seed>)."),
+                             "-<seed>-<hash of the design>)."),
     plots: bool = typer.Option(False, help="Draw the RR max histograms into DIR/figures/."),
     jobs: int = JobsOpt,
     duration_s: float = DurationOpt,
@@ -516,6 +579,9 @@ def sample(
     retry_failed: bool = RetryOpt,
     scheduler: str = SchedulerOpt,
     dask_local: int = DaskLocalOpt,
+    yes: bool = YesOpt,
+    max_steps: float = MaxStepsOpt,
+    max_memory_gib: float = MaxMemoryOpt,
     debug: bool = DebugOpt,
 ):
     """Tolerance Monte Carlo: N cases of sampled gearbox fields; P(RR max > 1) per wheel."""
@@ -524,12 +590,14 @@ def sample(
 
         params = [parse_param(p) for p in param]
         spec = _design_spec(f"sample-{method}-{seed}", gearbox, fixed, temperature_c,
-                            solver_from(duration_s, settle_s, dt_us))
-        _run_sample(spec, params, n, method, seed, out or Path("results") / spec.name, jobs,
-                    _run_options(fresh, retry_failed, scheduler, dask_local), plots)
+                            solver_from(duration_s, settle_s, dt_us),
+                            budget_from(max_steps, max_memory_gib))
+        _run_sample(spec, params, n, method, seed, out, jobs,
+                    {**_run_options(fresh, retry_failed, scheduler, dask_local), "yes": yes},
+                    plots)
 
 
-@app.command()
+@app.command(**RANGE_COMMAND)  # a span may start with '-': onset temperature -30:-10
 def onset(
     axis: str = typer.Argument(..., help="temperature, clearance, backlash, speed, "
                                "viscosity or a gearbox path (excitation.scale, "
@@ -542,7 +610,8 @@ def onset(
     gearbox: str = GearboxOpt,
     temperature_c: float = TemperatureOpt,
     fixed: list[str] = SetOpt,
-    out: Path = typer.Option(None, help="Output directory (results/<gearbox>-onset-<axis>)."),
+    out: Path = typer.Option(None, help="Output directory (results/<gearbox>-onset-<axis>-"
+                             "<hash of the search>)."),
     plots: bool = typer.Option(False, help="Draw the onset bars into DIR/figures/."),
     jobs: int = JobsOpt,
     duration_s: float = DurationOpt,
@@ -552,6 +621,8 @@ def onset(
     retry_failed: bool = RetryOpt,
     scheduler: str = SchedulerOpt,
     dask_local: int = DaskLocalOpt,
+    max_steps: float = MaxStepsOpt,
+    max_memory_gib: float = MaxMemoryOpt,
     debug: bool = DebugOpt,
 ):
     """Rattle onset: where each wheel's RR max crosses 1 along AXIS (grid, then bisection)."""
@@ -561,19 +632,19 @@ def onset(
         key = axis_keyword(axis, "axis")
         low, high = parse_span(span)
         spec = _design_spec(f"onset-{axis}", gearbox, fixed, temperature_c,
-                            solver_from(duration_s, settle_s, dt_us))
-        _run_onset(spec, key, low, high, tol, coarse, _wheels(wheel),
-                   out or Path("results") / spec.name, jobs,
+                            solver_from(duration_s, settle_s, dt_us),
+                            budget_from(max_steps, max_memory_gib))
+        _run_onset(spec, key, low, high, tol, coarse, _wheels(wheel), out, jobs,
                    _run_options(fresh, retry_failed, scheduler, dask_local), plots)
 
 
-def _design_spec(kind, gearbox, fixed, temperature_c, solver):
+def _design_spec(kind, gearbox, fixed, temperature_c, solver, budget):
     """The base sweep of a design study: no axes, the ``--set`` point, named by ``kind``."""
     from .sweep import SweepSpec
 
     point = fixed_values(fixed, temperature_c)
     return SweepSpec(name=folder_name(f"{Path(gearbox).stem}-{kind}"), gearbox=gearbox,
-                     axes={}, solver=solver, points=[point] if point else None)
+                     axes={}, solver=solver, points=[point] if point else None, budget=budget)
 
 
 def _run_options(fresh, retry_failed, scheduler, dask_local):
@@ -626,7 +697,7 @@ def study(
 
             params = [parse_param(p, "sample.params") for p in design["params"]]
             _run_sample(spec, params, design["n"], design["method"], design["seed"], out, jobs,
-                        options, plots)
+                        {**options, "yes": yes}, plots)
         elif design.get("kind") == "onset":
             from .axes import axis_keyword
 
