@@ -11,7 +11,7 @@ FIGURES := fig06-07 fig08 fig09 fig10 fig11 fig12 fig14-15 fig16 fig18-19
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[dev,dask,plots,sensitivity]'
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[dev,dask,plots,sensitivity,audio,html]'
 	touch $(STAMP)
 
 run: $(STAMP)
@@ -20,7 +20,13 @@ run: $(STAMP)
 lint: $(STAMP)
 	$(BIN)/ruff check .
 
-test: $(STAMP) lint
+# The browser test of report --html needs Debian's chromium (Playwright drives it; no
+# browser download). Installed here as root where it is missing (CI runs as root).
+CHROMIUM := /usr/bin/chromium
+$(CHROMIUM):
+	apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium
+
+test: $(STAMP) lint $(CHROMIUM)
 	$(BIN)/python -m pytest
 
 # The compiled peers (CyRK, scikit-sundae) are a benchmark-only extra: tried, not required

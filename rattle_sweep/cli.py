@@ -55,6 +55,8 @@ DurationOpt = typer.Option(None, help="Analysis window after settling [s] (1.2).
 SettleOpt = typer.Option(None, help="Discarded settling time [s] (0.6).")
 DtOpt = typer.Option(None, help="Time step [µs] (2).")
 TimeseriesOpt = typer.Option(False, help="Also write time series.")
+AudioOpt = typer.Option(False, "--audio", help="Also compute the sound at a listener: WAV "
+                        "files, loudness, sharpness (gearbox [sound]; MODEL.md §14).")
 FreshOpt = typer.Option(False, help="Recompute finished cases.")
 RetryOpt = typer.Option(False, help="Rerun failed cases.")
 SchedulerOpt = typer.Option(None, help="Dask scheduler address tcp://HOST:PORT.")
@@ -95,6 +97,7 @@ def run(
     settle_s: float = SettleOpt,
     dt_us: float = DtOpt,
     timeseries: bool = typer.Option(True, help="Write the time series dataset."),
+    audio: bool = AudioOpt,
     out: Path = typer.Option(None, help="Output directory (default results/<gearbox>-run)."),
     max_steps: float = MaxStepsOpt,
     max_memory_gib: float = MaxMemoryOpt,
@@ -113,7 +116,7 @@ def run(
                             budget=budget_from(max_steps, max_memory_gib))
         out_dir = out or Path("results") / f"{case.gearbox.name}-run"
         check_out_dir(out_dir)  # before the computation: a bad --out costs nothing
-        result = simulate(case, timeseries=timeseries)  # a failure is a status, not a raise
+        result = simulate(case, timeseries=timeseries, audio=audio)  # a failure is a status
         with locked(prepare_dir(out_dir)):  # a sweep writing there keeps this case out
             result.write(out_dir)
         from .report.console import print_case
@@ -188,6 +191,8 @@ def report(
     fmax_hz: float = typer.Option(1500.0, help="Top of the waterfall and Campbell plots [Hz]."),
     map_axes: str = typer.Option(None, "--map", metavar="X,Y", help="The rattle map's two "
                                  "axes (default: the first two swept axes)."),
+    html_page: bool = typer.Option(False, "--html", help="Write DIR/report.html: one "
+                                   "self-contained interactive page (figures, sound)."),
     debug: bool = DebugOpt,
 ):
     """Summary table of a sweep (RR max and resonance band per wheel); figures, markdown."""
@@ -212,7 +217,17 @@ def report(
             spectrum = read_measured(measured)
         if markdown is not None and markdown.parent.exists() and not markdown.parent.is_dir():
             raise InputError(("markdown", f"{markdown.parent} is not a directory"))
+        page = None
+        if html_page:  # built whole before anything is printed, then written atomically
+            from .report.html import build_page
+
+            page = build_page(results)
         print_report(results)
+        if page is not None:
+            from .report.html import PAGE_NAME
+            from .storage import atomic_text
+
+            typer.echo(f"wrote {atomic_text(page, results.directory / PAGE_NAME)}")
         figures, notes = [], []
         if plots or spectrum is not None:
             from .report.plots import write_figures
@@ -314,6 +329,7 @@ def _axis_command(axis, unit, what):
         settle_s: float = SettleOpt,
         dt_us: float = DtOpt,
         timeseries: bool = TimeseriesOpt,
+        audio: bool = AudioOpt,
         fresh: bool = FreshOpt,
         retry_failed: bool = RetryOpt,
         scheduler: str = SchedulerOpt,
@@ -333,7 +349,7 @@ def _axis_command(axis, unit, what):
                 axes = {"temperature_c": [temperature_c], **axes}
             spec = SweepSpec(name=f"{Path(gearbox).stem}-{axis}", gearbox=gearbox, axes=axes,
                              solver=solver_from(duration_s, settle_s, dt_us),
-                             timeseries=timeseries, journal=journal, mesh=mesh,
+                             timeseries=timeseries, audio=audio, journal=journal, mesh=mesh,
                              budget=budget_from(max_steps, max_memory_gib))
             _sweep(spec, out or Path("results") / spec.name, jobs, fresh, retry_failed,
                    scheduler, dask_local, yes)
@@ -365,6 +381,7 @@ def grid(
     settle_s: float = SettleOpt,
     dt_us: float = DtOpt,
     timeseries: bool = TimeseriesOpt,
+    audio: bool = AudioOpt,
     fresh: bool = FreshOpt,
     retry_failed: bool = RetryOpt,
     scheduler: str = SchedulerOpt,
@@ -398,7 +415,7 @@ def grid(
             parsed[keyword] = parse_range(text, name.strip())
         spec = SweepSpec(name=folder_name(f"{Path(gearbox).stem}-grid-" + "-".join(
             a.partition("=")[0] for a in axes)), gearbox=gearbox, axes=parsed,
-            solver=solver_from(duration_s, settle_s, dt_us), timeseries=timeseries,
+            solver=solver_from(duration_s, settle_s, dt_us), timeseries=timeseries, audio=audio,
             budget=budget_from(max_steps, max_memory_gib))
         _sweep(spec, out or Path("results") / spec.name, jobs, fresh, retry_failed, scheduler,
                dask_local, yes)
@@ -512,6 +529,7 @@ def sample(
     duration_s: float = DurationOpt,
     settle_s: float = SettleOpt,
     dt_us: float = DtOpt,
+    audio: bool = AudioOpt,
     fresh: bool = FreshOpt,
     retry_failed: bool = RetryOpt,
     scheduler: str = SchedulerOpt,
@@ -524,7 +542,7 @@ def sample(
 
         params = [parse_param(p) for p in param]
         spec = _design_spec(f"sample-{method}-{seed}", gearbox, fixed, temperature_c,
-                            solver_from(duration_s, settle_s, dt_us))
+                            solver_from(duration_s, settle_s, dt_us), audio)
         _run_sample(spec, params, n, method, seed, out or Path("results") / spec.name, jobs,
                     _run_options(fresh, retry_failed, scheduler, dask_local), plots)
 
@@ -548,6 +566,7 @@ def onset(
     duration_s: float = DurationOpt,
     settle_s: float = SettleOpt,
     dt_us: float = DtOpt,
+    audio: bool = AudioOpt,
     fresh: bool = FreshOpt,
     retry_failed: bool = RetryOpt,
     scheduler: str = SchedulerOpt,
@@ -561,19 +580,19 @@ def onset(
         key = axis_keyword(axis, "axis")
         low, high = parse_span(span)
         spec = _design_spec(f"onset-{axis}", gearbox, fixed, temperature_c,
-                            solver_from(duration_s, settle_s, dt_us))
+                            solver_from(duration_s, settle_s, dt_us), audio)
         _run_onset(spec, key, low, high, tol, coarse, _wheels(wheel),
                    out or Path("results") / spec.name, jobs,
                    _run_options(fresh, retry_failed, scheduler, dask_local), plots)
 
 
-def _design_spec(kind, gearbox, fixed, temperature_c, solver):
+def _design_spec(kind, gearbox, fixed, temperature_c, solver, audio=False):
     """The base sweep of a design study: no axes, the ``--set`` point, named by ``kind``."""
     from .sweep import SweepSpec
 
     point = fixed_values(fixed, temperature_c)
     return SweepSpec(name=folder_name(f"{Path(gearbox).stem}-{kind}"), gearbox=gearbox,
-                     axes={}, solver=solver, points=[point] if point else None)
+                     axes={}, solver=solver, points=[point] if point else None, audio=audio)
 
 
 def _run_options(fresh, retry_failed, scheduler, dask_local):
@@ -607,6 +626,7 @@ def study(
     dask_local: int = DaskLocalOpt,
     yes: bool = YesOpt,
     plots: bool = typer.Option(False, help="Sample and onset studies: draw their figure."),
+    audio: bool = AudioOpt,
     max_steps: float = MaxStepsOpt,
     max_memory_gib: float = MaxMemoryOpt,
     debug: bool = DebugOpt,
@@ -618,6 +638,7 @@ def study(
         from .study import read_study
 
         spec = replace(read_study(file), budget=budget_from(max_steps, max_memory_gib))
+        spec = replace(spec, audio=spec.audio or audio)
         out = out or Path("results") / spec.name
         options = _run_options(fresh, retry_failed, scheduler, dask_local)
         design = spec.design or {}

@@ -46,6 +46,8 @@ class CaseResult:
     modes: dict | None = None
     lines: dict | None = None
     raw: object = None
+    sound: dict | None = None  # with --audio: one row per listener channel (sound.py)
+    audio: object = None  # with --audio: the pressure (n, nc) [Pa] the parent writes as WAV
 
     @property
     def status(self):
@@ -88,7 +90,7 @@ def case_row(case: Case, raw):
     }
 
 
-def compute(case: Case, with_timeseries=False):
+def compute(case: Case, with_timeseries=False, audio=False):
     """Run and analyse one case; any failure is a status, never an exception.
 
     A numerical failure has its own status; anything else raised while computing
@@ -103,7 +105,7 @@ def compute(case: Case, with_timeseries=False):
     start = time.perf_counter()
     try:
         with np.errstate(all="ignore"):  # overflow is caught as data, not printed
-            return _compute(case, with_timeseries)
+            return _compute(case, with_timeseries, audio)
     except Exception as err:  # noqa: BLE001 - said in the row, the sweep goes on
         text = str(err).splitlines()[0] if str(err) else ""
         return failed_result(case, "error", f"{type(err).__name__}: {text}",
@@ -117,7 +119,7 @@ def failed_result(case, status, message, wall_s=0.0):
     return CaseResult(case.case_id, case_row(case, raw))
 
 
-def _compute(case, with_timeseries):
+def _compute(case, with_timeseries, audio=False):
     raw = run(case)
     row = case_row(case, raw)
     if raw.status not in ANALYSED:
@@ -128,9 +130,16 @@ def _compute(case, with_timeseries):
     modes = natural_modes(case, x0=raw.x0, p=raw.params)
     peak_cols, bands = peaks(case, spectra_cols, modes)
     metrics.update(bands)
+    sound = pressure = None
+    if audio:  # MODEL.md §14: the sound at a listener, its metrics (sound.py)
+        from .sound import case_audio
+
+        sound, audio_row, snd = case_audio(case, raw, casing)
+        row.update(audio_row)
+        pressure = snd.pressure_pa
     return CaseResult(case.case_id, row, metrics, shaft_metrics(case, raw), spectra_cols,
                       peak_cols, timeseries(case, raw, casing) if with_timeseries else None,
-                      modes_columns(modes), expected_lines(case), raw)
+                      modes_columns(modes), expected_lines(case), raw, sound, pressure)
 
 
 def strip_raw(result):

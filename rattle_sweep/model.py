@@ -219,6 +219,8 @@ def resolve_case(gearbox="pair", *, temperature_c=None, viscosity_pa_s=None,
         parameters["excitation_file_sha256"] = _file_hash(gb.excitation.file)
     if gb.casing is not None and gb.casing.file:  # a measured FRF: its content, not its name
         parameters["casing_file_sha256"] = _file_hash(gb.casing.file)
+    if getattr(gb, "listener", None) is not None and gb.listener.ntf_file:  # §14: its content
+        parameters["ntf_file_sha256"] = _file_hash(gb.listener.ntf_file)
     case = Case(gb, temp, eta, rpm_eff, solver, parameters, swept, series)
     check_case(case, budget)
     return case

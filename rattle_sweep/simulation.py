@@ -6,6 +6,7 @@ import pandas as pd
 
 from .compute import compute, strip_raw
 from .model import Case, Solver, resolve_case
+from .sound import with_wavs
 from .storage import prepare_dir, write_case
 
 
@@ -49,7 +50,7 @@ class Result:
     def write(self, out_dir):
         """Write the case's datasets into ``out_dir``."""
         out = prepare_dir(out_dir)
-        write_case(out, self.output, self.case.parameters)
+        write_case(out, with_wavs(out, self.output), self.case.parameters)
         return out
 
 
@@ -62,7 +63,7 @@ def _frame(cols, case_id):
 
 
 def simulate(gearbox="pair", *, timeseries=True, duration_s=None, settle_s=None, dt_us=None,
-             solver=None, **overrides):
+             solver=None, audio=False, **overrides):
     """Simulate one case.
 
     Parameters
@@ -72,6 +73,8 @@ def simulate(gearbox="pair", *, timeseries=True, duration_s=None, settle_s=None,
         resolved :class:`~rattle_sweep.model.Case` (then no overrides).
     timeseries : bool
         Keep the stored time series (block means over the window).
+    audio : bool
+        Also the sound at a listener and its metrics (``output.sound``; MODEL.md §14).
     duration_s, settle_s, dt_us : float, optional
         Solver settings (analysis window, settling time, step).
     **overrides
@@ -88,7 +91,7 @@ def simulate(gearbox="pair", *, timeseries=True, duration_s=None, settle_s=None,
         solver = (solver or Solver()).replaced(duration_s=duration_s, settle_s=settle_s,
                                                dt_us=dt_us)
         case = resolve_case(gearbox, solver=solver, **overrides)
-    out = compute(case, with_timeseries=timeseries)
+    out = compute(case, with_timeseries=timeseries, audio=audio)
     cid = case.case_id
     return Result(case, pd.DataFrame([out.case]), _frame(out.metrics, cid),
                   _frame(out.shafts, cid), _frame(out.spectra, cid), _frame(out.peaks, cid),

@@ -10,6 +10,8 @@ Layout of a result directory::
     modes/<case_id>.parquet      the linearised modes (undamped, damped, damping, body)
     lines/<case_id>.parquet      each wheel's expected lines: meshes, crank, orders
     timeseries/<case_id>.parquet on request
+    sound/<case_id>.parquet      with --audio: one row per listener channel (sound.py)
+    audio/<case_id>/<channel>.wav  with --audio: calibrated 48 kHz 24-bit WAV files
     sweep.toml                   the resolved sweep definition and its case ids
     .lock                        while a sweep runs: its pid, under an advisory lock
 
@@ -40,7 +42,7 @@ except ImportError:  # not POSIX: sweeps run without the directory lock
 
 # cases/ is written last; a case is finished only with all its result datasets.
 RESULT_DATASETS = ("metrics", "shafts", "spectra", "peaks", "modes", "lines")
-DATASETS = (*RESULT_DATASETS, "timeseries")
+DATASETS = (*RESULT_DATASETS, "timeseries", "sound")  # the last two on request
 SUMMARIES = ("sample", "onsets")  # written by the design studies, one file per study
 META_KEY = b"rattle_sweep"
 LOCK_NAME = ".lock"
@@ -234,7 +236,7 @@ def write_case(out_dir, result, parameters):
                             f"{err.strerror or type(err).__name__}")) from None
 
 
-def finished_cases(out_dir, timeseries=False):
+def finished_cases(out_dir, timeseries=False, audio=False):
     """``{case_id: status}`` of every complete case.
 
     Complete: its ``cases/`` file parses and, for a case that produced results,
@@ -246,7 +248,8 @@ def finished_cases(out_dir, timeseries=False):
     done = {}
     if not folder.is_dir():
         return done
-    needs = RESULT_DATASETS + (("timeseries",) if timeseries else ())
+    needs = (RESULT_DATASETS + (("timeseries",) if timeseries else ())
+             + (("sound",) if audio else ()))
     for path in folder.glob("*.parquet"):
         try:
             status = pq.read_table(path, columns=["status"]).column("status")[0].as_py()

@@ -65,7 +65,7 @@ SOLVER_FIELDS = {
     "settle_s": Field(float, None), "duration_s": Field(float, None),
     "step_error_tol": Field(float, None),
 }
-OUTPUT_FIELDS = {"timeseries": Field(bool, False)}
+OUTPUT_FIELDS = {"timeseries": Field(bool, False), "audio": Field(bool, False)}
 
 
 def builtin_study(name):
@@ -144,8 +144,8 @@ def read_study(path):
     except InputError as err:
         raise InputError([(f"solver.{f}", m) for f, m in err.problems]) from None
     return SweepSpec(name=name, gearbox=gearbox, axes=axes, solver=solver_obj,
-                     timeseries=outputs["timeseries"], journal=table.get("journal"),
-                     mesh=table.get("mesh"), gearbox_overrides=overrides or {},
+                     timeseries=outputs["timeseries"], audio=outputs["audio"],
+                     journal=table.get("journal"), mesh=table.get("mesh"), gearbox_overrides=overrides or {},
                      points=points, design=design)
 
 

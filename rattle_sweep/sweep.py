@@ -35,8 +35,9 @@ from .errors import InputError, StorageError, Terminated
 from .fields import is_path
 from .model import Solver, resolve_case
 from .solve import steps_of
+from .sound import with_wavs
 from .storage import atomic_text, check_unlocked, finished_cases, locked, prepare_dir, write_case
-from .worker import _worker_version, run_one
+from .worker import Outputs, _worker_version, run_one
 
 CONFIRM_ABOVE = 1000
 RETRIES = 2  # reruns, alone, of a case whose joblib worker process died
@@ -51,6 +52,7 @@ class SweepSpec:
     axes: dict  # case keyword -> list of values
     solver: Solver = field(default_factory=Solver)
     timeseries: bool = False
+    audio: bool = False  # --audio: the sound at a listener, WAV files, metrics (sound.py)
     journal: str | None = None
     mesh: str | None = None
     gearbox_overrides: dict = field(default_factory=dict)
@@ -82,7 +84,8 @@ class SweepSpec:
         """The resolved sweep definition, for ``sweep.toml``."""
         table = {"name": self.name, "gearbox": self.gearbox,
                  "axes": {k: list(v) for k, v in self.axes.items()},
-                 "solver": dict(self.solver.__dict__), "outputs": {"timeseries": self.timeseries}}
+                 "solver": dict(self.solver.__dict__), "outputs": {"timeseries": self.timeseries,
+                                                                "audio": self.audio}}
         if self.journal:
             table["journal"] = self.journal
         if self.mesh:
@@ -259,7 +262,7 @@ def _execute_locked(spec, cases, out, jobs, fresh, retry_failed, client, progres
     windows = [round(steps_of(c)[2] * c.solver.dt_us * 1e-6, 9) for c in unique]
     atomic_text(tomli_w.dumps({**spec.as_table(), "case_ids": [c.case_id for c in unique],
                                "analysis_window_s": windows}), out / "sweep.toml")
-    done = finished_cases(out, timeseries=spec.timeseries)
+    done = finished_cases(out, timeseries=spec.timeseries, audio=spec.audio)
     keep = set() if fresh else {cid for cid, st in done.items()
                                 if st == "ok" or not retry_failed}
     todo = list({c.case_id: c for c in cases if c.case_id not in keep}.values())
@@ -268,25 +271,25 @@ def _execute_locked(spec, cases, out, jobs, fresh, retry_failed, client, progres
     if not todo:
         return outcome
     params = {c.case_id: c.parameters for c in todo}
-    results = _results(todo, spec.timeseries, jobs, client)
+    results = _results(todo, Outputs(spec.timeseries, spec.audio), jobs, client)
     try:
         if not kernels_cached():
             warm_up(todo[0])
         for result in results:
-            write_case(out, result, params[result.case_id])
+            write_case(out, with_wavs(out, result), params[result.case_id])
             statuses[result.case_id] = result.status
             outcome.computed += 1
             if progress:
                 progress(outcome.computed, len(todo), result)
     except StorageError as err:  # one line naming the file; every finished case stays
-        kept = len(finished_cases(out, timeseries=spec.timeseries))
+        kept = len(finished_cases(out, timeseries=spec.timeseries, audio=spec.audio))
         raise StorageError([(f, f"{m}; {kept} finished cases kept in {out}, rerun to resume")
                             for f, m in err.problems]) from None
     except KeyboardInterrupt as err:
         outcome.interrupted = True
         outcome.signal_name = "SIGTERM" if isinstance(err, Terminated) else "SIGINT"
         # The interrupt may land between a case's last file and the count: count the disk.
-        on_disk = finished_cases(out, timeseries=spec.timeseries)
+        on_disk = finished_cases(out, timeseries=spec.timeseries, audio=spec.audio)
         computed = [c.case_id for c in todo if c.case_id in on_disk]
         outcome.computed = len(computed)
         statuses.update({cid: on_disk[cid] for cid in computed})

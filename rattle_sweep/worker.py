@@ -8,14 +8,24 @@ import os
 import signal
 import threading
 import time
+from typing import NamedTuple
 
 from .compute import compute, strip_raw
 
 TEST_KILL_ENV = "RATTLE_SWEEP_TEST_KILL_CASE"
 
 
+class Outputs(NamedTuple):
+    """The optional outputs a sweep asks of each case (a plain bool: time series only)."""
+
+    timeseries: bool = False
+    audio: bool = False  # the sound at a listener and its metrics (sound.py)
+
+
 def run_one(case, with_timeseries, parent_pid=None):
     """Worker entry point: one case to plain columns (an unexpected error is a row).
+
+    ``with_timeseries``: a bool, or :class:`Outputs`.
 
     ``parent_pid``: the sweep's process. A joblib worker whose parent it is
     watches it, and exits within :data:`WATCH_S` once it is gone (killed), so
@@ -23,7 +33,9 @@ def run_one(case, with_timeseries, parent_pid=None):
     """
     _watch_parent(parent_pid)
     _test_kill_hook(case.case_id)
-    return strip_raw(compute(case, with_timeseries))
+    outputs = with_timeseries if isinstance(with_timeseries, Outputs) else Outputs(
+        bool(with_timeseries))
+    return strip_raw(compute(case, outputs.timeseries, outputs.audio))
 
 
 def _watch_parent(parent_pid):

@@ -7,6 +7,7 @@ never reported again as a consequence of another.
 import copy
 import math
 import tomllib
+from dataclasses import replace
 from importlib import resources
 from pathlib import Path
 
@@ -135,6 +136,7 @@ def parse_gearbox(table, base_dir=None):
         if fixed:
             problems.append(("casing", f"needs every wheel on a lateral shaft (a fixed shaft "
                              f"has no bearing loads); fixed: {', '.join(fixed)}"))
+    listener = _check_sound(table.get("sound"), list(raw["bearings"]), base_dir, problems)
     if problems:
         raise InputError(problems)
     resolved = _resolved_table(name, sections, model, table.get("lubricant", {}), excitation)
@@ -144,6 +146,8 @@ def parse_gearbox(table, base_dir=None):
         resolved["driveline"] = driveline_resolved
     if casing_resolved:
         resolved["casing"] = casing_resolved
+    if listener is not None:  # like the casing: only a given [sound] table enters the id
+        resolved["sound"] = {k: v for k, v in vars(listener).items() if v is not None}
     return Gearbox(
         name=name,
         description=str(table.get("description", "")),
@@ -160,7 +164,34 @@ def parse_gearbox(table, base_dir=None):
         base_dir=base_dir,
         driveline=driveline,
         casing=casing,
+        listener=listener,
     )
+
+
+def _check_sound(raw, bearing_names, base_dir, problems):
+    """A ``[sound]`` table (MODEL.md §14) as a ``sound.Listener``, or None when absent."""
+    if raw is None:
+        return None
+    from ..sound import check_listener
+
+    try:
+        listener = check_listener(raw if isinstance(raw, dict) else {"table": raw})
+    except InputError as err:
+        problems.extend(err.problems)
+        return None
+    if listener.ntf_file is not None:
+        file = Path(listener.ntf_file)
+        if not file.is_absolute() and base_dir is not None:
+            file = Path(base_dir) / file
+        listener = replace(listener, ntf_file=str(file))
+        from ..sound import check_ntf
+
+        try:
+            check_ntf(listener.ntf_file, bearing_names)
+        except InputError as err:
+            problems.extend(err.problems)
+            return None
+    return listener
 
 
 def _check_driveline(raw, problems):

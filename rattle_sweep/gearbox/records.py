@@ -169,6 +169,7 @@ class Gearbox:
     base_dir: Path | None = field(default=None, compare=False)
     driveline: "Driveline | None" = None  # None: the paper's prescribed input shaft
     casing: object = field(default=None, compare=False)  # casing.Casing or None (§12)
+    listener: object = field(default=None, compare=False)  # sound.Listener or None (§14)
 
     def shaft(self, name):
         """The shaft called ``name``."""

@@ -75,7 +75,7 @@ MODEL_FIELDS = {
                                        why="mineral oils have 1e-8 to 3e-8 per Pa"),
 }
 TOP_FIELDS = ("name", "description", "bodies", "shafts", "meshes", "journals", "bearings",
-              "lubricant", "excitation", "model", "driveline", "casing")
+              "lubricant", "excitation", "model", "driveline", "casing", "sound")
 SECTIONS = {"bodies": BODY_FIELDS, "shafts": SHAFT_FIELDS, "meshes": MESH_FIELDS,
             "journals": JOURNAL_FIELDS, "bearings": BEARING_FIELDS}
 INPUT = "input"
