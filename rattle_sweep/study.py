@@ -145,8 +145,8 @@ def read_study(path):
         raise InputError([(f"solver.{f}", m) for f, m in err.problems]) from None
     return SweepSpec(name=name, gearbox=gearbox, axes=axes, solver=solver_obj,
                      timeseries=outputs["timeseries"], audio=outputs["audio"],
-                     journal=table.get("journal"), mesh=table.get("mesh"), gearbox_overrides=overrides or {},
-                     points=points, design=design)
+                     journal=table.get("journal"), mesh=table.get("mesh"),
+                     gearbox_overrides=overrides or {}, points=points, design=design)
 
 
 def _flatten(table, prefix=""):
