@@ -51,17 +51,27 @@ def test_sound_dataset_and_wavs(audio_sweep):
     assert cases.audio_pa_full_scale.notna().all()
 
 
-def test_hot_pair_is_louder_and_more_impulsive(audio_sweep):
+def test_hot_pair_is_more_impulsive(audio_sweep):
+    """The 80 °C pair rattles (RR max > 1), the 20 °C pair does not: its sound is impulsive.
+
+    Not louder: in this model the 20 °C pair's stiff, viscous film carries the mesh
+    whine (467 Hz and harmonics, near the assumed casing's 1250 Hz mode) several times
+    stronger than the cushioned 80 °C impacts (150-400 Hz, around the film mode), so
+    its A-weighted level and loudness are higher (docs/sound.md). What the rattle
+    changes is the character: peakier, heavier-tailed, in bursts.
+    """
     from rattle_sweep import load
 
     sound = load(audio_sweep, "sound").set_index("temperature_c")
     metrics = load(audio_sweep, "metrics").set_index("temperature_c")
     assert metrics.rr_max[80.0] > 1.0 > metrics.rr_max[20.0]  # the premise: only 80 °C rattles
     cold, hot = sound.loc[20.0], sound.loc[80.0]
-    assert hot.loudness_n5_sone > cold.loudness_n5_sone
-    assert hot.laeq_db > cold.laeq_db
-    assert hot.crest_factor > cold.crest_factor
-    assert hot.kurtosis > cold.kurtosis
+    assert hot.crest_factor > 1.3 * cold.crest_factor
+    assert hot["kurtosis"] > 1.5 * cold["kurtosis"]
+    assert hot.peaks_per_s > cold.peaks_per_s
+    for row in (cold, hot):  # finite, positive metrics in both
+        assert row.loudness_n5_sone >= row.loudness_mean_sone > 0.0
+        assert row.sharpness_acum > 0.0 and math.isfinite(row.laeq_db)
 
 
 @pytest.fixture(scope="session")
@@ -103,11 +113,11 @@ def test_page_in_a_real_browser(page, tmp_path):
             tab = browser.new_page(viewport={"width": 1280, "height": 900})
             tab.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
             tab.on("pageerror", lambda e: errors.append(str(e)))
-            tab.goto(page.as_uri())
+            tab.goto(page.as_uri(), timeout=300_000)  # 5 MB of script on a loaded CI box
             n_figs = tab.locator("div.fig").count()
             tab.wait_for_function(
                 f"document.querySelectorAll('div.fig.js-plotly-plot').length === {n_figs}",
-                timeout=30_000)
+                timeout=120_000)
             figures = tab.evaluate("""() => [...document.querySelectorAll('div.fig')].map(d => ({
                 id: d.id, traces: (d.data || []).length,
                 drawn: d.querySelectorAll('.trace, .hm, image').length,
