@@ -192,8 +192,11 @@ def check_ntf(path, bearing_names) -> Ntf:
 # --- loads of a gearbox on rigid shafts --------------------------------------------
 
 
-def rigid_input_load(case, raw):
+def rigid_input_load(case, raw, lateral_too=False):
     """The input bearings' load ``F_in`` (n, 2) [N, global x, y] of wheels on fixed shafts.
+
+    ``lateral_too``: of every mesh the input drives (a test compares it with the
+    exact ``F_in`` of :func:`rattle_sweep.casing.bearing_loads` on lateral shafts).
 
     Each driven wheel's torque balance (eq. 6) gives its mesh's net flank load
     ``W_d − W_c = (I φ̈ + T_petrov + T_f + T_extra + T_passed) / (r_bw cos β_b)``,
@@ -221,7 +224,8 @@ def rigid_input_load(case, raw):
                           / (g.base_radius_driven * math.cos(g.base_helix_angle)))
     load = np.zeros((raw.wheel.shape[0], 2))
     for m in gb.meshes:
-        if m.driver != "input" or gb.shaft(gb.wheel(m.driven).shaft).lateral:
+        if m.driver != "input" or (gb.shaft(gb.wheel(m.driven).shaft).lateral
+                                    and not lateral_too):
             continue
         n_d, n_c = loa_vectors(gb, m, sense)
         w = net[m.name]

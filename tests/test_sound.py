@@ -150,3 +150,33 @@ def test_ntf_of_a_constant_transfer_scales_the_load(tmp_path):
     load = np.column_stack([np.sin(2 * np.pi * 1000 * t), np.cos(2 * np.pi * 1000 * t)])
     p = ntf.pressure(load, 1.0 / WAV_RATE_HZ)
     np.testing.assert_allclose(p, 0.01 * load[:, 0] + 0.02 * load[:, 1], atol=1e-12)
+
+
+def test_torque_balance_load_matches_the_shaft_balance_on_the_transaxle():
+    """The rigid-shaft load of the pair, checked where an exact one exists.
+
+    On the transaxle (lateral shafts) casing.bearing_loads has the input bearings' load
+    from the shafts' force balance; the torque-balance reconstruction (drag at its window
+    mean, nearest flank) of the same meshes must give the same fluctuating force.
+    """
+    from rattle_sweep import simulate
+    from rattle_sweep.casing import bearing_loads
+    from rattle_sweep.sound import rigid_input_load
+
+    result = simulate("transaxle", temperature_c=39.4, duration_s=0.15, timeseries=False)
+    raw = result.raw
+    w0 = raw.window
+    exact = bearing_loads(result.case, raw)[w0:, -2:]
+    rebuilt = rigid_input_load(result.case, raw, lateral_too=True)[w0:]
+    exact, rebuilt = exact - exact.mean(axis=0), rebuilt - rebuilt.mean(axis=0)
+    for d in range(2):
+        corr = np.corrcoef(exact[:, d], rebuilt[:, d])[0, 1]
+        ratio = np.std(rebuilt[:, d]) / np.std(exact[:, d])
+        assert corr > 0.95 and ratio == pytest.approx(1.0, abs=0.1), (d, corr, ratio)
+
+
+@pytest.mark.parametrize("verb", ["run", "temperature", "clearance", "backlash", "speed",
+                                  "grid", "sample", "onset", "study"])
+def test_every_verb_has_audio(verb):
+    result = invoke(verb, "--help")
+    assert result.exit_code == 0 and "--audio" in result.output
