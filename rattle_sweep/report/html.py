@@ -193,6 +193,7 @@ def _sound_figure(results, sound, x_of, x_title):
                      title={"text": "sound at the listener: loudness and sharpness"},
                      yaxis2={"title": {"text": _title(*SOUND_COLUMNS[1][1:])},
                              "overlaying": "y", "side": "right"})
+    layout["margin"]["r"] = 80  # room for the right axis' ticks and title
     return {"data": data, "layout": layout}
 
 
