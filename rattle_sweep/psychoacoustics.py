@@ -28,6 +28,12 @@ ENVELOPE_SMOOTH_S = 2.5e-3
 # The time-varying loudness settles in ~0.1 s (its temporal masking); N5 and
 # the mean leave that start out.
 LOUDNESS_SETTLE_S = 0.2
+# The metrics need some length (roughness: 200 ms frames; loudness: its settling).
+# A shorter analysis window is repeated whole up to this length: the window is a
+# whole number of crank revolutions of a periodic response (with cycle-to-cycle
+# variability it is not periodic, and a repeat clicks once per window: use
+# windows of at least this length there).
+MIN_METRIC_S = 1.0
 METRIC_COLUMNS = ("laeq_db", "loudness_n5_sone", "loudness_mean_sone", "sharpness_acum",
                   "roughness_asper", "crest_factor", "kurtosis", "peaks_per_s")
 
@@ -104,8 +110,19 @@ def roughness(p_pa, fs_hz: float) -> float:
     return float(np.mean(r))
 
 
+def repeated(p_pa, fs_hz: float, min_s: float = MIN_METRIC_S):
+    """``p_pa`` repeated whole until it lasts at least ``min_s`` (itself if it does)."""
+    p = np.asarray(p_pa, float)
+    need = int(math.ceil(min_s * fs_hz / max(p.size, 1)))
+    return np.tile(p, need) if need > 1 else p
+
+
 def metrics(p_pa, fs_hz: float) -> dict:
-    """Every :data:`METRIC_COLUMNS` value of one pressure signal ``p_pa`` (n,) [Pa]."""
+    """Every :data:`METRIC_COLUMNS` value of one pressure signal ``p_pa`` (n,) [Pa].
+
+    A signal shorter than :data:`MIN_METRIC_S` is first :func:`repeated`.
+    """
+    p_pa = repeated(p_pa, fs_hz)
     n5, mean = loudness(p_pa, fs_hz)
     return {"laeq_db": laeq_db(p_pa, fs_hz), "loudness_n5_sone": n5,
             "loudness_mean_sone": mean, "sharpness_acum": sharpness(p_pa, fs_hz),

@@ -108,3 +108,14 @@ def test_compiled_decay_equals_mosqitos_own():
         p[on] += 0.2 * np.exp(-age[on] / 3e-3) * np.sin(2 * np.pi * 2000.0 * age[on])
     core = _main_loudness(_third_octave_levels(p, FS)[0], "free")
     np.testing.assert_allclose(nl_loudness(core), original(core), rtol=1e-12, atol=1e-15)
+
+
+def test_a_short_periodic_window_gives_the_metrics_of_a_long_one():
+    # 0.15 s of a periodic signal (whole periods) is repeated to 1 s: the same metrics.
+    from rattle_sweep.psychoacoustics import metrics
+
+    period = tone(200.0, 60.0, 0.15) + tone(1400.0, 50.0, 0.15)
+    short = metrics(period, FS)
+    long = metrics(np.tile(period, 8), FS)
+    for key in ("laeq_db", "loudness_n5_sone", "sharpness_acum", "crest_factor", "kurtosis"):
+        assert short[key] == pytest.approx(long[key], rel=0.02), key

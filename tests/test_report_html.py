@@ -163,3 +163,21 @@ def test_sound_columns_are_in_the_parquet(audio_sweep):
     from rattle_sweep.psychoacoustics import METRIC_COLUMNS
 
     assert set(METRIC_COLUMNS) <= set(frame.columns)
+
+
+def test_audio_is_an_output_not_a_parameter(audio_sweep, tmp_path):
+    """--audio changes no case id and no other number; a rerun with it adds the sound."""
+    from tests.shared import assert_bitwise_equal
+
+    out = tmp_path / "plain"
+    args = ("temperature", "80", "--gearbox", "pair", "--jobs", "1", "--duration-s", WINDOW_S,
+            "--out", out)
+    assert invoke(*args).exit_code == 0
+    assert not (out / "sound").exists() and not (out / "audio").exists()
+    again = invoke(*args, "--audio")
+    assert again.exit_code == 0 and "1 computed" in again.output  # finished lacked sound
+    (case_file,) = (out / "cases").glob("*.parquet")
+    name = case_file.name
+    for dataset in ("metrics", "spectra", "peaks", "sound"):
+        assert_bitwise_equal(pd.read_parquet(out / dataset / name),
+                             pd.read_parquet(audio_sweep / dataset / name))
