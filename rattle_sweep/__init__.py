@@ -22,6 +22,9 @@ simulation        ``simulate()``: one case end to end, as DataFrames
 metrics           per-wheel, per-shaft metrics, spectra channels, expected lines
 spectra           anti-alias decimation and amplitude spectra
 casing            the casing's response at the sensors from the bearing loads (§12)
+sound             the sound at a listener (§14): radiator or NTF, calibrated WAV files
+psychoacoustics   loudness, sharpness, roughness (MoSQITo), LAeq, impulsiveness
+loudness_decay    MoSQITo's ISO 532-1 nonlinear decay, compiled (same arithmetic)
 modes             linearised natural frequencies about the static state
 peaks             peak labels by source, the maximum order, the resonance band
 ranges            the ``start:stop:step`` range grammar
@@ -35,7 +38,8 @@ worker            what a sweep worker runs (no pandas, no pyarrow in workers)
 study             study TOML files, the built-in studies (package data)
 storage           the atomic writer, Parquet datasets, resume, ``load()``
 report/           ``results`` (a directory read back), ``tables`` (one table model,
-                  rich and markdown), ``console`` (terminal output), ``plots``
+                  rich and markdown), ``console`` (terminal output), ``plots``,
+                  ``html`` (the interactive page)
 validation        the paper's claims (MODEL.md §11) at 0.9/1.0/1.1x: verdicts
 cli               the ``rattle-sweep`` command (typer), a thin shell
 ================= ===============================================================

@@ -237,6 +237,12 @@ def report(
                 measured=spectrum, channel=overlay,
                 measured_name=measured.name if measured else "", plots=plots, fmax_hz=fmax_hz,
                 map_axes=chosen_map)
+            if plots:  # the PNG twin of the page's sound figure (report/sound_plot.py)
+                from .report.sound_plot import sound_figure
+
+                made, note = sound_figure(results, results.directory / "figures")
+                figures += [("Loudness and sharpness at the listener", made)] if made else []
+                notes += [note] if note else []
             for _, path in figures:
                 typer.echo(f"wrote {path}")
             for note in notes:

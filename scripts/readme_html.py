@@ -3,7 +3,9 @@
 Runs (or reuses) ``rattle-sweep temperature 20:80:10 --gearbox pair --audio``
 into results/pair-temperature-audio, writes its report.html, opens it in
 Debian's headless chromium through Playwright, clicks the 80 °C point of the RR
-figure and takes two screenshots: the top of the page and the case panel.
+figure and takes two screenshots: the top of the page and the case panel. The
+sound figure's PNG twin (docs/figures/pair_sound_vs_temperature.png) is
+``report DIR --plots``'s figures/sound.png.
 
     python scripts/readme_html.py [DIR]
 """
@@ -39,11 +41,9 @@ def main(directory=ROOT / "results" / "pair-temperature-audio"):
         tab.mouse.click(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
         tab.wait_for_timeout(1000)
         tab.screenshot(path=str(figures / "report-html.png"))
-        tab.locator("#fig-sound").scroll_into_view_if_needed()
-        tab.locator("#fig-sound").screenshot(path=str(figures / "report-html-sound.png"))
         tab.locator("#case-panel").screenshot(path=str(figures / "report-html-case.png"))
         browser.close()
-    for name in ("report-html.png", "report-html-sound.png", "report-html-case.png"):
+    for name in ("report-html.png", "report-html-case.png"):
         print(f"wrote {figures / name}")
 
 

@@ -181,3 +181,9 @@ def test_audio_is_an_output_not_a_parameter(audio_sweep, tmp_path):
     for dataset in ("metrics", "spectra", "peaks", "sound"):
         assert_bitwise_equal(pd.read_parquet(out / dataset / name),
                              pd.read_parquet(audio_sweep / dataset / name))
+
+
+def test_sound_png_twin(audio_sweep):
+    result = invoke("report", audio_sweep, "--plots")
+    assert result.exit_code == 0, result.output
+    assert (audio_sweep / "figures" / "sound.png").stat().st_size > 10_000

@@ -10,6 +10,8 @@ tables      one table model (title, header, rows, caption) drawn as rich
 console     the rich console: one case, gearbox geometry, modes, sweeps,
             the validation table, the progress bar
 plots       the figures (matplotlib is imported only here, only when asked)
+html        ``report --html``: one self-contained interactive page (plotly)
+sound_plot  the PNG twin of the page's loudness and sharpness figure
 =========== ==============================================================
 
 The report reads what the sweep stored (datasets and each file's metadata);

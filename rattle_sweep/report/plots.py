@@ -11,6 +11,7 @@ rattle_map_<wheel>.png    RR max over two swept axes with the RR = 1 contour
                           (``--map X,Y``: any two of them, ``..._<X>_<Y>.png``)
 onsets.png                each wheel's rattle onset with its bracket (``onset --plots``)
 rr_histogram.png          RR max per wheel over a tolerance sample (``sample --plots``)
+sound.png                 loudness and sharpness at the listener (``--audio``; sound_plot.py)
 campbell.png              linearised natural frequencies against oil temperature,
                           with the mesh and engine-order lines
 measured_<channel>.png    a measured spectrum (CSV) over the simulated one
