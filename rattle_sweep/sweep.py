@@ -84,8 +84,9 @@ class SweepSpec:
         """The resolved sweep definition, for ``sweep.toml``."""
         table = {"name": self.name, "gearbox": self.gearbox,
                  "axes": {k: list(v) for k, v in self.axes.items()},
-                 "solver": dict(self.solver.__dict__), "outputs": {"timeseries": self.timeseries,
-                                                                "audio": self.audio}}
+                 "solver": dict(self.solver.__dict__), "outputs": {"timeseries": self.timeseries}}
+        if self.audio:  # only when asked: sweep.toml files without it stay as they were
+            table["outputs"]["audio"] = True
         if self.journal:
             table["journal"] = self.journal
         if self.mesh:

@@ -116,16 +116,21 @@ def test_bad_listener_names_the_field(table, field):
     assert err.value.problems[0][0] == field
 
 
-def test_negative_area_in_a_gearbox_exits_2(tmp_path):
+@pytest.mark.parametrize("table, field, why", [
+    ("radiating_area_m2 = -1.0", "sound.radiating_area_m2", "expected a number > 0"),
+    ('ntf_file = "ntf.csv"', "sound.ntf_file", "cover the band"),
+])
+def test_bad_sound_table_in_a_gearbox_exits_2(tmp_path, table, field, why):
     from importlib import resources
 
+    _ntf_csv(tmp_path / "ntf.csv", 3000.0)  # short of the 6 kHz band
     text = (resources.files("rattle_sweep.gearboxes").joinpath("pair.toml").read_text()
-            + "\n[sound]\nradiating_area_m2 = -1.0\n")
+            + f"\n[sound]\n{table}\n")
     gearbox = tmp_path / "pair-sound.toml"
     gearbox.write_text(text)
     result = invoke("run", "--gearbox", gearbox, "--audio", "--out", tmp_path / "out")
     assert result.exit_code == 2
-    assert "sound.radiating_area_m2" in result.output
+    assert field in result.output and why in result.output
     assert len(result.output.strip().splitlines()) == 1
     assert not (tmp_path / "out").exists()
 

@@ -174,8 +174,12 @@ def _check_sound(raw, bearing_names, base_dir, problems):
         return None
     from ..sound import check_listener
 
+    if not isinstance(raw, dict):
+        problems.append(("sound", f"got {raw!r}; expected a table (radiating_area_m2, "
+                         "distance_m, ntf_file)"))
+        return None
     try:
-        listener = check_listener(raw if isinstance(raw, dict) else {"table": raw})
+        listener = check_listener(raw)
     except InputError as err:
         problems.extend(err.problems)
         return None
