@@ -18,10 +18,11 @@ state; the propagation delay ``(r − a)/c`` is a circular shift.
 
 A gearbox without a casing (the pair: its shafts are rigid, so no stored
 bearing load exists) is heard through the input shaft's bearings: their load
-``F_in = −Σ F_m`` comes from each driven wheel's torque balance (eq. 6) with its
-drag at the window mean (:func:`rigid_input_load`), through the assumed casing
-:data:`ASSUMED_MODES` (the built-in transaxle's modes at its input bearing,
-assumed like those). Its ``source`` column says so.
+``F_in = −Σ F_m`` comes, for wheels on fixed shafts, from each driven wheel's
+torque balance (eq. 6) with its drag at the window mean (:func:`rigid_input_load`),
+and for lateral shafts from their force balance (casing.bearing_loads), through
+the assumed casing :data:`ASSUMED_MODES` (the built-in transaxle's modes at its
+input bearing, assumed like those). Its ``source`` column says so.
 
 Runs in sweep workers (numpy and scipy only); the parent writes the WAV files
 (:func:`write_wavs`) atomically, named by case id, with their SHA-256 in the
@@ -303,10 +304,13 @@ def case_sound(case, raw, casing_acc, listener: Listener) -> CaseSound:
         if sensors:
             source, window_acc = "casing", acc[w0:]
             band = nyquist if gb.casing.kind == "modal" else float(gb.casing.frf_hz[-1])
-        else:
+        else:  # no casing: the input bearings' load through the assumed one
+            load = rigid_input_load(case, raw)
+            if any(sh.lateral for sh in gb.shafts):  # their meshes' share, exact (casing.py)
+                load = load + bearing_loads(case, raw)[:, -2:]
             sensors = (ASSUMED_SENSOR,)
-            window_acc = assumed_casing().response(rigid_input_load(case, raw), dt)[w0:]
-            source, band = "assumed casing (rigid shafts: input-bearing load)", nyquist
+            window_acc = assumed_casing().response(load, dt)[w0:]
+            source, band = "assumed casing (input-bearing load)", nyquist
         p = radiate(window_acc, dt, listener.radiating_area_m2, listener.distance_m)
         channels = tuple(f"casing.{s}" for s in sensors)
     p48 = to_wav_rate(p - p.mean(axis=0), 1.0 / dt)  # a static pressure is no sound
@@ -361,12 +365,18 @@ def write_wavs(out_dir, case_id: str, sound_cols: dict, pressure_pa) -> dict:
 
     cols = dict(sound_cols)
     paths, hashes = [], []
+    from .errors import StorageError
+
     for c, channel in enumerate(cols["channel"]):
         scale = float(cols["pa_full_scale"][c])
         blob = wav_bytes(pressure_pa[:, c], scale, calibration_comment(scale, channel, case_id))
         path = wav_path(out_dir, case_id, channel)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        atomic_file(path, lambda tmp, b=blob: Path(tmp).write_bytes(b), durable=True)
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            atomic_file(path, lambda tmp, b=blob: Path(tmp).write_bytes(b), durable=True)
+        except OSError as err:  # like write_case: one line, every finished case kept
+            raise StorageError(("out", f"cannot write {path}: "
+                                f"{err.strerror or type(err).__name__}")) from None
         paths.append(str(path.relative_to(out_dir)))
         hashes.append(hashlib.sha256(blob).hexdigest())
     cols["wav"] = np.array(paths, dtype=object)
