@@ -187,3 +187,25 @@ def test_sound_png_twin(audio_sweep):
     result = invoke("report", audio_sweep, "--plots")
     assert result.exit_code == 0, result.output
     assert (audio_sweep / "figures" / "sound.png").stat().st_size > 10_000
+
+
+def test_validate_table_where_the_folder_has_one(tmp_path):
+    import json
+
+    from rattle_sweep.report.html import _validate_table
+
+    assert _validate_table(tmp_path) is None
+    (tmp_path / "validate.json").write_text(json.dumps(
+        [{"claim": "1 pair RR vs temperature", "verdict": "holds"}]))
+    table = _validate_table(tmp_path)
+    assert "<table" in table and "<td>holds</td>" in table
+
+
+def test_large_wavs_are_linked_not_embedded(audio_sweep, monkeypatch):
+    from rattle_sweep.report import html
+    from rattle_sweep.report.results import collect
+
+    monkeypatch.setattr(html, "EMBED_LIMIT_BYTES", 1000)  # below any WAV of the sweep
+    text = html.build_page(collect(audio_sweep))
+    assert "data:audio/wav;base64," not in text
+    assert '"src":"audio/' in text and "linked file" in text
