@@ -16,7 +16,7 @@ FIGURES := fig06-07 fig08 fig09 fig10 fig11 fig12 fig14-15 fig16 fig18-19
 $(STAMP): pyproject.toml $(LOCK)
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -c $(LOCK) \
-		-e '.[dev,dask,plots,sensitivity]'
+		-e '.[dev,dask,plots,sensitivity,audio,html]'
 	touch $(STAMP)
 
 # Re-resolve every dependency (all extras, any platform, Python 3.11) into $(LOCK);
@@ -38,7 +38,13 @@ lint: $(STAMP)
 test-fast: $(STAMP)
 	$(BIN)/python -m pytest -m fast -q
 
-test: $(STAMP) lint
+# The browser test of report --html needs Debian's chromium (Playwright drives it; no
+# browser download). Installed here as root where it is missing (CI runs as root).
+CHROMIUM := /usr/bin/chromium
+$(CHROMIUM):
+	apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium
+
+test: $(STAMP) lint $(CHROMIUM)
 	$(BIN)/python -m pytest
 
 # The CLI property test at length (tests/test_cli_property.py): random examples, failures

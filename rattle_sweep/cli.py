@@ -75,6 +75,8 @@ DurationOpt = typer.Option(None, help="Analysis window after settling [s] (1.2).
 SettleOpt = typer.Option(None, help="Discarded settling time [s] (0.6).")
 DtOpt = typer.Option(None, help="Time step [µs] (2).")
 TimeseriesOpt = typer.Option(False, help="Also write time series.")
+AudioOpt = typer.Option(False, "--audio", help="Also compute the sound at a listener: WAV "
+                        "files, loudness, sharpness (gearbox [sound]; MODEL.md §14).")
 FreshOpt = typer.Option(False, help="Recompute finished cases.")
 RetryOpt = typer.Option(False, help="Rerun failed cases.")
 SchedulerOpt = typer.Option(None, help="Dask scheduler address tcp://HOST:PORT.")
@@ -115,6 +117,7 @@ def run(
     settle_s: float = SettleOpt,
     dt_us: float = DtOpt,
     timeseries: bool = typer.Option(True, help="Write the time series dataset."),
+    audio: bool = AudioOpt,
     out: Path = typer.Option(None, help="Output directory (default results/<gearbox>-run)."),
     max_steps: float = MaxStepsOpt,
     max_memory_gib: float = MaxMemoryOpt,
@@ -133,7 +136,7 @@ def run(
                             budget=budget_from(max_steps, max_memory_gib))
         out_dir = out or Path("results") / f"{case.gearbox.name}-run"
         check_out_dir(out_dir)  # before the computation: a bad --out costs nothing
-        result = simulate(case, timeseries=timeseries)  # a failure is a status, not a raise
+        result = simulate(case, timeseries=timeseries, audio=audio)  # a failure is a status
         with locked(prepare_dir(out_dir)):  # a sweep writing there keeps this case out
             result.write(out_dir)
         from .report.console import print_case
@@ -217,6 +220,8 @@ def report(
     fmax_hz: float = typer.Option(1500.0, help="Top of the waterfall and Campbell plots [Hz]."),
     map_axes: str = typer.Option(None, "--map", metavar="X,Y", help="The rattle map's two "
                                  "axes (default: the first two swept axes)."),
+    html_page: bool = typer.Option(False, "--html", help="Write DIR/report.html: one "
+                                   "self-contained interactive page (figures, sound)."),
     debug: bool = DebugOpt,
 ):
     """Summary table of a sweep (RR max and resonance band per wheel); figures, markdown."""
@@ -249,7 +254,17 @@ def report(
             from .storage import check_folder
 
             check_folder(results.directory / "figures", "figures")
+        page = None
+        if html_page:  # built whole before anything is printed, then written atomically
+            from .report.html import build_page
+
+            page = build_page(results)
         print_report(results)
+        if page is not None:
+            from .report.html import PAGE_NAME
+            from .storage import atomic_text
+
+            typer.echo(f"wrote {atomic_text(page, results.directory / PAGE_NAME)}")
         figures, notes = [], []
         if plots or spectrum is not None:
             from .report.plots import write_figures
@@ -259,6 +274,12 @@ def report(
                 measured=spectrum, channel=overlay,
                 measured_name=measured.name if measured else "", plots=plots, fmax_hz=fmax_hz,
                 map_axes=chosen_map)
+            if plots:  # the PNG twin of the page's sound figure (report/sound_plot.py)
+                from .report.sound_plot import sound_figure
+
+                made, note = sound_figure(results, results.directory / "figures")
+                figures += [("Loudness and sharpness at the listener", made)] if made else []
+                notes += [note] if note else []
             for _, path in figures:
                 typer.echo(f"wrote {path}")
             for note in notes:
@@ -365,6 +386,7 @@ def _axis_command(axis, unit, what):
         settle_s: float = SettleOpt,
         dt_us: float = DtOpt,
         timeseries: bool = TimeseriesOpt,
+        audio: bool = AudioOpt,
         fresh: bool = FreshOpt,
         retry_failed: bool = RetryOpt,
         scheduler: str = SchedulerOpt,
@@ -384,7 +406,7 @@ def _axis_command(axis, unit, what):
                 axes = {"temperature_c": [temperature_c], **axes}
             spec = SweepSpec(name=f"{Path(gearbox).stem}-{axis}", gearbox=gearbox, axes=axes,
                              solver=solver_from(duration_s, settle_s, dt_us),
-                             timeseries=timeseries, journal=journal, mesh=mesh,
+                             timeseries=timeseries, audio=audio, journal=journal, mesh=mesh,
                              budget=budget_from(max_steps, max_memory_gib))
             _sweep(spec, out or Path("results") / spec.name, jobs, fresh, retry_failed,
                    scheduler, dask_local, yes)
@@ -416,6 +438,7 @@ def grid(
     settle_s: float = SettleOpt,
     dt_us: float = DtOpt,
     timeseries: bool = TimeseriesOpt,
+    audio: bool = AudioOpt,
     fresh: bool = FreshOpt,
     retry_failed: bool = RetryOpt,
     scheduler: str = SchedulerOpt,
@@ -449,7 +472,7 @@ def grid(
             parsed[keyword] = parse_range(text, name.strip())
         spec = SweepSpec(name=folder_name(f"{Path(gearbox).stem}-grid-" + "-".join(
             a.partition("=")[0] for a in axes)), gearbox=gearbox, axes=parsed,
-            solver=solver_from(duration_s, settle_s, dt_us), timeseries=timeseries,
+            solver=solver_from(duration_s, settle_s, dt_us), timeseries=timeseries, audio=audio,
             budget=budget_from(max_steps, max_memory_gib))
         _sweep(spec, out or Path("results") / spec.name, jobs, fresh, retry_failed, scheduler,
                dask_local, yes)
@@ -575,6 +598,7 @@ def sample(
     duration_s: float = DurationOpt,
     settle_s: float = SettleOpt,
     dt_us: float = DtOpt,
+    audio: bool = AudioOpt,
     fresh: bool = FreshOpt,
     retry_failed: bool = RetryOpt,
     scheduler: str = SchedulerOpt,
@@ -591,7 +615,7 @@ def sample(
         params = [parse_param(p) for p in param]
         spec = _design_spec(f"sample-{method}-{seed}", gearbox, fixed, temperature_c,
                             solver_from(duration_s, settle_s, dt_us),
-                            budget_from(max_steps, max_memory_gib))
+                            budget_from(max_steps, max_memory_gib), audio)
         _run_sample(spec, params, n, method, seed, out, jobs,
                     {**_run_options(fresh, retry_failed, scheduler, dask_local), "yes": yes},
                     plots)
@@ -617,6 +641,7 @@ def onset(
     duration_s: float = DurationOpt,
     settle_s: float = SettleOpt,
     dt_us: float = DtOpt,
+    audio: bool = AudioOpt,
     fresh: bool = FreshOpt,
     retry_failed: bool = RetryOpt,
     scheduler: str = SchedulerOpt,
@@ -633,18 +658,19 @@ def onset(
         low, high = parse_span(span)
         spec = _design_spec(f"onset-{axis}", gearbox, fixed, temperature_c,
                             solver_from(duration_s, settle_s, dt_us),
-                            budget_from(max_steps, max_memory_gib))
+                            budget_from(max_steps, max_memory_gib), audio)
         _run_onset(spec, key, low, high, tol, coarse, _wheels(wheel), out, jobs,
                    _run_options(fresh, retry_failed, scheduler, dask_local), plots)
 
 
-def _design_spec(kind, gearbox, fixed, temperature_c, solver, budget):
+def _design_spec(kind, gearbox, fixed, temperature_c, solver, budget, audio=False):
     """The base sweep of a design study: no axes, the ``--set`` point, named by ``kind``."""
     from .sweep import SweepSpec
 
     point = fixed_values(fixed, temperature_c)
     return SweepSpec(name=folder_name(f"{Path(gearbox).stem}-{kind}"), gearbox=gearbox,
-                     axes={}, solver=solver, points=[point] if point else None, budget=budget)
+                     axes={}, solver=solver, points=[point] if point else None, budget=budget,
+                     audio=audio)
 
 
 def _run_options(fresh, retry_failed, scheduler, dask_local):
@@ -678,6 +704,7 @@ def study(
     dask_local: int = DaskLocalOpt,
     yes: bool = YesOpt,
     plots: bool = typer.Option(False, help="Sample and onset studies: draw their figure."),
+    audio: bool = AudioOpt,
     max_steps: float = MaxStepsOpt,
     max_memory_gib: float = MaxMemoryOpt,
     debug: bool = DebugOpt,
@@ -689,6 +716,7 @@ def study(
         from .study import read_study
 
         spec = replace(read_study(file), budget=budget_from(max_steps, max_memory_gib))
+        spec = replace(spec, audio=spec.audio or audio)
         out = out or Path("results") / spec.name
         options = _run_options(fresh, retry_failed, scheduler, dask_local)
         design = spec.design or {}
