@@ -228,8 +228,8 @@ def check_casing_table(raw, bearing_names, base_dir, problems):
 
 # One FRF table per file content and bearing set in this process: every case of a
 # sweep (a sample plans thousands) shares it instead of reading and holding a copy.
-_FRF_FILES = {}  # (path, size, mtime_ns) -> (sha256, freq, columns)
-_FRF_TABLES = {}  # (sha256, bearings, columns) -> Casing
+_FRF_FILES: dict[tuple, tuple] = {}  # (path, size, mtime_ns) -> (sha256, freq, columns)
+_FRF_TABLES: dict[tuple, "Casing"] = {}  # (sha256, bearings, columns) -> Casing
 _CACHE_ENTRIES = 8
 
 

@@ -10,6 +10,7 @@ import signal
 import sys
 from contextlib import contextmanager
 from pathlib import Path
+from typing import Any
 
 import typer
 
@@ -29,7 +30,7 @@ EXIT_SIGINT = 130  # 128 + the signal's number, as a shell reports it
 EXIT_SIGTERM = 143
 PATH_ERRNOS = (errno.ENAMETOOLONG, errno.ELOOP)
 # A range may start with '-' (temperature -30:-20:5): not an option.
-RANGE_COMMAND = {"context_settings": {"ignore_unknown_options": True}}
+RANGE_COMMAND: dict[str, Any] = {"context_settings": {"ignore_unknown_options": True}}
 
 
 def fail_input(err: InputError):

@@ -299,7 +299,8 @@ def case_sound(case, raw, casing_acc, listener: Listener) -> CaseSound:
             s.lateral for s in gb.shafts) else np.zeros((raw.wheel.shape[0], 2 * len(keys)))
         loads[:, -2:] += rigid_input_load(case, raw)
         p = ntf.pressure(loads[w0:], dt)[:, None]
-        channels, source, band = ("ntf",), f"NTF {Path(ntf.file).name}", float(ntf.freq_hz[-1])
+        channels: tuple[str, ...] = ("ntf",)
+        source, band = f"NTF {Path(ntf.file).name}", float(ntf.freq_hz[-1])
     else:
         if sensors:
             source, window_acc = "casing", acc[w0:]
