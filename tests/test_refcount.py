@@ -26,8 +26,9 @@ from nrt_sites import count_module  # noqa: E402
 TARGETS = ("generic", "skylake-avx512", "znver5")
 MAX_SITES = 20  # NRT_incref + NRT_decref over every kernel a case uses (issue 22 item 2)
 # Not met yet (issue 22 items 1, 2): measured with scripts/nrt_sites.py on the host
-# target (Zen 1), the loop still holds 20 call sites after the tuples left it (20 before),
-# and all kernels 878 (905 before): see benchmarks/NOTES.md. Not strict: the three
+# target (Zen 1), the loop still holds 20 call sites after the tuples left it (20 before:
+# all of them _store_block's array parameters), and all kernels 878 (905 before): see
+# benchmarks/NOTES.md. Not strict: the three
 # targets were not all measured, and an unexpected pass is reported (XPASS), not hidden.
 NOT_MET = pytest.mark.xfail(strict=False, reason="issue 22: reference counts left in the "
                             "time loop (20 call sites on the host target)")
