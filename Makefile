@@ -11,7 +11,7 @@ UV     := uv==0.13.8
 FIGURES := fig06-07 fig08 fig09 fig10 fig11 fig12 fig14-15 fig16 fig18-19
 
 .PHONY: run test test-fast lint lock bench studies readme-figures docs damper-study clean $(FIGURES) \
-	grid-example sample-example onset-example fuzz
+	grid-example sample-example onset-example fuzz refcount
 
 $(STAMP): pyproject.toml $(LOCK)
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -50,6 +50,11 @@ test: $(STAMP) lint $(CHROMIUM)
 # The CLI property test at length (tests/test_cli_property.py): random examples, failures
 # kept in .hypothesis/ and replayed first next time. FUZZ_EXAMPLES=N to change the count.
 FUZZ_EXAMPLES ?= 2000
+# Reference-count call sites in the compiled kernels under generic, skylake-avx512 and znver5
+# (tests/test_refcount.py; three cold compiles, several minutes).
+refcount: $(STAMP)
+	RATTLE_REFCOUNT=1 $(BIN)/python -m pytest tests/test_refcount.py -q
+
 fuzz: $(STAMP)
 	RATTLE_FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) $(BIN)/python -m pytest tests/test_cli_property.py -q
 

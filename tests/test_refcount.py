@@ -32,6 +32,10 @@ MAX_SITES = 20  # NRT_incref + NRT_decref over every kernel a case uses (issue 2
 # targets were not all measured, and an unexpected pass is reported (XPASS), not hidden.
 NOT_MET = pytest.mark.xfail(strict=False, reason="issue 22: reference counts left in the "
                             "time loop (20 call sites on the host target)")
+# Three cold compiles of every kernel cost 4-5 CPU-minutes each: while the target is not met
+# they run under `make refcount` (RATTLE_REFCOUNT=1), not in every `make test`.
+TARGETS_COMPILED = pytest.mark.skipif(os.environ.get("RATTLE_REFCOUNT") != "1",
+                                      reason="make refcount compiles the three targets")
 
 
 @pytest.fixture(scope="module")
@@ -57,6 +61,7 @@ def counts(tmp_path_factory):
 
 
 @pytest.mark.slow
+@TARGETS_COMPILED
 @NOT_MET
 @pytest.mark.parametrize("target", TARGETS)
 def test_time_loop_has_no_reference_counts(counts, target):
@@ -68,6 +73,7 @@ def test_time_loop_has_no_reference_counts(counts, target):
 
 
 @pytest.mark.slow
+@TARGETS_COMPILED
 @NOT_MET
 @pytest.mark.parametrize("target", TARGETS)
 def test_all_kernels_have_few_reference_count_sites(counts, target):
