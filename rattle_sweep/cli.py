@@ -151,25 +151,56 @@ def validate(
     duration_s: float = DurationOpt,
     jobs: int = JobsOpt,
     markdown: Path = typer.Option(None, help="Also write the table as markdown."),
+    json_out: Path = typer.Option(None, "--json", help="Also write one record per claim and "
+                                  "sub-criterion as JSON ('-': to stdout, nothing else)."),
+    claims: str = typer.Option(None, help="Only these claims (comma list, e.g. 1,2,7)."),
+    margins: bool = typer.Option(True, help="Search each amplitude margin (0.5×-2×)."),
+    variants: bool = typer.Option(True, help="Judge under the 11 variants of the unknowns."),
+    settings: bool = typer.Option(True, help="Re-read under the varied reading settings."),
+    quick: bool = typer.Option(False, help="0.3 s windows (claim 9's too) and margins to "
+                               "5 %: a cheap look, not the documented verdicts."),
     debug: bool = DebugOpt,
 ):
-    """Run the studies behind MODEL.md §11 and print each claim's verdict."""
+    """Judge MODEL.md §11's claims as §13 asks: kinds, margins, variants, reading settings."""
     with input_errors(debug):
-        from .report.console import print_verdicts, sweep_progress
-        from .validation import CLAIM9_WINDOW_S, SCALES, evaluate_claims, run_cases
-        from .validation import markdown as to_markdown
+        import datetime
 
+        from . import verdicts as vd
+        from .report.console import sweep_progress
+        from .storage import atomic_text
+        from .validation import CLAIM9_WINDOW_S, CLAIM_TEXT
+
+        if quick and duration_s is None:
+            duration_s = 0.3
         solver = solver_from(duration_s, None, None)
-        note = (f"Analysis window {solver.duration_s:g} s after {solver.settle_s:g} s of "
-                f"settling (claim 9: {CLAIM9_WINDOW_S:g} s), dt = {solver.dt_us:g} µs; each "
-                f"claim at {', '.join(f'{s:g}' for s in SCALES)} × the calibrated excitation "
-                f"amplitudes; cases in {out}/.")
+        chosen = list(CLAIM_TEXT)
+        if claims:
+            chosen = [c.strip() for c in claims.split(",") if c.strip()]
+            unknown = [c for c in chosen if c not in CLAIM_TEXT]
+            if unknown or not chosen:
+                raise InputError(("claims", f"got {claims!r}; expected a comma list of "
+                                  f"{', '.join(CLAIM_TEXT)}"))
+        window9 = solver.duration_s if quick else CLAIM9_WINDOW_S
+        rel_tol = 0.05 if quick else vd.REL_TOL
+        note = (f"Written by `rattle-sweep validate` on {datetime.date.today().isoformat()}: "
+                f"analysis window {solver.duration_s:g} s after {solver.settle_s:g} s of "
+                f"settling (claim 9: {max(window9, solver.duration_s):g} s), dt = "
+                f"{solver.dt_us:g} µs; margins searched in 0.5×-2× to {rel_tol:.0%}; cases in "
+                f"{out}/.")
+        runner = vd.Runner(out, solver, jobs, claim9_window_s=window9)
         with sweep_progress(0) as advance:
-            dirs = run_cases(out, solver, jobs, progress=advance)
-        verdicts = evaluate_claims(dirs)
-        print_verdicts(verdicts, note)
+            runner.progress = advance
+            result = vd.validate(runner, chosen, margins, variants, settings, rel_tol)
+        result["note"] = note
+        text = vd.markdown(result, note)
+        if json_out is not None and str(json_out) == "-":
+            typer.echo(vd.to_json(result))
+            return
+        typer.echo(text)
         if markdown:
-            markdown.write_text(to_markdown(verdicts, note))
+            atomic_text(text, markdown)
+        if json_out is not None:
+            atomic_text(vd.to_json(result), json_out)
 
 
 @app.command()

@@ -501,3 +501,24 @@ def _fit(note, law: str, points, rho, t_min: float):
                    "accurately; use law = 'exponential'")
         return None
     return (a, b, c)
+
+
+#: Vogel's ``c`` [degC] when only two points are known: Cameron's value for mineral
+#: oils (``eta = a exp(b / (T + 95))``), an assumption the paper does not make.
+VOGEL_C_DEFAULT = 95.0
+
+
+def vogel_through(temperatures_c, viscosities_pa_s, c_c: float = VOGEL_C_DEFAULT,
+                  third_c: float = 80.0) -> tuple:
+    """A Vogel law through two points with ``c`` fixed: ``(a, b, c)`` and three points.
+
+    ``eta = a exp(b / (T + c))`` has three coefficients; two points fix ``a`` and
+    ``b`` once ``c`` is chosen. Returns ``((a, b, c), temperatures, viscosities)``,
+    the three points being the two given and the law's value at ``third_c``, so
+    that a ``[lubricant]`` table with ``law = "vogel"`` fits the same law back.
+    """
+    (t1, t2), (e1, e2) = temperatures_c, viscosities_pa_s
+    b = math.log(e1 / e2) / (1.0 / (t1 + c_c) - 1.0 / (t2 + c_c))
+    a = e1 / math.exp(b / (t1 + c_c))
+    e3 = a * math.exp(b / (third_c + c_c))
+    return (a, b, c_c), [float(t1), float(t2), float(third_c)], [float(e1), float(e2), e3]

@@ -155,20 +155,23 @@ def band_sideband_orders(excitation_orders=()):
 
 
 def resonance_band(freq_hz, amplitude, mesh_hz, crank_hz, sideband_orders=SIDEBAND_ORDERS,
-                   band=RESONANCE_BAND_HZ):
+                   band=RESONANCE_BAND_HZ, octaves=SMOOTHING_OCTAVES,
+                   min_prominence=BAND_PROMINENCE):
     """Centre [Hz], level and prominence of the resonance band (MODEL.md §8 v3).
 
-    The envelope is the 1/6-octave RMS of the spectrum with the mesh lines and
-    their ``sideband_orders`` sidebands removed, searched over ``band``; the
-    centre is its maximum. Returns ``(centre_hz, level, prominence)``, the
-    prominence being the level over the envelope's median in the band; the
-    centre is nan when the prominence is below :data:`BAND_PROMINENCE`, or when
-    the maximum is not one over ±1/3 octave (a larger hump just past the band's
-    edge): no hump in the band.
+    The envelope is the ``octaves``-wide (1/6 by default) RMS of the spectrum
+    with the mesh lines and their ``sideband_orders`` sidebands removed,
+    searched over ``band``; the centre is its maximum. Returns ``(centre_hz,
+    level, prominence)``, the prominence being the level over the envelope's
+    median in the band; the centre is nan when the prominence is below
+    ``min_prominence`` (an amplitude ratio; :data:`BAND_PROMINENCE`, 10 dB, by
+    default), or when the maximum is not one over ± two smoothing widths (a
+    larger hump just past the band's edge): no hump in the band. The reading
+    settings are parameters so that ``validate`` can vary them (MODEL.md §13).
     """
     freq_hz = np.asarray(freq_hz, float)
     keep = ~mesh_line_mask(freq_hz, mesh_hz, crank_hz, sideband_orders)
-    env = smoothed_envelope(freq_hz, amplitude, keep)
+    env = smoothed_envelope(freq_hz, amplitude, keep, octaves)
     sel = np.nonzero((freq_hz >= band[0]) & (freq_hz <= band[1]))[0]
     if sel.size == 0 or not np.any(env[sel] > 0):
         return float("nan"), 0.0, 0.0
@@ -178,9 +181,9 @@ def resonance_band(freq_hz, amplitude, mesh_hz, crank_hz, sideband_orders=SIDEBA
     # A hump, not an edge: the maximum must hold over ± two smoothing widths (±1/3
     # octave), beyond the band's edges too, or a hump just below 150 Hz leaves its
     # flank as the "centre" at the edge.
-    half = 2.0 ** (2.0 * SMOOTHING_OCTAVES)
+    half = 2.0 ** (2.0 * octaves)
     lo = np.searchsorted(freq_hz, freq_hz[best] / half, side="left")
     hi = np.searchsorted(freq_hz, freq_hz[best] * half, side="right")
-    is_hump = env[best] >= env[lo:hi].max() and prominence >= BAND_PROMINENCE
+    is_hump = env[best] >= env[lo:hi].max() and prominence >= min_prominence
     centre = float(freq_hz[best]) if is_hump else float("nan")
     return centre, float(env[best]), prominence

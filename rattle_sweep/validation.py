@@ -1,13 +1,16 @@
-"""The paper's results (MODEL.md §11) as computed verdicts: ``rattle-sweep validate``.
+"""The paper's results (MODEL.md §11) as computed sub-criteria: the judges of ``validate``.
 
-Runs the cases behind each claim through the sweep engine (so they are cached
-and resumable) at 0.9×, 1.0× and 1.1× the calibrated excitation amplitudes
-(``excitation.scale``, every order together), reads the Parquet results back
-and applies each claim's criterion at each amplitude. A claim *holds* when its
-criterion holds at all three, is *fragile* when it holds at 1.0× but not at
-all three, and *differs* when it fails at 1.0× (MODEL.md §11 v3, robust
-verdicts). Misses are reported with the nearest result and the sub-criterion
-that stands in the way, never hidden.
+Runs the cases behind each claim through the sweep engine (cached and
+resumable: the case ids are content hashes), reads the Parquet results back and
+applies each claim's sub-criteria (ids ``claim.n``, :mod:`rattle_sweep.criteria`
+says what each can tell). A judge returns one :class:`Outcome` per claim; how the
+outcomes are weighed (amplitude margins, the unknowns varied, the reading
+settings varied) is :mod:`rattle_sweep.verdicts`.
+
+Every spectral reading (the band's smoothing, its prominence rule, the lower
+edge of the band search and of claim 3's "strongest above 150 Hz") is a
+:class:`Reading`, so that the verdicts can be re-read from the stored spectra
+under other settings without re-running anything (MODEL.md §13).
 """
 
 import functools
@@ -17,32 +20,77 @@ from pathlib import Path
 
 import numpy as np
 
-from .peaks import labelled_peaks, line_tolerance_hz, strongest_peaks
+from .peaks import (
+    RESONANCE_BAND_HZ,
+    SMOOTHING_OCTAVES,
+    band_sideband_orders,
+    labelled_peaks,
+    line_tolerance_hz,
+    resonance_band,
+    strongest_peaks,
+)
 from .study import builtin_study, read_study
 from .sweep import SweepSpec, execute
 
 PAIR_TEMPS = (20.0, 30.0, 39.4, 40.0, 50.0, 60.0, 70.0, 80.0)
-SCALES = (0.9, 1.0, 1.1)  # excitation amplitude factors of a robust verdict
 NOMINAL = 1.0
-MARGIN_LOW, MARGIN_HIGH = 0.8, 1.2  # calibration margins of MODEL.md §11
 # Claim 9 separates WR's 108.33 Hz mesh line from order 8 (106.67 Hz): 1.67 Hz
 # apart. A 4.8 s window has 0.21 Hz bins, so the Hann-windowed lines (± 2 bins)
 # are 8 bins apart and resolved.
 CLAIM9_WINDOW_S = 4.8
 CLAIM9_TOP = 10  # the mesh line must be among this many strongest peaks
+CLAIM9_JUDGED = ("W2", "W4")  # the wheels whose spectra the paper shows (figs. 14-16)
+CLAIM7_NAMED = ("W1", "W4", "W6")  # the wheels the paper's 39.4 °C comparison names
 BAND_TOLERANCE = 0.3  # claim 3: band centre within ±30 % of the film mode
 PRESENT_DB_RATIO = 0.01  # claim 4: a line is present within 40 dB of its reference
 CLAIM10_TOP = 20  # claim 10: a line is among this many strongest casing peaks
 CLAIM10_TOLERANCE = 0.05  # ... within 5 % of its frequency
 CLAIM10_SENSORS = ("in_bearing", "s2_bearing")  # the paper's accelerometers (1), (2)
+# The band-tracking test (MODEL.md §13): the pair at 39.4 °C with its journal
+# clearance moved so that the film mode (∝ 1/C) moves by -30 % and +30 %.
+TRACKING_CLEARANCES_UM = (50.0, 35.0, 27.0)
+TRACKING_TOLERANCE = 0.10  # band ratio within ±10 % of the mode ratio
+
+
+@dataclass(frozen=True)
+class Reading:
+    """How a spectrum is read: none of these is the paper's (MODEL.md §13)."""
+
+    octaves: float = SMOOTHING_OCTAVES  # the band envelope's smoothing width
+    prominence_db: float = 10.0  # a band stands this far above the envelope's median
+    lower_edge_hz: float = RESONANCE_BAND_HZ[0]  # band search and claim 3's "above 150 Hz"
+
+    def band(self, freq_hz, amplitude, mesh_hz, crank_hz, sidebands):
+        """The resonance band's centre [Hz] under this reading (nan: no band)."""
+        return resonance_band(freq_hz, amplitude, mesh_hz, crank_hz, sidebands,
+                              band=(self.lower_edge_hz, RESONANCE_BAND_HZ[1]),
+                              octaves=self.octaves,
+                              min_prominence=10 ** (self.prominence_db / 20.0))[0]
+
+    def text(self):
+        """E.g. ``1/6 octave, 10 dB, 150 Hz``."""
+        return (f"1/{1 / self.octaves:.0f} octave, {self.prominence_db:g} dB, "
+                f"{self.lower_edge_hz:g} Hz")
+
+
+DEFAULT_READING = Reading()
+# One setting varied at a time from the default (MODEL.md §13).
+READINGS = {"default": DEFAULT_READING,
+            "smoothing 1/3 octave": Reading(octaves=1 / 3),
+            "smoothing 1/12 octave": Reading(octaves=1 / 12),
+            "prominence 6 dB": Reading(prominence_db=6.0),
+            "prominence 14 dB": Reading(prominence_db=14.0),
+            "lower edge 100 Hz": Reading(lower_edge_hz=100.0),
+            "lower edge 200 Hz": Reading(lower_edge_hz=200.0)}
 
 
 @dataclass(frozen=True)
 class Outcome:
-    """One claim at one excitation amplitude: what we got, and each sub-criterion."""
+    """One claim under one setting: what we got, each sub-criterion, and the numbers."""
 
     ours: str
-    checks: dict  # sub-criterion (readable) -> bool
+    checks: dict  # sub-criterion id -> bool
+    numbers: dict = field(default_factory=dict)  # name -> value, for --json
 
     @property
     def holds(self):
@@ -51,82 +99,27 @@ class Outcome:
 
     @property
     def failed(self):
-        """The sub-criteria that do not hold."""
+        """The ids of the sub-criteria that do not hold."""
         return [name for name, ok in self.checks.items() if not ok]
 
 
-@dataclass
-class Verdict:
-    """One claim's outcome over the amplitudes it was run at."""
-
-    claim: str
-    paper: str
-    criterion: str
-    outcomes: dict = field(default_factory=dict)  # scale -> Outcome
-
-    @property
-    def nominal(self):
-        """The outcome at the calibrated amplitudes (1.0×), or None."""
-        return self.outcomes.get(NOMINAL)
-
-    @property
-    def ours(self):
-        """What we got at 1.0×."""
-        return self.nominal.ours if self.nominal else "not run"
-
-    @property
-    def holds(self):
-        """Holds at 0.9×, 1.0× and 1.1× (a claim run at fewer amplitudes does not hold)."""
-        return (set(SCALES) <= set(self.outcomes)
-                and all(o.holds for o in self.outcomes.values()))
-
-    @property
-    def verdict(self):
-        """``holds`` (every amplitude), ``fragile`` (1.0× only), ``differs``, or untested."""
-        if self.nominal is None:
-            return "not run"
-        if self.holds:
-            return "holds"
-        if not self.nominal.holds:
-            return "differs"
-        if all(o.holds for o in self.outcomes.values()):
-            return "holds at 1.0× (not run at ±10 %)"
-        return "fragile"
-
-    @property
-    def amplitudes(self):
-        """The criterion at each amplitude, e.g. ``0.9×: holds; 1.1×: fails``."""
-        return "; ".join(f"{s:.1f}×: {'holds' if o.holds else 'fails'}"
-                         for s, o in sorted(self.outcomes.items()))
-
-    @property
-    def in_the_way(self):
-        """For a miss: the sub-criteria that fail, and at which amplitude."""
-        if self.holds:
-            return ""
-        parts = []
-        for s, o in sorted(self.outcomes.items()):
-            if not o.holds:
-                text = f"{s:.1f}×: " + "; ".join(o.failed)
-                if s != NOMINAL:
-                    text += f" ({o.ours})"
-                parts.append(text)
-        return " | ".join(parts)
-
-
-def _specs(solver, scale):
+def _specs(solver, claim9_window_s=CLAIM9_WINDOW_S):
+    """Every validation study at the calibrated amplitudes, ``{name: SweepSpec}``."""
     from .model import Solver
 
     solver = solver or Solver()
     fig16 = read_study(builtin_study("fig16"))
-    long = solver.replaced(duration_s=max(solver.duration_s, CLAIM9_WINDOW_S))
-    specs = {
+    long = solver.replaced(duration_s=max(solver.duration_s, claim9_window_s))
+    return {
         "pair-temperature": SweepSpec("pair-temperature", "pair",
                                       {"temperature_c": list(PAIR_TEMPS)}, solver),
         "pair-backlash": SweepSpec("pair-backlash", "pair", {"temperature_c": [20.0],
                                    "backlash_um": [79.0, 150.0]}, solver),
         "pair-clearance": SweepSpec("pair-clearance", "pair", {"temperature_c": [20.0],
                                     "journal_clearance_um": [10.0, 60.0]}, solver),
+        "pair-tracking": SweepSpec("pair-tracking", "pair", {
+            "temperature_c": [39.4], "journal_clearance_um": list(TRACKING_CLEARANCES_UM)},
+            solver),
         "transaxle-39.4": SweepSpec("transaxle-39.4", "transaxle", {"temperature_c": [39.4]},
                                     solver),
         "transaxle-24.2": SweepSpec("transaxle-24.2", "transaxle", {"temperature_c": [24.2]},
@@ -134,11 +127,6 @@ def _specs(solver, scale):
         "transaxle-39.4-long": SweepSpec("transaxle-39.4-long", "transaxle",
                                          {"temperature_c": [39.4]}, long),
     }
-    if scale != NOMINAL:  # 1.0× leaves the table as it is: the same cases as a plain run
-        for spec in specs.values():
-            spec.gearbox_overrides = _merge(spec.gearbox_overrides,
-                                            {"excitation": {"scale": scale}})
-    return specs
 
 
 def _merge(base, extra):
@@ -149,29 +137,40 @@ def _merge(base, extra):
 
 def study_names():
     """Names of the validation studies."""
-    return list(_specs(None, NOMINAL))
+    return list(_specs(None))
+
+
+def run_studies(out_dir, names, solver=None, jobs=None, progress=None, overrides=None,
+                scale=NOMINAL, claim9_window_s=CLAIM9_WINDOW_S):
+    """Run (or reuse) the studies ``names`` in ``out_dir``; returns ``{name: directory}``.
+
+    ``overrides`` are merged into every study's gearbox (a counter-case, a
+    variant of the unknowns); ``scale`` multiplies the excitation amplitudes
+    (all orders together, on top of any ``excitation.scale`` of the overrides).
+    At 1.0× without overrides the cases are those of a plain run.
+    ``claim9_window_s``: the window of claim 9's long study (shorter for quick runs).
+    """
+    dirs = {}
+    for name, spec in _specs(solver, claim9_window_s).items():
+        if name not in names:
+            continue
+        extra = dict(overrides or {})
+        if scale != NOMINAL:
+            own = extra.get("excitation", {}).get("scale", 1.0)
+            extra = _merge(extra, {"excitation": {"scale": own * scale}})
+        if extra:
+            spec.gearbox_overrides = _merge(spec.gearbox_overrides, extra)
+        dirs[name] = Path(out_dir) / name
+        execute(spec, dirs[name], jobs=jobs, progress=progress)
+    return dirs
 
 
 def run_cases(out_dir, solver=None, jobs=None, progress=None, only=None,
-              gearbox_overrides=None, scales=SCALES):
-    """Run (or reuse) the cases the claims need; returns ``{scale: {name: directory}}``.
-
-    ``only`` restricts to some of the studies (:func:`study_names`);
-    ``gearbox_overrides`` are merged into every study's gearbox (for tests that
-    change an input and expect a verdict to flip); ``scales`` are the
-    excitation amplitude factors.
-    """
-    dirs = {}
-    for scale in scales:
-        dirs[scale] = {}
-        for name, spec in _specs(solver, scale).items():
-            if only is not None and name not in only:
-                continue
-            if gearbox_overrides:
-                spec.gearbox_overrides = _merge(spec.gearbox_overrides, gearbox_overrides)
-            dirs[scale][name] = Path(out_dir) / f"scale-{scale:g}" / name
-            execute(spec, dirs[scale][name], jobs=jobs, progress=progress)
-    return dirs
+              gearbox_overrides=None, scales=(NOMINAL,)):
+    """:func:`run_studies` at each of ``scales``: ``{scale: {name: directory}}``."""
+    names = study_names() if only is None else [n for n in study_names() if n in only]
+    return {s: run_studies(Path(out_dir) / f"scale-{s:g}", names, solver, jobs, progress,
+                           gearbox_overrides, s) for s in scales}
 
 
 def _load(directory, dataset, filters=()):
@@ -231,7 +230,21 @@ def _rr_stats(m, key):
             f"{m.rr_frac_above_1[key]:.1%} > 1)")
 
 
-def _claims_1_2(dirs):
+def _pair_band(directory, case_filter, reading):
+    """W5's resonance band under ``reading``, recomputed from the stored spectrum [Hz]."""
+    mesh, crank = _pair_lines(directory)
+    orders = sorted(set(_stored_lines(directory, "excitation_order").order))
+    f, a = _spectrum(directory, case_filter, "W5.accel")
+    return reading.band(f, a, mesh, crank, band_sideband_orders(orders))
+
+
+def _f(value):
+    """A number for JSON (nan as None)."""
+    value = float(value)
+    return None if math.isnan(value) else value
+
+
+def _claims_1_2(dirs, reading=DEFAULT_READING):
     from scipy.stats import spearmanr
 
     pt = _metrics(dirs["pair-temperature"]).set_index("temperature_c")
@@ -241,41 +254,46 @@ def _claims_1_2(dirs):
     one = Outcome(
         f"RR max {_rr_stats(pt, 20.0)} at 20 °C, {_rr_stats(pt, 80.0)} at 80 °C; "
         f"Spearman {rho:.2f}",
-        {"RR(20 °C) < 1": bool(rr[20.0] < 1.0), "RR(80 °C) > 1": bool(rr[80.0] > 1.0),
-         "Spearman >= 0.9": bool(rho >= 0.9)})  # a NaN rho (flat RR) fails
+        {"1.1": bool(rr[20.0] < 1.0), "1.2": bool(rr[80.0] > 1.0),
+         "1.3": bool(rho >= 0.9)},  # a NaN rho (flat RR) fails
+        {"rr_max": {f"{t:g}": _f(rr[t]) for t in PAIR_TEMPS}, "spearman": _f(rho)})
     pp20, pp80 = pt["h_drive_pp_um"][20.0], pt["h_drive_pp_um"][80.0]
     two = Outcome(f"{pp20:.2f} µm (20 °C), {pp80:.1f} µm (80 °C)",
-                  {"2-5 µm at 20 °C": bool(2.0 <= pp20 <= 5.0),
-                   "> 10 µm at 80 °C": bool(pp80 > 10.0)})
+                  {"2.1": bool(2.0 <= pp20 <= 5.0), "2.2": bool(pp80 > 10.0)},
+                  {"film_pp_um_20c": _f(pp20), "film_pp_um_80c": _f(pp80)})
     return {"1": one, "2": two}
 
 
-def _claim3(dirs):
+def _claim3(dirs, reading=DEFAULT_READING, tracking=None):
     d = dirs["pair-temperature"]
     mesh, crank = _pair_lines(d)
     orders = sorted(set(_stored_lines(d, "excitation_order").order))
     f20, a20 = _spectrum(d, _case_filter("temperature_c", 20.0), "W5.accel")
-    top20 = labelled_peaks(f20, a20, mesh, crank, count=1, fmin=150.0)[0]
+    top20 = labelled_peaks(f20, a20, mesh, crank, count=1, fmin=reading.lower_edge_hz)[0]
     f39, a39 = _spectrum(d, _case_filter("temperature_c", 39.4), "W5.accel")
     top39 = labelled_peaks(f39, a39, mesh, crank, count=1)[0]
     top39_order = top39[0] / crank
     is_exc_order = top39[2] == "order" and any(
         abs(top39[0] - k * crank) <= line_tolerance_hz(f39[1] - f39[0]) for k in orders)
     m = _metrics(d).set_index("temperature_c")
-    band39, mode39, band80 = m.band_hz[39.4], m.film_mode_hz[39.4], m.band_hz[80.0]
+    mode39 = m.film_mode_hz[39.4]
+    band39 = _pair_band(d, _case_filter("temperature_c", 39.4), reading)
+    band80 = _pair_band(d, _case_filter("temperature_c", 80.0), reading)
     near_mode = abs(band39 / mode39 - 1.0) <= BAND_TOLERANCE if mode39 > 0 else False
     return {"3": Outcome(
-        f"20 °C: strongest > 150 Hz {top20[0]:.1f} Hz ({top20[2]}); 39.4 °C: strongest "
-        f"{top39[0]:.1f} Hz ({top39[2]}, order {top39_order:.2f}), band {_hz(band39)} vs "
-        f"film mode {_hz(mode39)} ({band39 / mode39 - 1.0:+.0%}); 80 °C: band {_hz(band80)}",
-        {"20 °C: strongest > 150 Hz is a mesh line": top20[2] == "mesh",
-         "39.4 °C: strongest peak is an excitation order": bool(is_exc_order),
-         "39.4 °C: band in 150-600 Hz": bool(150.0 <= band39 <= 600.0),
-         "39.4 °C: band within ±30 % of the film mode": bool(near_mode),
-         "band(80 °C) < band(39.4 °C)": bool(band80 < band39)})}
+        f"20 °C: strongest > {reading.lower_edge_hz:g} Hz {top20[0]:.1f} Hz ({top20[2]}); "
+        f"39.4 °C: strongest {top39[0]:.1f} Hz ({top39[2]}, order {top39_order:.2f}), band "
+        f"{_hz(band39)} vs film mode {_hz(mode39)} ({band39 / mode39 - 1.0:+.0%}); 80 °C: "
+        f"band {_hz(band80)}",
+        {"3.1": top20[2] == "mesh", "3.2": bool(is_exc_order),
+         "3.3": bool(150.0 <= band39 <= 600.0), "3.4": bool(near_mode),
+         "3.5": bool(band80 < band39)},
+        {"strongest_20c_hz": top20[0], "strongest_20c_label": top20[2],
+         "strongest_39c_hz": top39[0], "strongest_39c_label": top39[2],
+         "band_39c_hz": _f(band39), "film_mode_39c_hz": _f(mode39), "band_80c_hz": _f(band80)})}
 
 
-def _claim4(dirs):
+def _claim4(dirs, reading=DEFAULT_READING):
     d = dirs["pair-temperature"]
     mesh, crank = _pair_lines(d)
     f, a = _spectrum(d, _case_filter("temperature_c", 39.4), "W5.accel")
@@ -289,61 +307,72 @@ def _claim4(dirs):
         window = a[max(0, i - 2):i + 3]
         return bool(a[i] >= window.max() and a[i] >= PRESENT_DB_RATIO * reference)
 
-    checks = {f"order {k} within 40 dB of the strongest line": present(k * crank, strongest)
-              for k in (2, 4, 6, 8)}
-    checks |= {f"sideband {s:+d} within 40 dB of the mesh line": present(mesh[0] + s * crank,
-                                                                        mesh_line)
-               for s in (-1, 1)}
+    checks = {f"4.{n}": present(k * crank, strongest) for n, k in enumerate((2, 4, 6, 8), 1)}
+    checks |= {f"4.{n}": present(mesh[0] + s * crank, mesh_line)
+               for n, s in ((5, -1), (6, 1))}
     level = {k: a[int(np.argmin(np.abs(f - k * crank)))] / strongest for k in (2, 4, 6, 8)}
     sides = {s: a[int(np.argmin(np.abs(f - mesh[0] - s * crank)))] / mesh_line for s in (-1, 1)}
     return {"4": Outcome(
         "orders " + ", ".join(f"{k}: {20 * np.log10(v):.0f} dB" for k, v in level.items())
         + " re the strongest; sidebands " + ", ".join(f"{s:+d}: {20 * np.log10(v):.0f} dB"
                                                       for s, v in sides.items())
-        + " re the mesh line", checks)}
+        + " re the mesh line", checks,
+        {"order_db": {str(k): _f(20 * np.log10(v)) for k, v in level.items()},
+         "sideband_db": {f"{s:+d}": _f(20 * np.log10(v)) for s, v in sides.items()}})}
 
 
-def _claim5(dirs):
+def _claim5(dirs, reading=DEFAULT_READING):
     pb = _metrics(dirs["pair-backlash"]).set_index("backlash_um")["rr_max"]
     change = abs(pb[150.0] / pb[79.0] - 1.0)
     return {"5": Outcome(f"RR max {pb[79.0]:.3f} -> {pb[150.0]:.3f} ({change:+.1%})",
-                         {"|ΔRR max| <= 20 %": bool(change <= 0.2)})}
+                         {"5.1": bool(change <= 0.2)},
+                         {"rr_max_79um": _f(pb[79.0]), "rr_max_150um": _f(pb[150.0])})}
 
 
-def _claim6(dirs):
+def _claim6(dirs, reading=DEFAULT_READING):
     d = dirs["pair-clearance"]
     mesh, _ = _pair_lines(d)
     m = _metrics(d).set_index("journal_clearance_um")
-    ratio = {}
+    ratio, band = {}, {}
     for c in (10.0, 60.0):
         f, a = _spectrum(d, _case_filter("journal_clearance_um", c), "W5.accel")
         ratio[c] = a[np.argmin(np.abs(f - 3 * mesh[0]))] / a[np.argmin(np.abs(f - mesh[0]))]
+        band[c] = _pair_band(d, _case_filter("journal_clearance_um", c), reading)
     return {"6": Outcome(
-        f"band {_hz(m.band_hz[10.0])} -> {_hz(m.band_hz[60.0])} (film mode "
+        f"band {_hz(band[10.0])} -> {_hz(band[60.0])} (film mode "
         f"{_hz(m.film_mode_hz[10.0])} -> {_hz(m.film_mode_hz[60.0])}); 3rd/1st mesh harmonic "
         f"{ratio[10.0]:.2f} -> {ratio[60.0]:.2f}",
-        {"band(10 µm) > band(60 µm)": bool(m.band_hz[10.0] > m.band_hz[60.0]),
-         "3rd/1st(10 µm) > 3rd/1st(60 µm)": bool(ratio[10.0] > ratio[60.0])})}
+        {"6.1": bool(band[10.0] > band[60.0]), "6.2": bool(ratio[10.0] > ratio[60.0])},
+        {"band_hz": {"10": _f(band[10.0]), "60": _f(band[60.0])},
+         "film_mode_hz": {"10": _f(m.film_mode_hz[10.0]), "60": _f(m.film_mode_hz[60.0])},
+         "third_over_first": {"10": _f(ratio[10.0]), "60": _f(ratio[60.0])}})}
 
 
-def _claims_7_8(dirs):
+def _wheel_table(m):
+    return {w: {"rr_max": _f(m.rr_max[w]), "sr_max": _f(m.sr_max[w])} for w in m.index}
+
+
+def _claims_7_8(dirs, reading=DEFAULT_READING):
     m39 = _metrics(dirs["transaxle-39.4"]).set_index("wheel")
     m24 = _metrics(dirs["transaxle-24.2"]).set_index("wheel")
-    three = ("W1", "W4", "W6")
+    every = "; every wheel RR/SR: " + ", ".join(
+        f"{w} {m39.rr_max[w]:.2f}/{m39.sr_max[w]:.2f}" for w in m39.index)
     seven = Outcome(
-        "RR max " + ", ".join(f"{w} {_rr_stats(m39, w)}" for w in three)
-        + "; SR max " + ", ".join(f"{w} {m39.sr_max[w]:.2f}" for w in three),
-        {"RR(W1) > 1": bool(m39.rr_max["W1"] > 1.0),
-         "RR(W4) <= 1": bool(m39.rr_max["W4"] <= 1.0),
-         "RR(W6) <= 1": bool(m39.rr_max["W6"] <= 1.0),
-         **{f"SR({w}) < 1": bool(m39.sr_max[w] < 1.0) for w in three}})
+        "RR max " + ", ".join(f"{w} {_rr_stats(m39, w)}" for w in CLAIM7_NAMED)
+        + "; SR max " + ", ".join(f"{w} {m39.sr_max[w]:.2f}" for w in CLAIM7_NAMED)
+        + every + f" (the paper speaks of {', '.join(CLAIM7_NAMED)} only)",
+        {"7.1": bool(m39.rr_max["W1"] > 1.0), "7.2": bool(m39.rr_max["W4"] <= 1.0),
+         "7.3": bool(m39.rr_max["W6"] <= 1.0),
+         **{f"7.{n}": bool(m39.sr_max[w] < 1.0) for n, w in enumerate(CLAIM7_NAMED, 4)}},
+        {"wheels": _wheel_table(m39), "paper_names": list(CLAIM7_NAMED)})
     sr_above = [w for w in m24.index if m24.sr_max[w] > 1.0]
     eight = Outcome(
         f"RR max W1 {_rr_stats(m24, 'W1')}, WR {_rr_stats(m24, 'WR')}; SR max W1 "
         f"{m24.sr_max['W1']:.2f}, WR {m24.sr_max['WR']:.2f}; SR > 1: "
         f"{', '.join(sr_above) or 'none'}",
-        {"RR(W1) > 1": bool(m24.rr_max["W1"] > 1.0), "RR(WR) > 1": bool(m24.rr_max["WR"] > 1.0),
-         "SR > 1 exactly for WR": sr_above == ["WR"]})
+        {"8.1": bool(m24.rr_max["W1"] > 1.0), "8.2": bool(m24.rr_max["WR"] > 1.0),
+         "8.3": sr_above == ["WR"]},
+        {"wheels": _wheel_table(m24), "sr_above_1": sr_above})
     return {"7": seven, "8": eight}
 
 
@@ -363,33 +392,6 @@ def _own_modes(directory):
     for m in _load(directory, "modes").sort_values("mode").itertuples():
         out.setdefault(m.dominant, m.frequency_hz)
     return out
-
-
-def _claim9(dirs):
-    spectra = _load(dirs["transaxle-39.4-long"], "spectra")
-    lines = _load(dirs["transaxle-39.4-long"], "lines")
-    ranks = {}
-    for wheel in dict.fromkeys(lines.wheel):
-        own = lines[lines.wheel == wheel]
-        crank = float(own.freq_hz[own.kind == "crank"].iloc[0])
-        fm = float(own.freq_hz[own.kind == "mesh"].iloc[0])  # the mesh driving the wheel
-        s = spectra[spectra.channel == f"{wheel}.accel"].sort_values("freq_hz")
-        ranks[wheel] = mesh_line_rank(s.freq_hz.to_numpy(), s.amplitude.to_numpy(), fm, crank)
-    missing = [w for w, r in ranks.items() if r is None or r > CLAIM9_TOP]
-    modes39 = _own_modes(dirs["transaxle-39.4-long"])
-    modes24 = _own_modes(dirs["transaxle-24.2"])
-    lateral = min((f for name, f in modes39.items() if "." in name), default=float("nan"))
-    rank_text = ", ".join(f"{w} {r if r is not None else '> 50'}" for w, r in ranks.items())
-    return {"9": Outcome(
-        f"mesh-line rank ({CLAIM9_WINDOW_S:g} s window): {rank_text}; W2 {modes39['W2']:.0f} "
-        f"Hz, W4 {modes39['W4']:.0f} -> {modes24['W4']:.0f} Hz; lowest shaft mode "
-        f"{lateral:.0f} Hz",
-        {f"mesh line in the top {CLAIM9_TOP} of every wheel"
-         + (f" (not {', '.join(missing)})" if missing else ""): not missing,
-         "W2, W4 in 100-600 Hz": bool(100 <= modes39["W2"] <= 600 and 100 <= modes39["W4"] <= 600),
-         "W2 < W4": bool(modes39["W2"] < modes39["W4"]),
-         "W4 rises at 24.2 °C": bool(modes39["W4"] < modes24["W4"]),
-         "lowest lateral mode > 1 kHz": bool(lateral > 1000)})}
 
 
 def claim10_lines(dirs, key):
@@ -434,8 +436,40 @@ def line_rank(freq_hz, peak_idx, line_hz, tolerance=CLAIM10_TOLERANCE):
     return int(near[0]) + 1 if near.size else None
 
 
-def _claim10(dirs):
-    checks, found = {}, []
+def _claim9(dirs, reading=DEFAULT_READING):
+    spectra = _load(dirs["transaxle-39.4-long"], "spectra")
+    lines = _load(dirs["transaxle-39.4-long"], "lines")
+    ranks = {}
+    for wheel in dict.fromkeys(lines.wheel):
+        own = lines[lines.wheel == wheel]
+        crank = float(own.freq_hz[own.kind == "crank"].iloc[0])
+        fm = float(own.freq_hz[own.kind == "mesh"].iloc[0])  # the mesh driving the wheel
+        s = spectra[spectra.channel == f"{wheel}.accel"].sort_values("freq_hz")
+        ranks[wheel] = mesh_line_rank(s.freq_hz.to_numpy(), s.amplitude.to_numpy(), fm, crank)
+    modes39 = _own_modes(dirs["transaxle-39.4-long"])
+    modes24 = _own_modes(dirs["transaxle-24.2"])
+    lateral = min((f for name, f in modes39.items() if "." in name), default=float("nan"))
+
+    def top(wheel):
+        return ranks.get(wheel) is not None and ranks[wheel] <= CLAIM9_TOP
+
+    rank_text = ", ".join(f"{w} {r if r is not None else '> 50'}" for w, r in ranks.items())
+    return {"9": Outcome(
+        f"mesh-line rank ({CLAIM9_WINDOW_S:g} s window; judged: "
+        f"{', '.join(CLAIM9_JUDGED)}, the spectra the paper shows): {rank_text}; W2 "
+        f"{modes39['W2']:.0f} Hz, W4 {modes39['W4']:.0f} -> {modes24['W4']:.0f} Hz; lowest "
+        f"shaft mode {lateral:.0f} Hz",
+        {"9.1": top("W2"), "9.2": top("W4"),
+         "9.3": bool(100 <= modes39["W2"] <= 600 and 100 <= modes39["W4"] <= 600),
+         "9.4": bool(modes39["W2"] < modes39["W4"]),
+         "9.5": bool(modes39["W4"] < modes24["W4"]), "9.6": bool(lateral > 1000)},
+        {"mesh_line_rank": ranks, "judged": list(CLAIM9_JUDGED),
+         "mode_hz_39c": {"W2": _f(modes39["W2"]), "W4": _f(modes39["W4"])},
+         "mode_hz_24c": {"W4": _f(modes24["W4"])}, "lowest_lateral_hz": _f(lateral)})}
+
+
+def _claim10(dirs, reading=DEFAULT_READING):
+    checks, found, numbers = {}, [], {}
     for key, figure in (("39.4", "fig. 13"), ("24.2", "fig. 17")):
         lines = claim10_lines(dirs, key)
         d = dirs[f"transaxle-{key}"]
@@ -444,17 +478,49 @@ def _claim10(dirs):
         for name, hz, _ in lines:
             rank = {s: line_rank(f, idx, hz) for s, (f, idx) in every.items()}
             missing = [s for s, r in rank.items() if r is None or r > CLAIM10_TOP]
-            checks[f"{key} °C: {name} ({_hz(hz)})"
-                   + (f" not at {', '.join(missing)}" if missing else "")] = not missing
+            checks[f"10.{key} {name}"] = not missing
+            numbers[f"{key} {name}"] = {"hz": _f(hz), "rank": rank}
             ranks.append(f"{name} " + "/".join("-" if r is None else str(r)
                                                for r in rank.values()))
         high = [s for s, (f, idx) in every.items() if not np.any(f[idx[:CLAIM10_TOP]] > 1e3)]
-        checks[f"{key} °C: content > 1 kHz" + (f" not at {', '.join(high)}" if high else "")
-               ] = not high
-        present = sum(ok for k, ok in checks.items() if k.startswith(key))
+        checks[f"10.{key} content > 1 kHz"] = not high
+        present = sum(ok for k, ok in checks.items() if k.startswith(f"10.{key}"))
         found.append(f"{key} °C ({figure}): {present}/{len(lines) + 1} present at both sensors; "
                      "peak rank at in_bearing/s2_bearing: " + ", ".join(ranks))
-    return {"10": Outcome(" | ".join(found), checks)}
+    return {"10": Outcome(" | ".join(found), checks, numbers)}
+
+
+def band_tracking(dirs, readings=None):
+    """Does the band estimate follow the pair's film mode (MODEL.md §13)? Per reading.
+
+    The ``pair-tracking`` study moves the journal clearance so that the film
+    mode moves -30 % and +30 % at 39.4 °C; a reading tracks the mode when, both
+    ways, the band centre's ratio to its unmoved value lies within ±10 % of the
+    mode's ratio. Returns ``{reading name: (tracks, text, numbers)}``.
+    """
+    d = dirs["pair-tracking"]
+    m = _metrics(d).set_index("journal_clearance_um")
+    base = TRACKING_CLEARANCES_UM[1]
+    out = {}
+    for name, reading in (readings or READINGS).items():
+        band = {c: _pair_band(d, _case_filter("journal_clearance_um", c), reading)
+                for c in TRACKING_CLEARANCES_UM}
+        rows, ok = [], True
+        for c in TRACKING_CLEARANCES_UM:
+            if c == base:
+                continue
+            mode_ratio = m.film_mode_hz[c] / m.film_mode_hz[base]
+            band_ratio = band[c] / band[base]
+            good = bool(abs(band_ratio / mode_ratio - 1.0) <= TRACKING_TOLERANCE)
+            ok &= good
+            rows.append(f"C {c:g} µm: mode ×{mode_ratio:.2f}, band ×{band_ratio:.2f}")
+        numbers = {"clearance_um": list(TRACKING_CLEARANCES_UM),
+                   "film_mode_hz": [_f(m.film_mode_hz[c]) for c in TRACKING_CLEARANCES_UM],
+                   "band_hz": [_f(band[c]) for c in TRACKING_CLEARANCES_UM]}
+        out[name] = (ok, f"band {' / '.join(_hz(band[c]) for c in TRACKING_CLEARANCES_UM)} "
+                     f"at C {'/'.join(f'{c:g}' for c in TRACKING_CLEARANCES_UM)} µm; "
+                     + "; ".join(rows), numbers)
+    return out
 
 
 # claim -> (paper, criterion); the order of the table.
@@ -477,13 +543,15 @@ CLAIM_TEXT = {
           "band ≈ 1565 -> 249 Hz; 3rd mesh harmonic relatively stronger at 10 µm",
           "band(10) > band(60) and 3rd/1st(10) > 3rd/1st(60)"),
     "7": ("transaxle 39.4 °C", "of W1, W4, W6 only W1 crosses RR = 1; all SR < 1",
-          "RR(W1) > 1 >= RR(W4), RR(W6); SR < 1 for all three"),
+          "RR(W1) > 1 >= RR(W4), RR(W6); SR < 1 for all three (every wheel reported; the "
+          "paper names these three)"),
     "8": ("transaxle 24.2 °C", "W1 and WR cross RR = 1; only WR has SR > 1",
           "RR(W1), RR(WR) > 1; the wheels with SR > 1 are exactly [WR]"),
     "9": ("transaxle spectra and modes",
-          "mesh line in each wheel's top 10; W2, W4 modes 198, 266 Hz (39.4 °C); W4 "
-          "266 -> 352 Hz at 24.2 °C; shaft modes > 1 kHz",
-          f"mesh line among the {CLAIM9_TOP} strongest peaks ({CLAIM9_WINDOW_S:g} s window); "
+          "mesh line in the spectra of W2, W4 (figs. 14-16); W2, W4 modes 198, 266 Hz "
+          "(39.4 °C); W4 266 -> 352 Hz at 24.2 °C; shaft modes > 1 kHz",
+          f"W2's and W4's mesh line among their {CLAIM9_TOP} strongest peaks "
+          f"({CLAIM9_WINDOW_S:g} s window; every other wheel's rank reported); "
           "W2, W4 in 100-600 Hz, W2 < W4, W4 rises; lowest lateral > 1 kHz"),
     "10": ("transaxle casing spectra (assumed casing)",
            "39.4 °C (fig. 13): orders 26, 52, 80 Hz, W4's line (240 Hz; ours: its film "
@@ -493,22 +561,34 @@ CLAIM_TEXT = {
            f"spectra (in_bearing, s2_bearing) within {CLAIM10_TOLERANCE:.0%}; a peak "
            "> 1 kHz among them"),
 }
-def _claims_3_4(dirs):
-    return _claim3(dirs) | _claim4(dirs)
 
 
-# the studies a group of claims needs, the function judging them at one amplitude,
-# and the claims it returns (each a miss when a case of its studies failed)
+def _claims_3_4(dirs, reading=DEFAULT_READING):
+    return _claim3(dirs, reading) | _claim4(dirs, reading)
+
+
+# The studies a group of claims needs, the function judging them, the claims it
+# returns (each a miss when a case of its studies failed), and whether a reading
+# setting can change it (the band, claim 3's lower edge).
 CLAIMS = (
-    (("pair-temperature",), _claims_1_2, ("1", "2")),
-    (("pair-temperature",), _claims_3_4, ("3", "4")),
-    (("pair-backlash",), _claim5, ("5",)),
-    (("pair-clearance",), _claim6, ("6",)),
-    (("transaxle-39.4", "transaxle-24.2"), _claims_7_8, ("7", "8")),
-    (("transaxle-39.4-long", "transaxle-24.2"), _claim9, ("9",)),
-    (("transaxle-39.4", "transaxle-24.2"), _claim10, ("10",)),
+    (("pair-temperature",), _claims_1_2, ("1", "2"), False),
+    (("pair-temperature",), _claims_3_4, ("3", "4"), True),
+    (("pair-backlash",), _claim5, ("5",), False),
+    (("pair-clearance",), _claim6, ("6",), True),
+    (("transaxle-39.4", "transaxle-24.2"), _claims_7_8, ("7", "8"), False),
+    (("transaxle-39.4-long", "transaxle-24.2"), _claim9, ("9",), False),
+    (("transaxle-39.4", "transaxle-24.2"), _claim10, ("10",), False),
 )
-NOT_MODELLED = ()
+
+
+def needs(claim):
+    """The studies claim ``claim`` is judged on."""
+    return next(n for n, _, keys, _ in CLAIMS if claim in keys)
+
+
+def reading_matters(claim):
+    """Whether a reading setting (smoothing, prominence, lower edge) can change ``claim``."""
+    return next(r for _, _, keys, r in CLAIMS if claim in keys)
 
 
 def _not_ok(directories):
@@ -520,40 +600,30 @@ def _not_ok(directories):
     return bad
 
 
-def _judged(judge, keys, dirs):
-    """The judge's outcomes, or a miss for each of its claims if a case did not finish ok."""
-    bad = _not_ok(dirs.values())
-    if not bad:
-        return judge(dirs)
-    text = ", ".join(f"{cid} {status}" for cid, status in bad.items())
-    return {k: Outcome(f"cases not ok: {text}", {"every case finished ok": False}) for k in keys}
+def judge(claim, dirs, reading=DEFAULT_READING):
+    """The outcome of ``claim`` from its studies' directories (``{name: dir}``).
+
+    A claim any of whose cases did not finish ok is a miss of every sub-criterion
+    (``"cases not ok"``), never judged on the cases that did.
+    """
+    studies, judge_group, keys, _ = next(c for c in CLAIMS if claim in c[2])
+    sub = {n: dirs[n] for n in studies}
+    bad = _not_ok(sub.values())
+    if bad:
+        text = ", ".join(f"{cid} {status}" for cid, status in bad.items())
+        return Outcome(f"cases not ok: {text}", {"cases": False})
+    key = tuple(sorted((n, str(d), (Path(d) / "sweep.toml").stat().st_mtime_ns)
+                       for n, d in sub.items()))
+    return _group(judge_group, key, reading)[claim]
 
 
-def evaluate_claims(dirs):
-    """Judge each claim whose studies ran (``dirs``: ``{scale: {name: dir}}``)."""
-    verdicts = {}
-    for scale, by_name in dirs.items():
-        for needs, judge, keys in CLAIMS:
-            if all(n in by_name for n in needs):
-                for key, outcome in _judged(judge, keys, {n: by_name[n] for n in needs}).items():
-                    title, paper, criterion = CLAIM_TEXT[key]
-                    verdicts.setdefault(key, Verdict(f"{key} {title}", paper, criterion))
-                    verdicts[key].outcomes[scale] = outcome
-    return [verdicts[k] for k in CLAIM_TEXT if k in verdicts]
+@functools.lru_cache(maxsize=256)
+def _group(judge_group, dirs_key, reading):
+    """A judge's outcomes, once per version of its studies' results and reading."""
+    return judge_group({n: Path(d) for n, d, _ in dirs_key}, reading)
 
 
-def markdown(verdicts, note=""):
-    """The verdict table as markdown (and any claim not modelled, as not judged)."""
-    lines = ["| claim | paper | ours (1.0×) | criterion | 0.9× / 1.0× / 1.1× | verdict | "
-             "what stands in the way |", "|---|---|---|---|---|---|---|"]
-
-    def cell(text):
-        return text.replace("|", "\\|")
-
-    for v in verdicts:
-        lines.append(f"| {cell(v.claim)} | {cell(v.paper)} | {cell(v.ours)} | "
-                     f"{cell(v.criterion)} | {cell(v.amplitudes)} | **{v.verdict}** | "
-                     f"{cell(v.in_the_way)} |")
-    for claim, paper, why in NOT_MODELLED:
-        lines.append(f"| {cell(claim)} | {cell(paper)} | - | - | - | not judged | {cell(why)} |")
-    return (note + "\n\n" if note else "") + "\n".join(lines) + "\n"
+def evaluate_claims(dirs, reading=DEFAULT_READING):
+    """``{claim: Outcome}`` of every claim whose studies are in ``dirs`` (``{name: dir}``)."""
+    return {k: judge(k, dirs, reading) for k in CLAIM_TEXT
+            if all(n in dirs for n in needs(k))}

@@ -1,0 +1,173 @@
+"""What each sub-criterion of MODEL.md §11 can tell (MODEL.md §13): its kind, and why.
+
+*test*: some gearbox inside the calibration bounds fails it; the suite keeps
+that gearbox as a *counter-case* (``tests/counter_cases/<name>.toml``) and
+asserts the failure. *consistency*: it checks the code, but the model's
+construction decides it. *by construction*: an input or an assumption decides
+it. Only *test* sub-criteria count in the headline "k of n tests hold".
+
+The calibration bounds (MODEL.md §11, docs/calibration.md): each wheel's
+inertia, journal radius and journal length within ±50 % of MODEL.md §10's
+table, and the excitation amplitudes (all orders together, ``excitation.scale``)
+within ±50 % of the calibrated ones (the paper's measured input is unknown).
+A counter-case is a file of overrides of the built-in gearboxes inside these
+bounds (:func:`bounds_problems` checks it), merged into every study's gearbox.
+"""
+
+from dataclasses import dataclass
+from pathlib import Path
+
+TEST, CONSISTENCY, CONSTRUCTION = "test", "consistency", "by construction"
+KINDS = (TEST, CONSISTENCY, CONSTRUCTION)
+
+# MODEL.md §10's table: wheel -> (inertia kg m², journal radius mm, journal length mm).
+TABLE = {"W1": (1.5e-3, 24.0, 18.0), "W2": (6.6e-4, 24.0, 17.0), "W3": (3.6e-4, 22.0, 16.0),
+         "W4": (2.2e-4, 20.0, 15.0), "W5": (1.9e-4, 20.0, 14.0), "W6": (1.5e-4, 18.0, 14.0),
+         "WR": (4.0e-4, 20.0, 14.0)}
+BOUND = 0.5  # ±50 %
+
+
+@dataclass(frozen=True)
+class Sub:
+    """One sub-criterion: its id (``claim.n``), readable name, kind and the reason for it."""
+
+    id: str
+    name: str
+    kind: str
+    why: str
+
+
+def _subs(claim, *entries):
+    return [Sub(f"{claim}.{i}", name, kind, why) for i, (name, kind, why) in
+            enumerate(entries, 1)]
+
+
+_COUNTER = "counter-case {}.toml fails it"
+SUBS = {s.id: s for s in [
+    *_subs("1",
+           ("RR(20 °C) < 1", TEST, _COUNTER.format("small-w5-journal")
+            + ": a W5 journal of 12 × 10 mm (table 20 × 14) carries an eighth of the drag"),
+           ("RR(80 °C) > 1", TEST, _COUNTER.format("calm-engine")
+            + ": 0.6× the calibrated amplitudes"),
+           ("Spearman >= 0.9", CONSISTENCY,
+            "the wheel's drag is its film's, proportional to η(T), which the lubricant law "
+            "makes fall monotonically with T; RR max, inertia over drag, rises with T for any "
+            "gearbox inside the bounds we ran (as built, calm, loud, small journal); no "
+            "counter-case found")),
+    *_subs("2",
+           ("2-5 µm at 20 °C", TEST, _COUNTER.format("calm-engine")
+            + " (1.0× fails it too)"),
+           ("> 10 µm at 80 °C", TEST, _COUNTER.format("calm-engine"))),
+    *_subs("3",
+           ("20 °C: strongest > 150 Hz is a mesh line", CONSISTENCY,
+            "at 20 °C the film is stiff and the wheel follows the mesh: the model's meshing "
+            "period drives every flank force, and no gearbox inside the bounds makes "
+            "another line above 150 Hz stronger (issue 21)"),
+           ("39.4 °C: strongest peak is an excitation order", CONSTRUCTION,
+            "the input's order 2 (129.6 of 212 rad/s² summed) dominates and a wheel on its "
+            "film follows the input below its film mode: the input decides it (issue 21)"),
+           ("39.4 °C: band in 150-600 Hz", TEST,
+            "band estimate; judged only if the estimate tracks the film mode "
+            "(band_tracking), else not measurable"),
+           ("39.4 °C: band within ±30 % of the film mode", TEST,
+            "band estimate; judged only if the estimate tracks the film mode "
+            "(band_tracking), else not measurable"),
+           ("band(80 °C) < band(39.4 °C)", TEST,
+            "band estimate; judged only if the estimate tracks the film mode "
+            "(band_tracking), else not measurable")),
+    *_subs("4", *[(f"order {k} present", CONSTRUCTION,
+                   "the input holds orders 1, 2, 4, 6, 8: any wheel it drives shows them "
+                   "(issue 21)") for k in (2, 4, 6, 8)],
+           *[(f"sideband {s:+d} present", CONSTRUCTION,
+              "the input's order-1 speed fluctuation modulates the mesh phase: the mesh ± "
+              "13.33 Hz lines follow from the input (issue 21)") for s in (-1, 1)]),
+    *_subs("5",
+           ("|ΔRR max| <= 20 %", CONSISTENCY,
+            "at 20 °C the wheel never reaches the far flank, and RR (inertia over drag) does "
+            "not depend on the backlash until it does; the small-W5-journal counter-case "
+            "(RR max > 1 at 20 °C) still holds it (issue 21)")),
+    *_subs("6",
+           ("band(10 µm) > band(60 µm)", CONSISTENCY,
+            "the film mode falls 6× from 10 to 60 µm (f ∝ 1/C, docs/calibration.md) and "
+            "the band estimate at 10 µm is 1.9× its mode (not tracking it): any gearbox "
+            "inside the bounds orders the two bands the same way"),
+           ("3rd/1st(10 µm) > 3rd/1st(60 µm)", TEST, _COUNTER.format("heavy-w5")
+            + ": a W5 of 2.85e-4 kg m² (+50 % of the table) moves the 10 µm film mode "
+            "from the 3rd mesh harmonic")),
+    *_subs("7",
+           ("RR(W1) > 1", TEST, _COUNTER.format("calm-engine")),
+           ("RR(W4) <= 1", TEST, _COUNTER.format("small-w4-w6-journals")),
+           ("RR(W6) <= 1", TEST, _COUNTER.format("small-w4-w6-journals")),
+           ("SR(W1) < 1", TEST, _COUNTER.format("loud-engine")
+            + ": 1.4× the calibrated amplitudes"),
+           ("SR(W4) < 1", TEST, _COUNTER.format("small-w4-w6-journals")),
+           ("SR(W6) < 1", TEST, _COUNTER.format("small-w4-w6-journals"))),
+    *_subs("8",
+           ("RR(W1) > 1", TEST, _COUNTER.format("calm-engine")),
+           ("RR(WR) > 1", TEST, _COUNTER.format("calm-engine")),
+           ("SR > 1 exactly for WR", TEST, _COUNTER.format("loud-engine")
+            + " (W1 too)")),
+    *_subs("9",
+           ("W2: mesh line in the top 10", CONSISTENCY,
+            "the meshing period drives the film force: the mesh line ranks 2nd for W2 "
+            "at every amplitude and in every counter-case run; no counter-case found"),
+           ("W4: mesh line in the top 10", CONSISTENCY,
+            "as W2's: 2nd at every amplitude; no counter-case found"),
+           ("W2, W4 in 100-600 Hz", TEST, _COUNTER.format("small-w4-w6-journals")
+            + "; the journals were calibrated to the paper's modes (docs/calibration.md "
+            "step 1), so it holds by that fit"),
+           ("W2 < W4", TEST, _COUNTER.format("small-w4-w6-journals")
+            + "; calibrated, as the row above"),
+           ("W4 rises at 24.2 °C", CONSISTENCY,
+            "the film mode scales as √η (docs/calibration.md), and η(24.2) > η(39.4): the "
+            "model's construction decides it"),
+           ("lowest lateral mode > 1 kHz", CONSTRUCTION,
+            "the shafts' masses and bearings are assumed (MODEL.md §10) and outside the "
+            "calibration bounds: the assumption decides it")),
+]}
+# Claim 10's lines are judged one by one; all are decided by the assumed casing.
+CLAIM10_WHY = ("the assumed casing (modes 1.25-3.4 kHz, MODEL.md §12) decides which lines "
+               "rank among the 20 strongest: it says nothing about the gears (issue 21)")
+# The band sub-criteria gated by the band-tracking test (MODEL.md §13).
+BAND_SUBS = ("3.3", "3.4", "3.5")
+
+
+def sub(sid: str) -> Sub:
+    """The sub-criterion ``sid``; claim 10's lines are made on the fly (by construction)."""
+    if sid in SUBS:
+        return SUBS[sid]
+    return Sub(sid, sid, CONSTRUCTION, CLAIM10_WHY)
+
+
+def counter_case_dir() -> Path:
+    """Where the suite keeps the counter-cases (a source checkout's tests/counter_cases)."""
+    return Path(__file__).resolve().parent.parent / "tests" / "counter_cases"
+
+
+def bounds_problems(overrides: dict, table=TABLE, bound: float = BOUND) -> list:
+    """``(field, why)`` for every override outside the calibration bounds (empty: inside)."""
+    problems = []
+    allowed = {"bodies": {"inertia_kg_m2": 0}, "journals": {"radius_mm": 1, "length_mm": 2}}
+    for section, entries in overrides.items():
+        if section == "excitation":
+            for key, value in entries.items():
+                if key != "scale":
+                    problems.append((f"excitation.{key}", "only scale may change"))
+                elif not 1 - bound <= value <= 1 + bound:
+                    problems.append(("excitation.scale", f"{value:g} outside "
+                                     f"[{1 - bound:g}, {1 + bound:g}]"))
+            continue
+        if section not in allowed:
+            problems.append((section, "not a calibrated section"))
+            continue
+        for wheel, fields in entries.items():
+            for key, value in fields.items():
+                path = f"{section}.{wheel}.{key}"
+                if wheel not in table or key not in allowed[section]:
+                    problems.append((path, "not a calibrated field"))
+                    continue
+                ref = table[wheel][allowed[section][key]]
+                if not (1 - bound) * ref <= value <= (1 + bound) * ref:
+                    problems.append((path, f"{value:g} outside ±{bound:.0%} of the table's "
+                                     f"{ref:g}"))
+    return problems
