@@ -46,7 +46,7 @@ _COUNTER = "counter-case {}.toml fails it"
 SUBS = {s.id: s for s in [
     *_subs("1",
            ("RR(20 °C) < 1", TEST, _COUNTER.format("small-w5-journal")
-            + ": a W5 journal of 12 × 10 mm (table 20 × 14) carries an eighth of the drag"),
+            + ": W5 on an 18 × 10 mm journal, +50 % inertia, 1.5× the amplitudes"),
            ("RR(80 °C) > 1", TEST, _COUNTER.format("calm-engine")
             + ": 0.6× the calibrated amplitudes"),
            ("Spearman >= 0.9", CONSISTENCY,
@@ -91,17 +91,20 @@ SUBS = {s.id: s for s in [
             "the film mode falls 6× from 10 to 60 µm (f ∝ 1/C, docs/calibration.md) and "
             "the band estimate at 10 µm is 1.9× its mode (not tracking it): any gearbox "
             "inside the bounds orders the two bands the same way"),
-           ("3rd/1st(10 µm) > 3rd/1st(60 µm)", TEST, _COUNTER.format("heavy-w5")
-            + ": a W5 of 2.85e-4 kg m² (+50 % of the table) moves the 10 µm film mode "
-            "from the 3rd mesh harmonic")),
+           ("3rd/1st(10 µm) > 3rd/1st(60 µm)", TEST, _COUNTER.format("table-w5")
+            + ": MODEL.md's own W5 (20 × 14 mm, 1.9e-4 kg m²) puts the 10 µm film mode "
+            "at the mesh fundamental instead of its 3rd harmonic")),
     *_subs("7",
            ("RR(W1) > 1", TEST, _COUNTER.format("calm-engine")),
            ("RR(W4) <= 1", TEST, _COUNTER.format("small-w4-w6-journals")),
            ("RR(W6) <= 1", TEST, _COUNTER.format("small-w4-w6-journals")),
            ("SR(W1) < 1", TEST, _COUNTER.format("loud-engine")
             + ": 1.4× the calibrated amplitudes"),
-           ("SR(W4) < 1", TEST, _COUNTER.format("small-w4-w6-journals")),
-           ("SR(W6) < 1", TEST, _COUNTER.format("small-w4-w6-journals"))),
+           ("SR(W4) < 1", CONSISTENCY,
+            "no counter-case found, so not counted as a test: W4 rattling at RR max 2.6 "
+            "(W4 12 × 10 mm journal, 1.5× the amplitudes: loud-small-w4-w6) keeps SR 0.52; "
+            "its squeeze film stays below its rolling film inside the bounds we ran"),
+           ("SR(W6) < 1", TEST, _COUNTER.format("loud-small-w4-w6"))),
     *_subs("8",
            ("RR(W1) > 1", TEST, _COUNTER.format("calm-engine")),
            ("RR(WR) > 1", TEST, _COUNTER.format("calm-engine")),

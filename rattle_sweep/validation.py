@@ -352,9 +352,8 @@ def _wheel_table(m):
     return {w: {"rr_max": _f(m.rr_max[w]), "sr_max": _f(m.sr_max[w])} for w in m.index}
 
 
-def _claims_7_8(dirs, reading=DEFAULT_READING):
+def _claim7(dirs, reading=DEFAULT_READING):
     m39 = _metrics(dirs["transaxle-39.4"]).set_index("wheel")
-    m24 = _metrics(dirs["transaxle-24.2"]).set_index("wheel")
     every = "; every wheel RR/SR: " + ", ".join(
         f"{w} {m39.rr_max[w]:.2f}/{m39.sr_max[w]:.2f}" for w in m39.index)
     seven = Outcome(
@@ -365,6 +364,11 @@ def _claims_7_8(dirs, reading=DEFAULT_READING):
          "7.3": bool(m39.rr_max["W6"] <= 1.0),
          **{f"7.{n}": bool(m39.sr_max[w] < 1.0) for n, w in enumerate(CLAIM7_NAMED, 4)}},
         {"wheels": _wheel_table(m39), "paper_names": list(CLAIM7_NAMED)})
+    return {"7": seven}
+
+
+def _claim8(dirs, reading=DEFAULT_READING):
+    m24 = _metrics(dirs["transaxle-24.2"]).set_index("wheel")
     sr_above = [w for w in m24.index if m24.sr_max[w] > 1.0]
     eight = Outcome(
         f"RR max W1 {_rr_stats(m24, 'W1')}, WR {_rr_stats(m24, 'WR')}; SR max W1 "
@@ -373,7 +377,7 @@ def _claims_7_8(dirs, reading=DEFAULT_READING):
         {"8.1": bool(m24.rr_max["W1"] > 1.0), "8.2": bool(m24.rr_max["WR"] > 1.0),
          "8.3": sr_above == ["WR"]},
         {"wheels": _wheel_table(m24), "sr_above_1": sr_above})
-    return {"7": seven, "8": eight}
+    return {"8": eight}
 
 
 def mesh_line_rank(freq_hz, amplitude, mesh_hz, crank_hz, search=50):
@@ -575,7 +579,8 @@ CLAIMS = (
     (("pair-temperature",), _claims_3_4, ("3", "4"), True),
     (("pair-backlash",), _claim5, ("5",), False),
     (("pair-clearance",), _claim6, ("6",), True),
-    (("transaxle-39.4", "transaxle-24.2"), _claims_7_8, ("7", "8"), False),
+    (("transaxle-39.4",), _claim7, ("7",), False),
+    (("transaxle-24.2",), _claim8, ("8",), False),
     (("transaxle-39.4-long", "transaxle-24.2"), _claim9, ("9",), False),
     (("transaxle-39.4", "transaxle-24.2"), _claim10, ("10",), False),
 )

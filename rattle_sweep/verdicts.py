@@ -174,7 +174,10 @@ def judge_claim(runner, claim, margins=True, variants=True, settings=True,
         set_out[HALF_WINDOW] = runner.outcome(claim, variant=HALF_WINDOW)
 
     def record(level, sid, name, sid_set, kind, why="", counter=""):
-        m = margin_of(sid_set)
+        # A sub-criterion that is no test gets no margin of its own (the claim's covers
+        # it): each search costs runs, and its edges tell nothing about the gears.
+        search = level == "claim" or kind == criteria.TEST
+        m = margin_of(sid_set) if search and sid_set else None
         held = {v: all(o.checks.get(s, False) for s in sid_set) for v, o in var_out.items()}
         seen = {k: all(o.checks.get(s, False) for s in sid_set) for k, o in set_out.items()}
         at_one = all(nominal.checks.get(s, False) for s in sid_set)
@@ -187,8 +190,11 @@ def judge_claim(runner, claim, margins=True, variants=True, settings=True,
         if verdict == UNMEASURABLE:
             way = "the band estimate does not track the film mode: " + "; ".join(
                 f"{k}: {t}" for k, (_, t, _) in (tracking or {}).items() if k == "default")
+        searched = "not searched" if margins else "margins not run"
+        if margins and not search:
+            searched = f"not searched ({kind})"
         return Record(level, sid, name, kind, verdict, m.as_list() if m else None,
-                      m.text() if m else "not searched", sum(held.values()), len(held),
+                      m.text() if m else searched, sum(held.values()), len(held),
                       dependent, way, why, counter, numbers={}, variants=held, settings=seen)
 
     title, paper, crit = validation.CLAIM_TEXT[claim]

@@ -1,51 +1,59 @@
-"""MODEL.md §11: the verdicts of `rattle-sweep validate`, exactly as the docs state them.
+"""MODEL.md §11 at 1.0×: each sub-criterion's outcome, exactly as docs/validation.md states it.
 
-One session run of every validation study at full windows and at 0.9×, 1.0×
-and 1.1× the calibrated amplitudes (about a minute on two cores). The claims'
-criteria are those of :mod:`rattle_sweep.validation`, not re-coded here; this
-file pins the verdicts that README.md and docs/calibration.md report, so that
-a change to the kernel, the metrics or the calibration that moves a verdict
-fails here and the docs are updated with it.
+One session run of every validation study at full windows and the calibrated
+amplitudes. The criteria are those of :mod:`rattle_sweep.validation`, not
+re-coded here; this file pins the 1.0× column of the table that
+docs/validation.md and docs/calibration.md report, so that a change to the
+kernel, the metrics or the calibration that moves one fails here and the docs
+are updated with it. The margins, variants and reading settings of the table
+are too costly for the suite (`rattle-sweep validate` computes them; the search
+itself is tested in test_margins.py and, on claim 7, in test_validation.py).
 """
 
 import pytest
 
+from rattle_sweep import criteria
 from rattle_sweep.model import Solver
-from rattle_sweep.validation import evaluate_claims, run_cases
+from rattle_sweep.validation import CLAIM_TEXT, band_tracking
+from rattle_sweep.verdicts import Runner
 
-# The table of README.md and docs/calibration.md (why each miss is a miss: there).
-DOCUMENTED = {"1": "fragile", "2": "differs", "3": "holds", "4": "holds", "5": "holds",
-              "6": "holds", "7": "fragile", "8": "fragile", "9": "differs", "10": "differs"}
+# The sub-criteria that fail at 1.0× (docs/validation.md; why: docs/calibration.md).
+FAIL_AT_ONE = {"2.1", "9.1"} | {f"10.{k}" for k in (
+    "39.4 order 2", "39.4 order 4", "39.4 order 6", "39.4 W4's mode", "39.4 1st mesh × 2",
+    "39.4 5th mesh", "39.4 4th/6th mesh", "24.2 order 2", "24.2 order 4", "24.2 order 6",
+    "24.2 W4's mode", "24.2 1st mesh × 4")}
 
 
 @pytest.fixture(scope="session")
-def verdicts(tmp_path_factory):
-    dirs = run_cases(tmp_path_factory.mktemp("claims"), Solver(), jobs=2)
-    return {v.claim.split()[0]: v for v in evaluate_claims(dirs)}
+def runner(tmp_path_factory):
+    return Runner(tmp_path_factory.mktemp("claims"), Solver(), jobs=2)
 
 
-@pytest.mark.parametrize("claim", sorted(DOCUMENTED))
-def test_verdict_is_the_documented_one(verdicts, claim):
-    v = verdicts[claim]
-    assert sorted(v.outcomes) == [0.9, 1.0, 1.1]
-    assert v.verdict == DOCUMENTED[claim], f"{v.ours} | {v.in_the_way}"
+@pytest.fixture(scope="session")
+def outcomes(runner):
+    return {c: runner.outcome(c) for c in CLAIM_TEXT}
 
 
-def test_what_stands_in_the_way_of_each_miss(verdicts):
-    # Fragile: the calibrated amplitude holds, with the paper's margins where they apply.
-    assert verdicts["1"].outcomes[0.9].failed == ["RR(80 °C) > 1"]
-    assert verdicts["7"].outcomes[0.9].failed == ["RR(W1) > 1"]
-    assert verdicts["7"].outcomes[1.1].failed == ["SR(W1) < 1"]
-    # Differs: the pair's cold film moves too little; WR's mesh line is resolved but
-    # weak (and at 1.1× W1's falls to 12th as well); the modes all meet the paper.
-    assert all(o.failed == ["2-5 µm at 20 °C"] for o in verdicts["2"].outcomes.values())
-    assert verdicts["9"].nominal.failed == ["mesh line in the top 10 of every wheel (not WR)"]
-    assert all(len(o.failed) == 1 and "WR" in o.failed[0]
-               for o in verdicts["9"].outcomes.values())
-    # Claim 10 (assumed casing, modes 1.25-3.4 kHz): the casing modes' content > 1 kHz
-    # is all the 20 strongest casing peaks hold; every line below 1 kHz is missed at
-    # both sensors (a grounded modal casing's accelerance falls as (f / f_r)²).
-    for o in verdicts["10"].outcomes.values():
-        assert not any("content > 1 kHz" in f for f in o.failed)
-        assert len(o.failed) == 12 and all("not at in_bearing, s2_bearing" in f
-                                           for f in o.failed)
+def test_every_sub_criterion_has_a_kind(outcomes):
+    for o in outcomes.values():
+        for sid in o.checks:
+            assert criteria.sub(sid).kind in criteria.KINDS
+
+
+def test_the_documented_sub_criteria_fail_at_one(outcomes):
+    failed = {sid for o in outcomes.values() for sid, ok in o.checks.items() if not ok}
+    assert failed == FAIL_AT_ONE, {c: o.ours for c, o in outcomes.items()}
+
+
+def test_claim9_judges_w2_w4_and_reports_every_rank(outcomes):
+    nine = outcomes["9"]
+    assert set(nine.numbers["mesh_line_rank"]) == {"W1", "W2", "W3", "W4", "W5", "W6", "WR"}
+    assert nine.numbers["judged"] == ["W2", "W4"]
+
+
+def test_the_band_does_not_track_the_film_mode(runner):
+    # MODEL.md §13: with the film mode moved -30 % and +30 % (journal clearance 50 and
+    # 27 µm), no reading's band follows it within ±10 % both ways: claim 3's band
+    # sub-criteria are not measurable (docs/validation.md).
+    tracking = band_tracking(runner.dirs(("pair-tracking",)))
+    assert not any(ok for ok, _, _ in tracking.values()), tracking
