@@ -188,12 +188,16 @@ def validate(
                 f"{solver.dt_us:g} µs; margins searched in 0.5×-2× to {rel_tol:.0%}; cases in "
                 f"{out}/.")
         runner = vd.Runner(out, solver, jobs, claim9_window_s=window9)
-        with sweep_progress(0) as advance:
-            runner.progress = advance
+        to_stdout = json_out is not None and str(json_out) == "-"
+        if to_stdout:  # the JSON alone on stdout: no progress bar
             result = vd.validate(runner, chosen, margins, variants, settings, rel_tol)
+        else:
+            with sweep_progress(0) as advance:
+                runner.progress = advance
+                result = vd.validate(runner, chosen, margins, variants, settings, rel_tol)
         result["note"] = note
-        text = vd.markdown(result, note)
-        if json_out is not None and str(json_out) == "-":
+        text = "# Paper-claim verdicts (generated)\n\n" + vd.markdown(result, note)
+        if to_stdout:
             typer.echo(vd.to_json(result))
             return
         typer.echo(text)

@@ -51,8 +51,8 @@ SUBS = {s.id: s for s in [
             + ": 0.6× the calibrated amplitudes"),
            ("Spearman >= 0.9", CONSISTENCY,
             "the wheel's drag is its film's, proportional to η(T), which the lubricant law "
-            "makes fall monotonically with T; RR max, inertia over drag, rises with T for any "
-            "gearbox inside the bounds we ran (as built, calm, loud, small journal); no "
+            "makes fall monotonically with T, so RR max (inertia over drag) rises with T; "
+            "it holds on the counter-cases that run claim 1 (asserted in the suite): no "
             "counter-case found")),
     *_subs("2",
            ("2-5 µm at 20 °C", TEST, _COUNTER.format("calm-engine")
@@ -113,9 +113,11 @@ SUBS = {s.id: s for s in [
     *_subs("9",
            ("W2: mesh line in the top 10", CONSISTENCY,
             "the meshing period drives the film force: the mesh line ranks 2nd for W2 "
-            "at every amplitude and in every counter-case run; no counter-case found"),
+            "and holds on small-w4-w6-journals (asserted in the suite); no counter-case "
+            "found"),
            ("W4: mesh line in the top 10", CONSISTENCY,
-            "as W2's: 2nd at every amplitude; no counter-case found"),
+            "as W2's: 2nd as built, and it holds on small-w4-w6-journals, where W4 rattles "
+            "(RR 1.9); no counter-case found"),
            ("W2, W4 in 100-600 Hz", TEST, _COUNTER.format("small-w4-w6-journals")
             + "; the journals were calibrated to the paper's modes (docs/calibration.md "
             "step 1), so it holds by that fit"),

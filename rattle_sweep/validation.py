@@ -586,6 +586,9 @@ CLAIMS = (
 )
 
 
+NOT_MODELLED = ()  # claims of MODEL.md §11 not judged (none)
+
+
 def needs(claim):
     """The studies claim ``claim`` is judged on."""
     return next(n for n, _, keys, _ in CLAIMS if claim in keys)

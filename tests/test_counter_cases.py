@@ -84,3 +84,13 @@ def test_the_claims_record_what_the_paper_names(counter_outcomes):
     assert set(seven.numbers["wheels"]) == {"W1", "W2", "W3", "W4", "W5", "W6", "WR"}
     assert seven.numbers["paper_names"] == list(validation.CLAIM7_NAMED)
     assert "the paper speaks of W1, W4, W6 only" in seven.ours
+
+
+def test_what_is_no_test_holds_on_every_counter_case(counter_outcomes):
+    # The sub-criteria called consistency or by construction, where a counter-case runs
+    # their claim, hold there: had one failed, it would be a test with a counter-case.
+    for name, outcomes in counter_outcomes.items():
+        for o in outcomes.values():
+            for sid, ok in o.checks.items():
+                if criteria.sub(sid).kind != criteria.TEST and not sid.startswith("10."):
+                    assert ok, f"{name} fails {sid} ({criteria.sub(sid).kind}): {o.ours}"
