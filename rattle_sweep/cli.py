@@ -157,6 +157,8 @@ def validate(
     margins: bool = typer.Option(True, help="Search each amplitude margin (0.5×-2×)."),
     variants: bool = typer.Option(True, help="Judge under the 11 variants of the unknowns."),
     settings: bool = typer.Option(True, help="Re-read under the varied reading settings."),
+    light: str = typer.Option(None, help="Claims judged without margins and variants "
+                              "(comma list; e.g. 9, whose 4.8 s window is the costly one)."),
     quick: bool = typer.Option(False, help="0.3 s windows (claim 9's too) and margins to "
                                "5 %: a cheap look, not the documented verdicts."),
     debug: bool = DebugOpt,
@@ -180,6 +182,10 @@ def validate(
             if unknown or not chosen:
                 raise InputError(("claims", f"got {claims!r}; expected a comma list of "
                                   f"{', '.join(CLAIM_TEXT)}"))
+        light_claims = [c.strip() for c in (light or "").split(",") if c.strip()]
+        if any(c not in CLAIM_TEXT for c in light_claims):
+            raise InputError(("light", f"got {light!r}; expected a comma list of "
+                              f"{', '.join(CLAIM_TEXT)}"))
         window9 = solver.duration_s if quick else CLAIM9_WINDOW_S
         rel_tol = 0.05 if quick else vd.REL_TOL
         note = (f"Written by `rattle-sweep validate` on {datetime.date.today().isoformat()}: "
@@ -187,14 +193,19 @@ def validate(
                 f"settling (claim 9: {max(window9, solver.duration_s):g} s), dt = "
                 f"{solver.dt_us:g} µs; margins searched in 0.5×-2× to {rel_tol:.0%}; cases in "
                 f"{out}/.")
+        if light_claims:
+            note += (f" Claims {', '.join(light_claims)}: no margins or variants run "
+                     "(compute), judged at 1.0× and with window ½× only.")
         runner = vd.Runner(out, solver, jobs, claim9_window_s=window9)
         to_stdout = json_out is not None and str(json_out) == "-"
         if to_stdout:  # the JSON alone on stdout: no progress bar
-            result = vd.validate(runner, chosen, margins, variants, settings, rel_tol)
+            result = vd.validate(runner, chosen, margins, variants, settings, rel_tol,
+                                     light_claims)
         else:
             with sweep_progress(0) as advance:
                 runner.progress = advance
-                result = vd.validate(runner, chosen, margins, variants, settings, rel_tol)
+                result = vd.validate(runner, chosen, margins, variants, settings, rel_tol,
+                                     light_claims)
         result["note"] = note
         text = "# Paper-claim verdicts (generated)\n\n" + vd.markdown(result, note)
         if to_stdout:

@@ -198,12 +198,15 @@ def judge_claim(runner, claim, margins=True, variants=True, settings=True,
                       dependent, way, why, counter, numbers={}, variants=held, settings=seen)
 
     title, paper, crit = validation.CLAIM_TEXT[claim]
-    kinds = [criteria.sub(s).kind for s in sids]
+    kinds = [criteria.sub(s).kind for s in judged]  # a sub not measurable tells nothing
     claim_kind = criteria.TEST if criteria.TEST in kinds else (
         criteria.CONSISTENCY if criteria.CONSISTENCY in kinds else criteria.CONSTRUCTION)
     head = record("claim", claim, f"{claim} {title}", judged, claim_kind)
     head.paper, head.criterion, head.ours, head.numbers = paper, crit, nominal.ours, \
         nominal.numbers
+    if unmeasurable:
+        head.in_the_way = "; ".join(filter(None, (head.in_the_way, ", ".join(
+            sorted(unmeasurable)) + " not measurable (the band does not track the mode)")))
     out = [head]
     for sid in sids:
         s = criteria.sub(sid)
@@ -235,8 +238,12 @@ def _in_the_way(nominal, sid_set, m, seen, at_one, dependent):
 
 
 def validate(runner, claims=None, margins=True, variants=True, settings=True,
-             rel_tol=REL_TOL):
-    """Every claim's records, the band-tracking result and the headline, as a dict."""
+             rel_tol=REL_TOL, light=()):
+    """Every claim's records, the band-tracking result and the headline, as a dict.
+
+    ``light``: claims judged without margins and variants (their records say
+    "margins not run" and "0 of 0"), for a run whose compute is short.
+    """
     claims = claims or list(validation.CLAIM_TEXT)
     tracking = None
     if "3" in claims:
@@ -244,7 +251,9 @@ def validate(runner, claims=None, margins=True, variants=True, settings=True,
                                             validation.READINGS if settings else None)
     records = []
     for c in claims:
-        records += judge_claim(runner, c, margins, variants, settings, tracking, rel_tol)
+        full = c not in light
+        records += judge_claim(runner, c, margins and full, variants and full, settings,
+                               tracking, rel_tol)
     return {"headline": headline(records), "records": [r.as_dict() for r in records],
             "band_tracking": {k: {"tracks": ok, "text": t, **n}
                               for k, (ok, t, n) in (tracking or {}).items()}}
