@@ -157,8 +157,9 @@ def validate(
     margins: bool = typer.Option(True, help="Search each amplitude margin (0.5×-2×)."),
     variants: bool = typer.Option(True, help="Judge under the 11 variants of the unknowns."),
     settings: bool = typer.Option(True, help="Re-read under the varied reading settings."),
-    light: str = typer.Option(None, help="Claims judged without margins and variants "
-                              "(comma list; e.g. 9, whose 4.8 s window is the costly one)."),
+    light: str = typer.Option(None, "--skip-margins", help="Claims judged without their "
+                              "margin search (comma list; e.g. 9, whose 4.8 s window is "
+                              "the costly one)."),
     quick: bool = typer.Option(False, help="0.3 s windows (claim 9's too) and margins to "
                                "5 %: a cheap look, not the documented verdicts."),
     debug: bool = DebugOpt,
@@ -184,7 +185,7 @@ def validate(
                                   f"{', '.join(CLAIM_TEXT)}"))
         light_claims = [c.strip() for c in (light or "").split(",") if c.strip()]
         if any(c not in CLAIM_TEXT for c in light_claims):
-            raise InputError(("light", f"got {light!r}; expected a comma list of "
+            raise InputError(("skip-margins", f"got {light!r}; expected a comma list of "
                               f"{', '.join(CLAIM_TEXT)}"))
         window9 = solver.duration_s if quick else CLAIM9_WINDOW_S
         rel_tol = 0.05 if quick else vd.REL_TOL
@@ -194,8 +195,8 @@ def validate(
                 f"{solver.dt_us:g} µs; margins searched in 0.5×-2× to {rel_tol:.0%}; cases in "
                 f"{out}/.")
         if light_claims:
-            note += (f" Claims {', '.join(light_claims)}: no margins or variants run "
-                     "(compute), judged at 1.0× and with window ½× only.")
+            note += (f" Claim {', '.join(light_claims)}: no margin search (compute: "
+                     "its 4.8 s window costs ~40 s a run on the shared machine).")
         runner = vd.Runner(out, solver, jobs, claim9_window_s=window9)
         to_stdout = json_out is not None and str(json_out) == "-"
         if to_stdout:  # the JSON alone on stdout: no progress bar

@@ -241,8 +241,8 @@ def validate(runner, claims=None, margins=True, variants=True, settings=True,
              rel_tol=REL_TOL, light=()):
     """Every claim's records, the band-tracking result and the headline, as a dict.
 
-    ``light``: claims judged without margins and variants (their records say
-    "margins not run" and "0 of 0"), for a run whose compute is short.
+    ``light``: claims judged without margin searches (their records say
+    "margins not run"), for a run whose compute is short.
     """
     claims = claims or list(validation.CLAIM_TEXT)
     tracking = None
@@ -252,8 +252,8 @@ def validate(runner, claims=None, margins=True, variants=True, settings=True,
     records = []
     for c in claims:
         full = c not in light
-        records += judge_claim(runner, c, margins and full, variants and full, settings,
-                               tracking, rel_tol)
+        records += judge_claim(runner, c, margins and full, variants, settings, tracking,
+                               rel_tol)
     return {"headline": headline(records), "records": [r.as_dict() for r in records],
             "band_tracking": {k: {"tracks": ok, "text": t, **n}
                               for k, (ok, t, n) in (tracking or {}).items()}}
