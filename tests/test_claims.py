@@ -18,7 +18,7 @@ from rattle_sweep.validation import CLAIM_TEXT, band_tracking
 from rattle_sweep.verdicts import Runner
 
 # The sub-criteria that fail at 1.0× (docs/validation.md; why: docs/calibration.md).
-FAIL_AT_ONE = {"2.1", "9.1"} | {f"10.{k}" for k in (
+FAIL_AT_ONE = {"2.1"} | {f"10.{k}" for k in (
     "39.4 order 2", "39.4 order 4", "39.4 order 6", "39.4 W4's mode", "39.4 1st mesh × 2",
     "39.4 5th mesh", "39.4 4th/6th mesh", "24.2 order 2", "24.2 order 4", "24.2 order 6",
     "24.2 W4's mode", "24.2 1st mesh × 4")}
