@@ -114,10 +114,9 @@ SUBS = {s.id: s for s in [
            ("W2: mesh line in the top 10", CONSISTENCY,
             "the meshing period drives the film force: the mesh line ranks 2nd for W2 "
             "and holds on small-w4-w6-journals (asserted in the suite); no counter-case "
-            "found"),
-           ("W4: mesh line in the top 10", CONSISTENCY,
-            "as W2's: 2nd as built, and it holds on small-w4-w6-journals, where W4 rattles "
-            "(RR 1.9); no counter-case found"),
+            "found (W2's journal was not varied)"),
+           ("W4: mesh line in the top 10", TEST, _COUNTER.format("small-w4-w6-journals")
+            + ": W4 rattling on a 12 × 10 mm journal (RR 1.9) puts its mesh line 35th"),
            ("W2, W4 in 100-600 Hz", TEST, _COUNTER.format("small-w4-w6-journals")
             + "; the journals were calibrated to the paper's modes (docs/calibration.md "
             "step 1), so it holds by that fit"),
@@ -141,7 +140,8 @@ def sub(sid: str) -> Sub:
     """The sub-criterion ``sid``; claim 10's lines are made on the fly (by construction)."""
     if sid in SUBS:
         return SUBS[sid]
-    return Sub(sid, sid, CONSTRUCTION, CLAIM10_WHY)
+    key, _, line = sid.partition(" ")
+    return Sub(sid, f"{key[3:]} °C: {line}", CONSTRUCTION, CLAIM10_WHY)
 
 
 def counter_case_dir() -> Path:
