@@ -87,10 +87,9 @@ SUBS = {s.id: s for s in [
             "not depend on the backlash until it does; the small-W5-journal counter-case "
             "(RR max > 1 at 20 °C) still holds it (issue 21)")),
     *_subs("6",
-           ("band(10 µm) > band(60 µm)", CONSISTENCY,
-            "the film mode falls 6× from 10 to 60 µm (f ∝ 1/C, docs/calibration.md) and "
-            "the band estimate at 10 µm is 1.9× its mode (not tracking it): any gearbox "
-            "inside the bounds orders the two bands the same way"),
+           ("band(10 µm) > band(60 µm)", TEST, _COUNTER.format("table-w5")
+            + " (no band at 10 µm, 450 Hz at 60 µm); the estimate at 10 µm is 1.9× the "
+            "film mode as built (it does not track it)"),
            ("3rd/1st(10 µm) > 3rd/1st(60 µm)", TEST, _COUNTER.format("table-w5")
             + ": MODEL.md's own W5 (20 × 14 mm, 1.9e-4 kg m²) puts the 10 µm film mode "
             "at the mesh fundamental instead of its 3rd harmonic")),
