@@ -35,7 +35,8 @@ class Margin:
     @property
     def holds(self) -> bool:
         """The interval contains 0.9×–1.1×."""
-        return self.low is not None and self.low <= ROBUST[0] and self.high >= ROBUST[1]
+        return (self.low is not None and self.high is not None
+                and self.low <= ROBUST[0] and self.high >= ROBUST[1])
 
     def text(self) -> str:
         """E.g. ``0.93×–1.62×``, ``≤ 0.5×–2×+``, or ``fails at 1.0×``."""
@@ -81,7 +82,7 @@ def margin(holds: Callable[[float], bool], rel_tol: float = REL_TOL,
 
 def memoised(holds: Callable[[float], bool]) -> Callable[[float], bool]:
     """``holds`` evaluated once per scale (rounded to 1e-9), with ``.calls`` counting runs."""
-    seen = {}
+    seen: dict[float, bool] = {}
 
     def wrapped(scale: float) -> bool:
         key = round(scale, 9)
@@ -89,5 +90,5 @@ def memoised(holds: Callable[[float], bool]) -> Callable[[float], bool]:
             seen[key] = bool(holds(scale))
         return seen[key]
 
-    wrapped.seen = seen
+    wrapped.seen = seen  # type: ignore[attr-defined]
     return wrapped
