@@ -24,6 +24,7 @@ from rattle_sweep import storage
 from rattle_sweep.budget import MIN_STEPS_PER_PERIOD, Budget, check_case, estimate
 from rattle_sweep.compute import compute
 from rattle_sweep.errors import InputError, StorageError
+from rattle_sweep.kernels.layout import WHEEL_CHANNELS
 from rattle_sweep.model import Solver, resolve_case
 from rattle_sweep.ranges import parse_range
 from rattle_sweep.solve import settled
@@ -159,8 +160,10 @@ def test_the_budget_is_an_option_and_the_estimate_is_what_the_kernel_holds():
     case = resolve_case("pair", solver=Solver(duration_s=600.0), budget=Budget(max_memory_gib=50))
     steps, gib = estimate(case)
     assert steps == (600.0 + 0.6) / 2e-6
-    # 50 kHz samples of 8 wheel channels, times the measured post-processing factor.
-    assert gib == pytest.approx(3.5 * steps / 10 * 8 * 8 / 2**30)
+    # 50 kHz samples of every stored wheel channel (10 since the flank loads), times the
+    # measured post-processing factor.
+    assert len(WHEEL_CHANNELS) == 10
+    assert gib == pytest.approx(3.5 * steps / 10 * len(WHEEL_CHANNELS) * 8 / 2**30)
     with pytest.raises(InputError, match="max-memory-gib"):
         check_case(case, Budget(max_memory_gib=1.0))
 
