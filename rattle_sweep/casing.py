@@ -33,11 +33,12 @@ import numpy as np
 
 from .gearbox.schema import CASING_FIELDS, CASING_MODE_FIELDS
 from .schema import NAME_RULE, Field, check_table, check_value, plain_name
+from .spectra import BAND_HZ
 
 INPUT_BEARING = "input"
 DIRECTIONS = ("x", "y")
 PARTICIPATION = Field(float, low=-1e3, high=1e3)
-MIN_FRF_HZ = 6000.0  # an FRF must cover the analysis band (spectra.BAND_HZ)
+MIN_FRF_HZ = BAND_HZ  # an FRF must cover the analysis band
 
 
 @dataclass(frozen=True)

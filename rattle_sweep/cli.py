@@ -15,6 +15,10 @@ from typing import Any
 import typer
 
 from .errors import InputError, Terminated
+from .reference import DEFAULT_TEMPERATURE_C
+
+BULK_TEMPERATURE_HELP = f"Bulk oil temperature [°C] (default {DEFAULT_TEMPERATURE_C:g})."
+FIXED_TEMPERATURE_HELP = f"Fixed oil temperature [°C] ({DEFAULT_TEMPERATURE_C:g})."
 
 # No rich markup in help texts: "[s]" and "[Hz]" are units here, not styles.
 app = typer.Typer(no_args_is_help=True, add_completion=False, pretty_exceptions_enable=False,
@@ -106,7 +110,7 @@ def solver_from(duration_s, settle_s, dt_us):
 @app.command()
 def run(
     gearbox: str = GearboxOpt,
-    temperature_c: float = typer.Option(None, help="Bulk oil temperature [°C] (default 39.4)."),
+    temperature_c: float = typer.Option(None, help=BULK_TEMPERATURE_HELP),
     viscosity_pa_s: float = typer.Option(None, help="Dynamic viscosity [Pa s]: overrides "
                                          "the lubricant law."),
     journal_clearance_um: float = typer.Option(None, help="Journal radial clearance [µm]."),
@@ -150,7 +154,7 @@ def run(
 @app.command()
 def modes(
     gearbox: str = GearboxOpt,
-    temperature_c: float = typer.Option(None, help="Bulk oil temperature [°C] (default 39.4)."),
+    temperature_c: float = typer.Option(None, help=BULK_TEMPERATURE_HELP),
     viscosity_pa_s: float = typer.Option(None, help="Dynamic viscosity [Pa s]."),
     journal_clearance_um: float = typer.Option(None, help="Journal radial clearance [µm]."),
     backlash_um: float = typer.Option(None, help="Normal backlash [µm]."),
@@ -427,7 +431,7 @@ def _axis_command(axis, unit, what):
         gearbox: str = GearboxOpt,
         journal: str = typer.Option(None, help="Clearance sweeps: this journal only."),
         mesh: str = typer.Option(None, help="Backlash sweeps: this mesh only."),
-        temperature_c: float = typer.Option(None, help="Fixed oil temperature [°C] (39.4)."),
+        temperature_c: float = typer.Option(None, help=FIXED_TEMPERATURE_HELP),
         out: Path = typer.Option(None, help="Output directory (results/<gearbox>-<axis>)."),
         jobs: int = JobsOpt,
         duration_s: float = DurationOpt,
@@ -536,7 +540,7 @@ def folder_name(text):
 SetOpt = typer.Option(None, "--set", metavar="AXIS=VALUE",
                       help="A fixed value for every case, repeatable: temperature=30, "
                       "meshes.5th.backlash_um=90, excitation.scale=1.2.")
-TemperatureOpt = typer.Option(None, help="Fixed oil temperature [°C] (39.4).")
+TemperatureOpt = typer.Option(None, help=FIXED_TEMPERATURE_HELP)
 
 
 def fixed_values(items, temperature_c=None):

@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from .errors import InputError
+from .reference import PAPER_TEMPERATURES_C, PAPER_VISCOSITIES_PA_S
 from .schema import Field, check_table
 
 __all__ = ["Lubricant", "lubricant_from_table", "DEFAULT_LUBRICANT_TABLE", "LUBRICANT_FIELDS",
@@ -78,8 +79,8 @@ None is required or refused depending on the law."""
 
 DEFAULT_LUBRICANT_TABLE: dict = {
     "law": LUBRICANT_FIELDS["law"].default,
-    "temperatures_c": [39.4, 24.2],
-    "viscosities_pa_s": [0.0512, 0.0951],
+    "temperatures_c": list(PAPER_TEMPERATURES_C),
+    "viscosities_pa_s": list(PAPER_VISCOSITIES_PA_S),
     **{key: field.default for key, field in LUBRICANT_FIELDS.items()
        if key != "law" and field.default is not None},
 }

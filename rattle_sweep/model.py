@@ -21,6 +21,7 @@ from .gearbox.schema import JOURNAL_FIELDS, MESH_FIELDS
 from .kernels.layout import DRIVELINE_PARAMS
 from .kernels.newmark import Params
 from .lubricant import LUBRICANT_FIELDS
+from .reference import DEFAULT_TEMPERATURE_C
 from .schema import check_value
 
 MODEL_VERSION = 1  # bump when the physics changes: it is part of every case id
@@ -189,7 +190,7 @@ def resolve_case(gearbox="pair", *, temperature_c=None, viscosity_pa_s=None,
     if gearbox_name:
         gb = Gearbox(**{**gb.__dict__, "name": gearbox_name,
                         "resolved": {**gb.resolved, "name": gearbox_name}})
-    temp = 39.4 if temperature_c is None else temperature_c
+    temp = DEFAULT_TEMPERATURE_C if temperature_c is None else temperature_c
     gb.lubricant.check_temperature(temp, "temperature_c")  # also rejects NaN, inf, non-numbers
     temp = float(temp)
     if temperature_c is not None:

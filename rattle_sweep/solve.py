@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .kernels import layout, newmark
+from .kernels.bearings import EXPONENT as BEARING_EXPONENT
 from .kernels.statics import fd_jacobian
 from .model import Case, pack, steps_for
 from .status import NAME_OF_CODE
@@ -98,7 +99,7 @@ def static_state(p, max_iter=60):
                       if p.bearing_dof[b] == nw + 2 * s)
         for j in range(2):
             f = r[nw + 2 * s + j]
-            x[nw + 2 * s + j] = math.copysign((abs(f) / k_total) ** (1 / 1.11), f)
+            x[nw + 2 * s + j] = math.copysign((abs(f) / k_total) ** (1 / BEARING_EXPONENT), f)
     scale = np.concatenate([
         [p.half_backlash[list(p.driven).index(i)] / p.r_bw[list(p.driven).index(i)]
          for i in range(nw)], np.full(2 * p.mass.size, 1e-9),

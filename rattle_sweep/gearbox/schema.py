@@ -8,7 +8,7 @@ from ..kernels.bearings import EXPONENT as BEARING_EXPONENT
 from ..schema import Field
 
 # Harris' roller-bearing constant [N/mm^1.11 per mm^(8/9)]: 0.2453 * 7.86e4 / 2^1.11.
-HARRIS_CONSTANT = 0.2453 * 7.86e4 / 2.0**1.11
+HARRIS_CONSTANT = 0.2453 * 7.86e4 / 2.0**BEARING_EXPONENT
 MM_TO_SI = 1000.0**BEARING_EXPONENT  # N/mm^1.11 -> N/m^1.11
 
 # Plausibility bounds (issue 13): far beyond any transaxle, but finite, so that

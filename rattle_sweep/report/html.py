@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from ..spectra import BAND_HZ
 from .results import axis_label, read_spectra
 
 # The metrics columns the page reads, in one place (renamed here at a merge):
@@ -41,7 +42,7 @@ SOUND_COLUMNS = (("loudness_n5_sone", "loudness N5", "sone"),
 VALIDATE_FILES = ("validate.json", "validate.md")  # written beside a sweep by `validate`
 EMBED_LIMIT_BYTES = 1 << 20  # a WAV up to 1 MiB (≈ 7 s at 48 kHz, 24 bit) is embedded
 EMBED_TOTAL_BYTES = 32 << 20  # and no more than this in one page; beyond, linked
-SPECTRUM_MAX_HZ = 6000.0  # the analysis band (spectra.BAND_HZ)
+SPECTRUM_MAX_HZ = BAND_HZ  # the spectra end at the analysis band
 WATERFALL_MAX_HZ = 1500.0
 PAGE_NAME = "report.html"
 
