@@ -115,3 +115,19 @@ def overrides(table, values):
 
 
 __all__ = ["expand", "field_of", "is_path", "overrides"]
+
+
+def flatten(table, prefix=""):
+    """``{"journals": {"W1": {"clearance_um": v}}}`` -> ``{"journals.W1.clearance_um": v}``.
+
+    Not a table: ``{}`` (the caller reports its type).
+    """
+    if not isinstance(table, dict):
+        return {}
+    out = {}
+    for key, value in table.items():
+        if isinstance(value, dict):
+            out.update(flatten(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out

@@ -44,6 +44,7 @@ from pathlib import Path
 
 from .axes import axis_keyword
 from .errors import InputError
+from .fields import flatten
 from .model import Solver
 from .onset import MAX_COARSE
 from .ranges import parse_range
@@ -118,7 +119,7 @@ def read_study(path):
     if len(kinds) != 1:
         problems.append(("axes", "expected exactly one of [axes] (a sweep), [sample] or "
                          f"[onset]; found {', '.join(kinds) or 'none'}"))
-    raw_axes = _flatten(table.get("axes", {})) if kinds == ["axes"] else {}
+    raw_axes = flatten(table.get("axes", {})) if kinds == ["axes"] else {}
     if kinds == ["axes"] and not raw_axes:
         problems.append(("axes", "expected a table of at least one axis: "
                          + ", ".join(KEYWORDS) + " or a gearbox path"))
@@ -149,23 +150,10 @@ def read_study(path):
                      gearbox_overrides=overrides or {}, points=points, design=design)
 
 
-def _flatten(table, prefix=""):
-    """``{"journals": {"W1": {"clearance_um": v}}}`` -> ``{"journals.W1.clearance_um": v}``."""
-    if not isinstance(table, dict):
-        return {}
-    out = {}
-    for key, value in table.items():
-        if isinstance(value, dict):
-            out.update(_flatten(value, f"{prefix}{key}."))
-        else:
-            out[f"{prefix}{key}"] = value
-    return out
-
-
 def _design(table, problems):
     """The ``[sample]`` or ``[onset]`` table, checked, and the ``[fixed]`` point."""
     fixed = {}
-    for key, value in _flatten(table.get("fixed", {})).items():
+    for key, value in flatten(table.get("fixed", {})).items():
         try:
             number = check_value(Field(float), value, f"fixed.{key}", problems)
             if number is not None:

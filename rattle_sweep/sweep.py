@@ -32,7 +32,7 @@ from .axes import AXES, KEYWORDS  # noqa: F401 - part of this module's interface
 from .budget import Budget
 from .compute import failed_result
 from .errors import InputError, StorageError, Terminated
-from .fields import is_path
+from .fields import flatten, is_path
 from .model import Solver, resolve_case
 from .solve import steps_of
 from .sound import with_wavs
@@ -392,7 +392,7 @@ def check_same_design(out, spec):
         return  # a plain sweep lends its cases (an onset along its axis)
     ours = design_key(spec)
     theirs = {k: old.get(k, {}) if k != "design" else old["design"] for k in ours}
-    flat_ours, flat_theirs = _flat(ours), _flat(theirs)
+    flat_ours, flat_theirs = flatten(ours), flatten(theirs)
     differ = [k for k in dict.fromkeys([*flat_theirs, *flat_ours])
               if flat_ours.get(k) != flat_theirs.get(k)]
     if differ:
@@ -401,16 +401,6 @@ def check_same_design(out, spec):
         raise InputError(("out", f"{out} holds another {old['design'].get('kind', 'design')} "
                           f"study ({said}); choose another --out (the default folder is "
                           "named by the design) or remove it"))
-
-
-def _flat(table, prefix=""):
-    out = {}
-    for k, v in table.items():
-        if isinstance(v, dict):
-            out.update(_flat(v, f"{prefix}{k}."))
-        else:
-            out[f"{prefix}{k}"] = v
-    return out
 
 
 def _results(cases, with_ts, jobs, client):
