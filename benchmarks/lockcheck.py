@@ -11,16 +11,23 @@ import importlib.metadata as metadata
 import re
 from pathlib import Path
 
+from packaging.markers import Marker
+
 LOCK = Path(__file__).resolve().parent.parent / "requirements.lock"
-_PIN = re.compile(r"^([A-Za-z0-9][A-Za-z0-9._-]*)==([^\s;]+)")
+_PIN = re.compile(r"^([A-Za-z0-9][A-Za-z0-9._-]*)==([^\s;]+)\s*(?:;\s*(.+))?$")
 
 
 def locked(path=LOCK):
-    """``{normalised name: version}`` of every pin in the lock file."""
+    """``{normalised name: version}`` of every pin in the lock file that applies here.
+
+    The lock is universal: a package may be pinned twice under exclusive environment
+    markers (``pyuff==2.5.8 ; python_full_version < '3.13'``); only the pin whose
+    marker holds for this interpreter counts.
+    """
     pins = {}
     for line in Path(path).read_text().splitlines():
-        m = _PIN.match(line)
-        if m:
+        m = _PIN.match(line.strip())
+        if m and (m.group(3) is None or Marker(m.group(3)).evaluate()):
             pins[_normal(m.group(1))] = m.group(2)
     return pins
 
