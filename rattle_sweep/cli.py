@@ -10,12 +10,15 @@ import signal
 import sys
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import typer
 
 from .errors import InputError, Terminated
 from .reference import DEFAULT_TEMPERATURE_C
+
+if TYPE_CHECKING:  # the commands import the library when they run (a fast --help)
+    from .request import CaseSpec, Design, Grid, Onset, RunOptions, Sample
 
 BULK_TEMPERATURE_HELP = f"Bulk oil temperature [°C] (default {DEFAULT_TEMPERATURE_C:g})."
 FIXED_TEMPERATURE_HELP = f"Fixed oil temperature [°C] ({DEFAULT_TEMPERATURE_C:g})."
@@ -394,20 +397,57 @@ def gearbox_check(
         print_geometry(case)
 
 
-def _sweep(spec, out, jobs, fresh, retry_failed, scheduler, dask_local, yes):
-    """Run a sweep with a progress bar, then print the summary; exit code by outcome."""
-    from .report.console import print_sweep, sweep_progress
-    from .sweep import execute, interrupted_planning, prepare
+def _run_options(out: Path | None, jobs: int | None, fresh: bool, retry_failed: bool,
+                 scheduler: str | None, dask_local: int | None, yes: bool = False,
+                 plots: bool = False) -> "RunOptions":
+    """The CLI's run options as :class:`~rattle_sweep.request.RunOptions`."""
+    from .request import RunOptions
 
-    try:
-        cases = prepare(spec, jobs, yes, out_dir=out)  # every input error before any output
-    except KeyboardInterrupt as err:
-        _interrupted(interrupted_planning(err, out))
-    with sweep_progress(spec.count()) as advance:
-        outcome = execute(spec, out, jobs=jobs, fresh=fresh, retry_failed=retry_failed,
-                          scheduler=scheduler, dask_local=dask_local, progress=advance,
-                          cases=cases)
-    print_sweep(spec, outcome)
+    return RunOptions(out=out, jobs=jobs, fresh=fresh, retry_failed=retry_failed,
+                      scheduler=scheduler, dask_local=dask_local, yes=yes,
+                      folders=("figures",) if plots else ())
+
+
+def _run_study(spec: "CaseSpec", design: "Design", options: "RunOptions",
+               plots: bool = False) -> None:
+    """Run a request with a progress bar, print its summary; exit code by outcome."""
+    from .request import Grid, Sample
+
+    if isinstance(design, Grid):
+        _run_grid(spec, design, options)
+    elif isinstance(design, Sample):
+        _run_sample(spec, design, options, plots)
+    else:
+        _run_onset(spec, design, options, plots)
+
+
+def _run_grid(spec: "CaseSpec", grid: "Grid", options: "RunOptions") -> None:
+    """A sweep: the bar starts once every case is planned (input errors print alone)."""
+    from contextlib import ExitStack
+    from dataclasses import replace
+
+    from .design import Interrupted
+    from .report.console import print_sweep, sweep_progress
+    from .request import run_study, sweep_spec
+
+    summary = sweep_spec(spec, grid)  # the summary's name and swept axes
+    with ExitStack() as stack:
+        bar = []
+
+        def planned(count):
+            bar.append(stack.enter_context(sweep_progress(count)))
+
+        def advance(*args):
+            bar[0](*args)
+
+        try:
+            outcome = run_study(spec, grid, replace(options, progress=advance,
+                                                    on_planned=planned))
+        except Interrupted as stop:
+            outcome = stop.outcome
+    if outcome.planning:
+        _interrupted(outcome)
+    print_sweep(summary, outcome)
     if outcome.interrupted:
         _interrupted(outcome)
     _exit_if_failed(outcome.failed, len(set(outcome.case_ids)), outcome.out_dir)
@@ -449,19 +489,22 @@ def _axis_command(axis, unit, what):
         debug: bool = DebugOpt,
     ):
         with input_errors(debug):
-            from .ranges import parse_range
-            from .sweep import AXES, SweepSpec
+            from .axes import AXES
+            from .parsers import parse_range
+            from .request import CaseSpec, Grid
 
             keyword = AXES[axis][0]
-            axes = {keyword: parse_range(values, axis)}
-            if temperature_c is not None and keyword != "temperature_c":
-                axes = {"temperature_c": [temperature_c], **axes}
-            spec = SweepSpec(name=f"{Path(gearbox).stem}-{axis}", gearbox=gearbox, axes=axes,
-                             solver=solver_from(duration_s, settle_s, dt_us),
-                             timeseries=timeseries, audio=audio, journal=journal, mesh=mesh,
-                             budget=budget_from(max_steps, max_memory_gib))
-            _sweep(spec, out or Path("results") / spec.name, jobs, fresh, retry_failed,
-                   scheduler, dask_local, yes)
+            grid = Grid({keyword: parse_range(values, axis)})
+            # A fixed temperature is a one-value axis first (ignored on a temperature sweep).
+            fixed = ({"temperature_c": temperature_c}
+                     if temperature_c is not None and keyword != "temperature_c" else {})
+            spec = CaseSpec(gearbox=gearbox, fixed=fixed,
+                            solver=solver_from(duration_s, settle_s, dt_us),
+                            budget=budget_from(max_steps, max_memory_gib),
+                            timeseries=timeseries, audio=audio, journal=journal, mesh=mesh,
+                            name=f"{Path(gearbox).stem}-{axis}")
+            _run_study(spec, grid, _run_options(out, jobs, fresh, retry_failed, scheduler,
+                                                dask_local, yes))
 
     command.__doc__ = f"Sweep the {what} over RANGE [{unit}]."
     app.command(axis, **RANGE_COMMAND)(command)
@@ -507,58 +550,23 @@ def grid(
     journals.*.clearance_um (every journal), excitation.scale.
     """
     with input_errors(debug):
-        from .axes import AXES, axis_keyword
-        from .ranges import parse_range
-        from .sweep import SweepSpec
+        from .parsers import parse_axes
+        from .request import CaseSpec, Grid, folder_name
 
-        parsed = {}
-        for item in axes:
-            name, sep, text = item.partition("=")
-            if not sep:
-                raise InputError(("grid", f"{item!r}: expected AXIS=RANGE with AXIS one of "
-                                  f"{', '.join(AXES)} or a gearbox field path "
-                                  "(meshes.5th.backlash_um=50:150:25)"))
-            keyword = axis_keyword(name.strip(), "grid")
-            if keyword in parsed:
-                raise InputError(("grid", f"axis {name!r} given twice"))
-            parsed[keyword] = parse_range(text, name.strip())
-        spec = SweepSpec(name=folder_name(f"{Path(gearbox).stem}-grid-" + "-".join(
-            a.partition("=")[0] for a in axes)), gearbox=gearbox, axes=parsed,
-            solver=solver_from(duration_s, settle_s, dt_us), timeseries=timeseries, audio=audio,
-            budget=budget_from(max_steps, max_memory_gib))
-        _sweep(spec, out or Path("results") / spec.name, jobs, fresh, retry_failed, scheduler,
-               dask_local, yes)
-
-
-def folder_name(text):
-    """A default output folder name from axis names (``*`` and the like become ``_``)."""
-    import re
-
-    return re.sub(r"[^A-Za-z0-9_.+-]", "_", text)[:120]
+        grid = Grid(parse_axes(axes, "grid"))
+        name = folder_name(f"{Path(gearbox).stem}-grid-"
+                           + "-".join(a.partition("=")[0] for a in axes))
+        spec = CaseSpec(gearbox=gearbox, solver=solver_from(duration_s, settle_s, dt_us),
+                        budget=budget_from(max_steps, max_memory_gib), timeseries=timeseries,
+                        audio=audio, name=name)
+        _run_study(spec, grid, _run_options(out, jobs, fresh, retry_failed, scheduler,
+                                            dask_local, yes))
 
 
 SetOpt = typer.Option(None, "--set", metavar="AXIS=VALUE",
                       help="A fixed value for every case, repeatable: temperature=30, "
                       "meshes.5th.backlash_um=90, excitation.scale=1.2.")
 TemperatureOpt = typer.Option(None, help=FIXED_TEMPERATURE_HELP)
-
-
-def fixed_values(items, temperature_c=None):
-    """``--set AXIS=VALUE`` items (and ``--temperature-c``) as one point of case keywords."""
-    from .axes import axis_keyword
-    from .ranges import parse_range
-
-    fixed = {} if temperature_c is None else {"temperature_c": float(temperature_c)}
-    for item in items or []:
-        name, sep, text = item.partition("=")
-        values = parse_range(text, name.strip()) if sep else []
-        if len(values) != 1:
-            raise InputError(("set", f"{item!r}: expected AXIS=VALUE with one number"))
-        keyword = axis_keyword(name.strip(), "set")
-        if keyword in fixed:
-            raise InputError(("set", f"{name!r} given twice"))
-        fixed[keyword] = values[0]
-    return fixed
 
 
 def _interrupted(outcome):
@@ -583,14 +591,15 @@ def _study_outcome(run):
         _interrupted(stop.outcome)
 
 
-def _run_sample(spec, params, n, method, seed, out, jobs, options, plots):
-    from .design import run_sample
-    from .report.console import print_sample, sweep_progress
+def _run_sample(spec: "CaseSpec", sample: "Sample", options: "RunOptions", plots: bool):
+    from dataclasses import replace
 
-    with sweep_progress(n) as advance:
-        result = _study_outcome(lambda: run_sample(
-            spec, params, n, method, seed, out, jobs=jobs, progress=advance,
-            folders=("figures",) if plots else (), **options))
+    from .report.console import print_sample, sweep_progress
+    from .request import run_study
+
+    with sweep_progress(sample.n) as advance:
+        result = _study_outcome(lambda: run_study(spec, sample,
+                                                  replace(options, progress=advance)))
     print_sample(result)
     if plots:
         from .report.plots import histogram_figure
@@ -598,17 +607,17 @@ def _run_sample(spec, params, n, method, seed, out, jobs, options, plots):
         path, note = histogram_figure(result, result.out_dir / "figures")
         typer.echo(f"wrote {path}" if path else f"note: {note}")
     _exit_if_failed(result.outcome.failed, len(result.frame), result.out_dir)
-    return result
 
 
-def _run_onset(spec, key, low, high, tol, coarse, wheels, out, jobs, options, plots):
-    from .design import run_onset
+def _run_onset(spec: "CaseSpec", onset: "Onset", options: "RunOptions", plots: bool):
+    from dataclasses import replace
+
     from .report.console import print_onsets, sweep_progress
+    from .request import run_study
 
     with sweep_progress(0) as advance:
-        result = _study_outcome(lambda: run_onset(
-            spec, key, low, high, tol, coarse, wheels, out, jobs=jobs, progress=advance,
-            folders=("figures",) if plots else (), **options))
+        result = _study_outcome(lambda: run_study(spec, onset,
+                                                  replace(options, progress=advance)))
     print_onsets(result)
     if plots:
         from .report.plots import onset_figure
@@ -616,19 +625,6 @@ def _run_onset(spec, key, low, high, tol, coarse, wheels, out, jobs, options, pl
         path, note = onset_figure(result.rows, result.out_dir / "figures", result.key)
         typer.echo(f"wrote {path}" if path else f"note: {note}")
     _exit_if_failed(result.failed, len(result.evaluated), result.out_dir)
-    return result
-
-
-def _wheels(text):
-    if text is None or text.strip() == "all":
-        return None
-    wheels = [w.strip() for w in text.split(",") if w.strip()]
-    if not wheels:
-        raise InputError(("wheel", f"got {text!r}; expected all or a comma list of wheels"))
-    twice = sorted({w for w in wheels if wheels.count(w) > 1})
-    if twice:
-        raise InputError(("wheel", f"{', '.join(twice)} given twice; expected each wheel once"))
-    return wheels
 
 
 @app.command()
@@ -662,15 +658,17 @@ def sample(
 ):
     """Tolerance Monte Carlo: N cases of sampled gearbox fields; P(RR max > 1) per wheel."""
     with input_errors(debug):
-        from .sampling import parse_param
+        from .parsers import parse_fixed, parse_params
+        from .request import CaseSpec, Sample, folder_name
 
-        params = [parse_param(p) for p in param]
-        spec = _design_spec(f"sample-{method}-{seed}", gearbox, fixed, temperature_c,
-                            solver_from(duration_s, settle_s, dt_us),
-                            budget_from(max_steps, max_memory_gib), audio)
-        _run_sample(spec, params, n, method, seed, out, jobs,
-                    {**_run_options(fresh, retry_failed, scheduler, dask_local), "yes": yes},
-                    plots)
+        design = Sample(parse_params(param), n, method, seed)
+        solver = solver_from(duration_s, settle_s, dt_us)
+        budget = budget_from(max_steps, max_memory_gib)
+        spec = CaseSpec(gearbox=gearbox, fixed=parse_fixed(fixed, temperature_c),
+                        solver=solver, budget=budget, audio=audio,
+                        name=folder_name(f"{Path(gearbox).stem}-sample-{method}-{seed}"))
+        _run_study(spec, design, _run_options(out, jobs, fresh, retry_failed, scheduler,
+                                              dask_local, yes, plots), plots)
 
 
 @app.command(**RANGE_COMMAND)  # a span may start with '-': onset temperature -30:-10
@@ -705,43 +703,19 @@ def onset(
     """Rattle onset: where each wheel's RR max crosses 1 along AXIS (grid, then bisection)."""
     with input_errors(debug):
         from .axes import axis_keyword
+        from .parsers import parse_fixed, parse_span, parse_wheels
+        from .request import CaseSpec, Onset, folder_name
 
         key = axis_keyword(axis, "axis")
         low, high = parse_span(span)
-        spec = _design_spec(f"onset-{axis}", gearbox, fixed, temperature_c,
-                            solver_from(duration_s, settle_s, dt_us),
-                            budget_from(max_steps, max_memory_gib), audio)
-        _run_onset(spec, key, low, high, tol, coarse, _wheels(wheel), out, jobs,
-                   _run_options(fresh, retry_failed, scheduler, dask_local), plots)
-
-
-def _design_spec(kind, gearbox, fixed, temperature_c, solver, budget, audio=False):
-    """The base sweep of a design study: no axes, the ``--set`` point, named by ``kind``."""
-    from .sweep import SweepSpec
-
-    point = fixed_values(fixed, temperature_c)
-    return SweepSpec(name=folder_name(f"{Path(gearbox).stem}-{kind}"), gearbox=gearbox,
-                     axes={}, solver=solver, points=[point] if point else None, budget=budget,
-                     audio=audio)
-
-
-def _run_options(fresh, retry_failed, scheduler, dask_local):
-    """How a study's sweeps run: resume, retries and the Dask scheduler."""
-    return {"fresh": fresh, "retry_failed": retry_failed, "scheduler": scheduler,
-            "dask_local": dask_local}
-
-
-def parse_span(text, option="range"):
-    """``LOW:HIGH`` as two floats (InputError naming ``option`` otherwise)."""
-    from .ranges import parse_range
-
-    parts = (text or "").split(":")
-    if len(parts) != 2:
-        raise InputError((option, f"{text!r}: expected LOW:HIGH, e.g. 20:80"))
-    low, high = (parse_range(p, option)[0] for p in parts)
-    if not low < high:
-        raise InputError((option, f"{text!r}: expected LOW < HIGH"))
-    return low, high
+        solver = solver_from(duration_s, settle_s, dt_us)
+        budget = budget_from(max_steps, max_memory_gib)
+        spec = CaseSpec(gearbox=gearbox, fixed=parse_fixed(fixed, temperature_c),
+                        solver=solver, budget=budget, audio=audio,
+                        name=folder_name(f"{Path(gearbox).stem}-onset-{axis}"))
+        design = Onset(key, low, high, tol, coarse, parse_wheels(wheel))
+        _run_study(spec, design, _run_options(out, jobs, fresh, retry_failed, scheduler,
+                                              dask_local, plots=plots), plots)
 
 
 @app.command()
@@ -765,28 +739,17 @@ def study(
     with input_errors(debug):
         from dataclasses import replace
 
+        from .request import Grid, study_request
         from .study import read_study
 
-        spec = replace(read_study(file), budget=budget_from(max_steps, max_memory_gib))
-        spec = replace(spec, audio=spec.audio or audio)
-        out = out or Path("results") / spec.name
-        options = _run_options(fresh, retry_failed, scheduler, dask_local)
-        design = spec.design or {}
-        if design.get("kind") == "sample":
-            from .sampling import parse_param
-
-            params = [parse_param(p, "sample.params") for p in design["params"]]
-            _run_sample(spec, params, design["n"], design["method"], design["seed"], out, jobs,
-                        {**options, "yes": yes}, plots)
-        elif design.get("kind") == "onset":
-            from .axes import axis_keyword
-
-            key = axis_keyword(design["axis"], "onset.axis")
-            low, high = parse_span(design["range"], "onset.range")
-            _run_onset(spec, key, low, high, design["tol"], design["coarse"],
-                       _wheels(design["wheel"]), out, jobs, options, plots)
-        else:
-            _sweep(spec, out, jobs, fresh, retry_failed, scheduler, dask_local, yes)
+        read = read_study(file)
+        budget = budget_from(max_steps, max_memory_gib)
+        spec, design = study_request(read)
+        spec = replace(spec, budget=budget, audio=spec.audio or audio)
+        plots = plots and not isinstance(design, Grid)  # a sweep draws with report --plots
+        _run_study(spec, design, _run_options(out or Path("results") / str(spec.name), jobs,
+                                              fresh, retry_failed, scheduler, dask_local, yes,
+                                              plots), plots)
 
 
 def _terminate(signum, frame):

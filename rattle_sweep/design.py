@@ -11,12 +11,15 @@ file per search).
 import hashlib
 import json
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from .errors import InputError, StorageError
+from .request import Onset, Progress, RunOptions, Sample
+from .sampling import Param
 from .storage import atomic_write, check_folder, locked, prepare_dir
-from .sweep import execute, interrupted_planning, prepare, resolve_point
+from .sweep import Outcome, SweepSpec, execute, interrupted_planning, prepare, resolve_point
 
 DEFAULT_ROOT = Path("results")
 
@@ -50,9 +53,13 @@ def _rr_max(out_dir, case_ids):
     return out
 
 
-def _run(spec, cases, out_dir, run_options, held=False):
+def _run(spec: SweepSpec, cases: list, out_dir: Path, options: RunOptions,
+         held: bool = False) -> Outcome:
     """Execute ``cases`` of ``spec``; Interrupted if stopped, keeping what finished."""
-    outcome = execute(spec, out_dir, cases=cases, held=held, **run_options)
+    outcome = execute(spec, out_dir, jobs=options.jobs, fresh=options.fresh,
+                      retry_failed=options.retry_failed, scheduler=options.scheduler,
+                      dask_local=options.dask_local, progress=options.progress, cases=cases,
+                      held=held)
     if outcome.interrupted:
         raise Interrupted(outcome)
     return outcome
@@ -126,25 +133,39 @@ def plan_sample(spec, params, n, method="sobol", seed=0):
     return replace(spec, points=points, design=design), params
 
 
-def run_sample(spec, params, n, method="sobol", seed=0, out_dir=None, **run_options):
-    """Run (or resume) a tolerance sample into ``out_dir`` and summarise it.
+def run_sample(spec: SweepSpec, params: Sequence[Param], n: int, method: str = "sobol",
+               seed: int = 0, out_dir: Path | str | None = None, *, jobs: int | None = None,
+               progress: Progress | None = None) -> SampleResult:
+    """:func:`sample_study` of a SweepSpec, for scripts and tests (more than 1000 cases allowed).
+
+    :func:`rattle_sweep.request.run_study` is the whole request (resume,
+    retries, Dask); this is its sample with every case kept and the rest default.
+    """
+    return sample_study(spec, Sample(tuple(params), n, method, seed),
+                        RunOptions(out=None if out_dir is None else Path(out_dir), jobs=jobs,
+                                   progress=progress, yes=True))
+
+
+def sample_study(spec: SweepSpec, sample: Sample, options: RunOptions) -> SampleResult:
+    """Run (or resume) a tolerance sample into ``options.out`` and summarise it.
 
     ``spec.points``, if given, holds one dict of fixed values (temperature_c,
-    paths) applied to every sampled point. ``run_options`` go to ``execute``
-    (``yes``: allow more than 1000 cases; ``folders``: more sub-folders that must
-    not be files, such as ``figures``). ``out_dir`` defaults to :func:`default_out`.
+    paths) applied to every sampled point. ``options.out`` defaults to
+    :func:`default_out`.
     """
-    yes = run_options.pop("yes", True)
-    folders = run_options.pop("folders", ())
+    out_dir = options.out
     try:
-        spec, params = plan_sample(spec, params, n, method, seed)
+        spec, params = plan_sample(spec, list(sample.params), sample.n, sample.method,
+                                   sample.seed)
         out_dir = Path(out_dir) if out_dir is not None else default_out(spec)
-        for name in ("sample", *folders):
+        for name in ("sample", *options.folders):
             check_folder(out_dir / name, f"sample's {name}")
-        cases = prepare(spec, run_options.get("jobs"), yes=yes, out_dir=out_dir)
+        cases = prepare(spec, options.jobs, yes=options.yes, out_dir=out_dir)
     except KeyboardInterrupt as err:  # nothing has run: say so, exit 130/143
         raise Interrupted(interrupted_planning(err, out_dir)) from None
-    outcome = _run(spec, cases, out_dir, run_options)
+    if options.on_planned:
+        options.on_planned(len(cases))
+    outcome = _run(spec, cases, out_dir, options)
     return summarise_sample(out_dir, spec, params, cases, outcome)
 
 
@@ -195,9 +216,22 @@ class OnsetResult:
     failed: list = field(default_factory=list)  # case ids of the search that did not end ok
 
 
-def run_onset(spec, key, low, high, tol=None, coarse=None, wheels=None, out_dir=None,
-              **run_options):
-    """Search every (or the named) wheel's onset along ``key`` in ``[low, high]``.
+def run_onset(spec: SweepSpec, key: str, low: float, high: float, tol: float | None = None,
+              coarse: int | None = None, wheels: Sequence[str] | None = None,
+              out_dir: Path | str | None = None, *, jobs: int | None = None,
+              progress: Progress | None = None) -> OnsetResult:
+    """:func:`onset_study` of a SweepSpec, for scripts and tests.
+
+    :func:`rattle_sweep.request.run_study` is the whole request (resume,
+    retries, Dask); this is its onset search with the rest default.
+    """
+    onset = Onset(key, low, high, tol, coarse, None if wheels is None else tuple(wheels))
+    return onset_study(spec, onset, RunOptions(out=None if out_dir is None else Path(out_dir),
+                                               jobs=jobs, progress=progress))
+
+
+def onset_study(spec: SweepSpec, onset: Onset, options: RunOptions) -> OnsetResult:
+    """Search every (or the named) wheel's onset along ``onset.key`` in its range.
 
     Each round of the search is one ``execute`` of every point so far (the
     finished ones are skipped by case id), so ``sweep.toml`` lists all of them
@@ -206,51 +240,58 @@ def run_onset(spec, key, low, high, tol=None, coarse=None, wheels=None, out_dir=
     from the first round to the last.
     """
     try:
-        return _run_onset(spec, key, low, high, tol, coarse, wheels, out_dir, run_options)
+        return _onset_study(spec, onset, options)
     except KeyboardInterrupt as err:  # outside a round (planning one): its cases are kept
         from .storage import finished_cases
 
+        out_dir = options.out
         outcome = interrupted_planning(err, out_dir or DEFAULT_ROOT)
         done = finished_cases(outcome.out_dir) if out_dir is not None else {}
         outcome.computed, outcome.planning = len(done), not done
         raise Interrupted(outcome) from None
 
 
-def _run_onset(spec, key, low, high, tol, coarse, wheels, out_dir, run_options):
-    from . import onset
+def _onset_study(spec: SweepSpec, onset: Onset, options: RunOptions) -> OnsetResult:
+    from . import onset as search
 
-    tol = onset.default_tol(key, low, high) if tol is None else tol
-    coarse = onset.DEFAULT_COARSE if coarse is None else coarse
-    onset.check_search(low, high, tol, coarse)
+    key, low, high = onset.key, onset.low, onset.high
+    wheels = None if onset.wheels is None else list(onset.wheels)
+    tol = search.default_tol(key, low, high) if onset.tol is None else onset.tol
+    coarse = search.DEFAULT_COARSE if onset.coarse is None else onset.coarse
+    search.check_search(low, high, tol, coarse)
     fixed = dict(spec.points[0]) if spec.points else {}
     if key in fixed:
         raise InputError(("set", f"{key} is the searched axis; it cannot also be fixed"))
-    twice = sorted({w for w in wheels or () if list(wheels).count(w) > 1})
+    named = wheels or []
+    twice = sorted({w for w in named if named.count(w) > 1})
     if twice:
         raise InputError(("wheel", f"{', '.join(twice)} given twice; expected each wheel once"))
     design = {"kind": "onset", "axis": key, "range": [low, high], "tol": tol, "coarse": coarse,
               "fixed": fixed}
     designed = replace(spec, design=design)
-    out_dir = Path(out_dir) if out_dir is not None else default_out(designed)
-    for name in ("onsets", *run_options.pop("folders", ())):
+    out_dir = Path(options.out) if options.out is not None else default_out(designed)
+    for name in ("onsets", *options.folders):
         check_folder(out_dir / name, f"search's {name}")
-    (base,) = prepare(replace(designed, points=[{**fixed, key: low}]), run_options.get("jobs"),
+    (base,) = prepare(replace(designed, points=[{**fixed, key: low}]), options.jobs,
                       yes=True, out_dir=out_dir)  # input errors, a busy folder: before any case
     known = [w.name for w in base.gearbox.wheels]
-    unknown = [w for w in wheels or () if w not in known]
+    unknown = [w for w in named if w not in known]
     if unknown:
         raise InputError(("wheel", f"{', '.join(unknown)}: not a wheel of this gearbox; "
                           f"accepted: all, {', '.join(known)}"))
+    if options.on_planned:
+        options.on_planned(1)
     with locked(prepare_dir(out_dir)):  # across every round: no other sweep in between
-        return _search(designed, key, low, high, tol, coarse, wheels, out_dir, fixed,
-                       run_options)
+        return _search(designed, key, low, high, tol, coarse, wheels, out_dir, fixed, options)
 
 
-def _search(spec, key, low, high, tol, coarse, wheels, out_dir, fixed, run_options):
+def _search(spec: SweepSpec, key: str, low: float, high: float, tol: float, coarse: int,
+            wheels: list[str] | None, out_dir: Path, fixed: dict, options: RunOptions
+            ) -> OnsetResult:
     from . import onset
 
     design = spec.design
-    cases = {}  # axis value -> Case, in the order they were planned
+    cases: dict = {}  # axis value -> Case, in the order they were planned
     totals = {"computed": 0, "skipped": 0}
     statuses = {}
 
@@ -264,7 +305,7 @@ def _search(spec, key, low, high, tol, coarse, wheels, out_dir, fixed, run_optio
         if not values:
             return {}
         round_spec = replace(spec, points=points())
-        outcome = _run(round_spec, list(cases.values()), out_dir, run_options, held=True)
+        outcome = _run(round_spec, list(cases.values()), out_dir, options, held=True)
         totals["computed"] += outcome.computed
         statuses.update(outcome.statuses)
         rr = _rr_max(out_dir, [cases[v].case_id for v in values])
@@ -313,5 +354,5 @@ def read_onsets(out_dir):
     return pd.concat([pd.read_parquet(f) for f in files], ignore_index=True)
 
 
-__all__ = ["run_sample", "run_onset", "plan_sample", "read_onsets", "Interrupted",
-           "SampleResult", "OnsetResult", "ONSET_COLUMNS"]
+__all__ = ["sample_study", "onset_study", "run_sample", "run_onset", "plan_sample",
+           "read_onsets", "Interrupted", "SampleResult", "OnsetResult", "ONSET_COLUMNS"]
