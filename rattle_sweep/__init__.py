@@ -41,14 +41,17 @@ report/           ``results`` (a directory read back), ``tables`` (one table mod
                   rich and markdown), ``console`` (terminal output), ``plots``,
                   ``html`` (the interactive page)
 validation        the paper's claims (MODEL.md §11) at 0.9/1.0/1.1x: verdicts
+request           one study request (``CaseSpec``, ``Grid``/``Sample``/``Onset``,
+                  ``RunOptions``) and ``run_study``, which every sweep verb calls
+parsers           the request's text forms: ranges, ``AXIS=VALUE``, ``LOW:HIGH``, laws
 cli               the ``rattle-sweep`` command (typer), a thin shell
 ================= ===============================================================
 
 The kernels (``rattle_sweep.kernels``, source in ``kernels/``) are tabled in
 their own package docstring; ``kernels.layout`` names every index they share.
 
-Data flows one way: TOML / CLI options -> validated model -> packed arrays ->
-kernel -> raw arrays -> metrics, spectra -> Parquet -> pandas.
+Data flows one way: TOML / CLI options -> a request (``run_study``) -> validated
+model -> packed arrays -> kernel -> raw arrays -> metrics, spectra -> Parquet -> pandas.
 """
 
 from . import _numba_cache
@@ -57,7 +60,9 @@ _numba_cache.configure()
 
 __version__ = "0.2.0"
 
-__all__ = ["simulate", "load", "__version__"]
+__all__ = ["simulate", "load", "run_study", "CaseSpec", "Grid", "Sample", "Onset", "RunOptions",
+           "__version__"]
+REQUEST = ("run_study", "CaseSpec", "Grid", "Sample", "Onset", "RunOptions")  # request.py
 
 
 def __getattr__(name):
@@ -70,4 +75,8 @@ def __getattr__(name):
         from .storage import load
 
         return load
+    if name in REQUEST:
+        from . import request
+
+        return getattr(request, name)
     raise AttributeError(name)

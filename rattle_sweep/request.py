@@ -137,11 +137,18 @@ def folder_name(text: str) -> str:
 
 
 def default_name(spec: CaseSpec, design: Design) -> str:
-    """A study's name: ``<gearbox>-grid-<axes>``, ``-sample-<method>-<seed>``, ``-onset-<axis>``."""
+    """A study's default name, as the CLI's verbs name theirs.
+
+    ``<gearbox>-<axis>`` for a grid of one named axis (``rattle-sweep
+    temperature``), else ``<gearbox>-grid-<axes>``, ``<gearbox>-sample-<method>-<seed>``
+    and ``<gearbox>-onset-<axis>``.
+    """
     from .axes import KEYWORDS
 
     stem = Path(spec.gearbox).stem
-    if isinstance(design, Grid):
+    if isinstance(design, Grid) and len(design.axes) == 1 and set(design.axes) <= set(KEYWORDS):
+        kind = KEYWORDS[next(iter(design.axes))]
+    elif isinstance(design, Grid):
         kind = "grid-" + "-".join(KEYWORDS.get(k, k) for k in design.axes)
     elif isinstance(design, Sample):
         kind = f"sample-{design.method}-{design.seed}"
