@@ -8,9 +8,10 @@ shows tracebacks instead. Exit code 1 means a case failed numerically.
 import errno
 import signal
 import sys
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, NoReturn, TypeVar
 
 import typer
 
@@ -18,7 +19,13 @@ from .errors import InputError, Terminated
 from .reference import DEFAULT_TEMPERATURE_C
 
 if TYPE_CHECKING:  # the commands import the library when they run (a fast --help)
+    from .budget import Budget
+    from .model import Solver
+    from .report.results import SweepResults
     from .request import CaseSpec, Design, Grid, Onset, RunOptions, Sample
+    from .sweep import Outcome
+
+T = TypeVar("T")
 
 BULK_TEMPERATURE_HELP = f"Bulk oil temperature [°C] (default {DEFAULT_TEMPERATURE_C:g})."
 FIXED_TEMPERATURE_HELP = f"Fixed oil temperature [°C] ({DEFAULT_TEMPERATURE_C:g})."
@@ -40,7 +47,7 @@ PATH_ERRNOS = (errno.ENAMETOOLONG, errno.ELOOP)
 RANGE_COMMAND: dict[str, Any] = {"context_settings": {"ignore_unknown_options": True}}
 
 
-def fail_input(err: InputError):
+def fail_input(err: InputError) -> NoReturn:
     """Print an InputError as one line per problem and exit 2."""
     for field, msg in err.problems:
         typer.echo(f"error: {field}: {msg}", err=True)
@@ -48,7 +55,7 @@ def fail_input(err: InputError):
 
 
 @contextmanager
-def input_errors(debug):
+def input_errors(debug: bool) -> Iterator[None]:
     """Turn an InputError inside the block into a clean exit 2, unless ``--debug``.
 
     A Ctrl-C or SIGTERM that no sweep caught (it landed outside a sweep's run)
@@ -65,7 +72,7 @@ def input_errors(debug):
             raise
         shown = str(err.filename)
         shown = shown if len(shown) <= 80 else shown[:60] + f"... ({len(shown)} characters)"
-        fail_input(InputError(("path", f"{shown}: {err.strerror.lower()}; expected a path "
+        fail_input(InputError(("path", f"{shown}: {(err.strerror or '').lower()}; expected a path "
                                "of components up to 255 bytes, without symlink loops")))
     except KeyboardInterrupt as err:
         if debug:
@@ -96,14 +103,15 @@ DEFAULT_GEARBOX = "transaxle"
 GearboxOpt = typer.Option(DEFAULT_GEARBOX, "--gearbox", help="Built-in name or TOML path.")
 
 
-def budget_from(max_steps, max_memory_gib):
+def budget_from(max_steps: float, max_memory_gib: float) -> "Budget":
     """A checked per-case :class:`~rattle_sweep.budget.Budget`."""
     from .budget import Budget
 
     return Budget(max_steps, max_memory_gib).check()
 
 
-def solver_from(duration_s, settle_s, dt_us):
+def solver_from(duration_s: float | None, settle_s: float | None,
+                dt_us: float | None) -> "Solver":
     """A checked Solver with the given settings over the defaults."""
     from .model import Solver
 
@@ -130,7 +138,7 @@ def run(
     max_steps: float = MaxStepsOpt,
     max_memory_gib: float = MaxMemoryOpt,
     debug: bool = DebugOpt,
-):
+) -> None:
     """Simulate one case, print a summary and write its Parquet datasets."""
     with input_errors(debug):
         from .model import resolve_case
@@ -163,7 +171,7 @@ def modes(
     backlash_um: float = typer.Option(None, help="Normal backlash [µm]."),
     idle_rpm: float = typer.Option(None, help="Idle speed [rpm]."),
     debug: bool = DebugOpt,
-):
+) -> None:
     """Linearised natural frequencies about the static state (undamped and damped)."""
     with input_errors(debug):
         from .model import resolve_case
@@ -203,7 +211,7 @@ def validate(
     quick: bool = typer.Option(False, help="0.3 s windows (claim 9's too) and margins to "
                                "5 %: a cheap look, not the documented verdicts."),
     debug: bool = DebugOpt,
-):
+) -> None:
     """Judge MODEL.md §11's claims as §13 asks: kinds, margins, variants, reading settings."""
     with input_errors(debug):
         import datetime
@@ -278,7 +286,7 @@ def report(
     html_page: bool = typer.Option(False, "--html", help="Write DIR/report.html: one "
                                    "self-contained interactive page (figures, sound)."),
     debug: bool = DebugOpt,
-):
+) -> None:
     """Summary table of a sweep (RR max and resonance band per wheel); figures, markdown."""
     with input_errors(debug):
         from .report.results import check_channel, choose_cases, choose_wheel, collect
@@ -348,7 +356,7 @@ def report(
 MAX_FMAX_HZ = 1e5  # the stored spectra end far below (the analysis band is 6 kHz)
 
 
-def choose_map(results, text):
+def choose_map(results: "SweepResults", text: str | None) -> tuple[str, str] | None:
     """The rattle map's two axes from ``X,Y`` (named axes or paths), checked against the sweep."""
     if text is None:
         return None
@@ -363,7 +371,7 @@ def choose_map(results, text):
 
 
 @gearbox_app.command("list")
-def gearbox_list():
+def gearbox_list() -> None:
     """List the built-in gearboxes."""
     from .gearbox import builtin_names, load_gearbox
 
@@ -372,7 +380,7 @@ def gearbox_list():
 
 
 @gearbox_app.command("show")
-def gearbox_show(name: str = typer.Argument(..., help="Built-in gearbox name.")):
+def gearbox_show(name: str = typer.Argument(..., help="Built-in gearbox name.")) -> None:
     """Print a built-in gearbox's TOML."""
     from .gearbox import builtin_names, builtin_text
 
@@ -387,7 +395,7 @@ def gearbox_check(
     file: str = typer.Argument(..., help="Gearbox TOML file or built-in name."),
     idle_rpm: float = typer.Option(None, help="Speed for the mesh frequencies [rpm]."),
     debug: bool = DebugOpt,
-):
+) -> None:
     """Validate a gearbox file and print its derived geometry."""
     with input_errors(debug):
         from .model import resolve_case
@@ -453,7 +461,7 @@ def _run_grid(spec: "CaseSpec", grid: "Grid", options: "RunOptions") -> None:
     _exit_if_failed(outcome.failed, len(set(outcome.case_ids)), outcome.out_dir)
 
 
-def _exit_if_failed(failed, total, out_dir):
+def _exit_if_failed(failed: list[str], total: int, out_dir: Path) -> None:
     """Exit 1, saying how many cases failed and where their errors are, if any did."""
     failed = list(dict.fromkeys(failed))
     if failed:
@@ -462,7 +470,7 @@ def _exit_if_failed(failed, total, out_dir):
         raise typer.Exit(EXIT_FAILED)
 
 
-def _axis_command(axis, unit, what):
+def _axis_command(axis: str, unit: str, what: str) -> None:
     """Register ``rattle-sweep <axis> RANGE``: one parametric sweep."""
 
     def command(
@@ -487,7 +495,7 @@ def _axis_command(axis, unit, what):
         max_steps: float = MaxStepsOpt,
         max_memory_gib: float = MaxMemoryOpt,
         debug: bool = DebugOpt,
-    ):
+    ) -> None:
         with input_errors(debug):
             from .axes import AXES
             from .parsers import parse_range
@@ -510,7 +518,7 @@ def _axis_command(axis, unit, what):
     app.command(axis, **RANGE_COMMAND)(command)
 
 
-def _sweep_commands():
+def _sweep_commands() -> None:
     from .axes import AXES
 
     for axis in SWEEP_COMMANDS:
@@ -542,7 +550,7 @@ def grid(
     max_steps: float = MaxStepsOpt,
     max_memory_gib: float = MaxMemoryOpt,
     debug: bool = DebugOpt,
-):
+) -> None:
     """Sweep the cartesian product of several axes (named, or gearbox fields by path).
 
     AXIS is temperature, clearance, backlash, speed or viscosity, or a dotted
@@ -569,7 +577,7 @@ SetOpt = typer.Option(None, "--set", metavar="AXIS=VALUE",
 TemperatureOpt = typer.Option(None, help=FIXED_TEMPERATURE_HELP)
 
 
-def _interrupted(outcome):
+def _interrupted(outcome: "Outcome") -> NoReturn:
     """Say what an interrupted sweep kept and exit 130 (Ctrl-C) or 143 (SIGTERM)."""
     if outcome.planning:
         typer.echo(f"interrupted ({outcome.signal_name}) while planning the cases: none was "
@@ -581,7 +589,7 @@ def _interrupted(outcome):
     raise typer.Exit(EXIT_SIGTERM if outcome.signal_name == "SIGTERM" else EXIT_SIGINT)
 
 
-def _study_outcome(run):
+def _study_outcome(run: Callable[[], T]) -> T:
     """Run a design study; Ctrl-C (Interrupted) keeps its cases and exits 130."""
     from .design import Interrupted
 
@@ -591,7 +599,8 @@ def _study_outcome(run):
         _interrupted(stop.outcome)
 
 
-def _run_sample(spec: "CaseSpec", sample: "Sample", options: "RunOptions", plots: bool):
+def _run_sample(spec: "CaseSpec", sample: "Sample", options: "RunOptions",
+                plots: bool) -> None:
     from dataclasses import replace
 
     from .report.console import print_sample, sweep_progress
@@ -606,10 +615,12 @@ def _run_sample(spec: "CaseSpec", sample: "Sample", options: "RunOptions", plots
 
         path, note = histogram_figure(result, result.out_dir / "figures")
         typer.echo(f"wrote {path}" if path else f"note: {note}")
-    _exit_if_failed(result.outcome.failed, len(result.frame), result.out_dir)
+    failed = result.outcome.failed if result.outcome is not None else []
+    _exit_if_failed(failed, len(result.frame), result.out_dir)
 
 
-def _run_onset(spec: "CaseSpec", onset: "Onset", options: "RunOptions", plots: bool):
+def _run_onset(spec: "CaseSpec", onset: "Onset", options: "RunOptions",
+               plots: bool) -> None:
     from dataclasses import replace
 
     from .report.console import print_onsets, sweep_progress
@@ -655,7 +666,7 @@ def sample(
     max_steps: float = MaxStepsOpt,
     max_memory_gib: float = MaxMemoryOpt,
     debug: bool = DebugOpt,
-):
+) -> None:
     """Tolerance Monte Carlo: N cases of sampled gearbox fields; P(RR max > 1) per wheel."""
     with input_errors(debug):
         from .parsers import parse_fixed, parse_params
@@ -699,7 +710,7 @@ def onset(
     max_steps: float = MaxStepsOpt,
     max_memory_gib: float = MaxMemoryOpt,
     debug: bool = DebugOpt,
-):
+) -> None:
     """Rattle onset: where each wheel's RR max crosses 1 along AXIS (grid, then bisection)."""
     with input_errors(debug):
         from .axes import axis_keyword
@@ -734,12 +745,12 @@ def study(
     max_steps: float = MaxStepsOpt,
     max_memory_gib: float = MaxMemoryOpt,
     debug: bool = DebugOpt,
-):
+) -> None:
     """Run a study file: a sweep ([axes]), a tolerance sample ([sample]) or an onset search."""
     with input_errors(debug):
         from dataclasses import replace
 
-        from .request import Grid, study_request
+        from .request import DEFAULT_ROOT, Grid, study_request
         from .study import read_study
 
         read = read_study(file)
@@ -747,18 +758,18 @@ def study(
         spec, design = study_request(read)
         spec = replace(spec, budget=budget, audio=spec.audio or audio)
         plots = plots and not isinstance(design, Grid)  # a sweep draws with report --plots
-        _run_study(spec, design, _run_options(out or Path("results") / str(spec.name), jobs,
+        _run_study(spec, design, _run_options(out or DEFAULT_ROOT / str(spec.name), jobs,
                                               fresh, retry_failed, scheduler, dask_local, yes,
                                               plots), plots)
 
 
-def _terminate(signum, frame):
+def _terminate(signum: int, frame: object) -> NoReturn:
     """SIGTERM as Ctrl-C: stop the workers, keep finished cases, release the lock."""
     signal.signal(signal.SIGTERM, signal.SIG_DFL)  # a second SIGTERM ends it at once
     raise Terminated()
 
 
-def main():
+def main() -> None:
     """Console entry point."""
     signal.signal(signal.SIGTERM, _terminate)
     try:

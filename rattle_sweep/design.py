@@ -11,28 +11,30 @@ file per search).
 import hashlib
 import json
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from .errors import InputError, StorageError
-from .request import Onset, Progress, RunOptions, Sample
+from .request import DEFAULT_ROOT, Onset, Progress, RunOptions, Sample
 from .sampling import Param
 from .storage import atomic_write, check_folder, locked, prepare_dir
 from .sweep import Outcome, SweepSpec, execute, interrupted_planning, prepare, resolve_point
 
-DEFAULT_ROOT = Path("results")
+if TYPE_CHECKING:
+    import pandas as pd
 
 
 class Interrupted(Exception):  # noqa: N818 - an outcome, not an error
     """A study stopped by Ctrl-C (or a hook): every finished case is kept."""
 
-    def __init__(self, outcome):
+    def __init__(self, outcome: Outcome) -> None:
         super().__init__("interrupted")
         self.outcome = outcome
 
 
-def base_table(spec):
+def base_table(spec: SweepSpec) -> dict:
     """The gearbox table a study's paths are looked up in (its overrides merged)."""
     from .gearbox import deep_merge, read_gearbox_table
 
@@ -40,13 +42,13 @@ def base_table(spec):
     return deep_merge(table, spec.gearbox_overrides or {})
 
 
-def _rr_max(out_dir, case_ids):
+def _rr_max(out_dir: Path, case_ids: list[str]) -> dict[str, dict[str, float]]:
     """``{case_id: {wheel: RR max}}`` of the finished, analysed cases among ``case_ids``."""
     from .storage import load
 
     frame = load(out_dir, "metrics", columns=["wheel", "rr_max"],
                  filters=[("case_id", "in", list(case_ids))])
-    out = {cid: {} for cid in case_ids}
+    out: dict[str, dict[str, float]] = {cid: {} for cid in case_ids}
     for cid, wheel, rr in zip(frame.get("case_id", []), frame.get("wheel", []),
                               frame.get("rr_max", [])):
         out[cid][wheel] = float(rr)
@@ -65,7 +67,7 @@ def _run(spec: SweepSpec, cases: list, out_dir: Path, options: RunOptions,
     return outcome
 
 
-def design_digest(spec):
+def design_digest(spec: SweepSpec) -> str:
     """12 hex digits naming a design, so two designs never share a default folder.
 
     They hash its settings (ranges, method, seed, count; axis, range, tolerance),
@@ -77,12 +79,12 @@ def design_digest(spec):
     return hashlib.sha256(text.encode()).hexdigest()[:12]
 
 
-def default_out(spec):
+def default_out(spec: SweepSpec) -> Path:
     """``results/<spec.name>-<design digest>``: the default folder of a design study."""
     return DEFAULT_ROOT / f"{spec.name}-{design_digest(spec)}"
 
 
-def _write_summary(write, path):
+def _write_summary(write: Callable[[], object], path: Path) -> None:
     """Write one summary file; StorageError naming it (every case is kept) if it cannot."""
     try:
         write()
@@ -98,15 +100,16 @@ class SampleResult:
 
     out_dir: Path
     params: list
-    frame: object  # one row per case: case_id, status, each parameter, each wheel's RR max
+    frame: "pd.DataFrame"  # one row per case: case_id, status, each parameter, each wheel's RR max
     wheels: list
     probabilities: list  # per wheel: cases, rattling, p_rattle, p_low, p_high (Wilson 95 %)
     influence: list  # per wheel and parameter: spearman, p_value, sobol_s1, sobol_s1_conf
     notes: list = field(default_factory=list)
-    outcome: object = None
+    outcome: Outcome | None = None  # the sweep that ran the cases (always set by run_study)
 
 
-def plan_sample(spec, params, n, method="sobol", seed=0):
+def plan_sample(spec: SweepSpec, params: Sequence[Param], n: int, method: str = "sobol",
+                seed: int = 0) -> tuple[SweepSpec, list[Param]]:
     """The sample's SweepSpec: ``n`` points of ``params`` (bounded to their fields)."""
     from .sampling import MAX_CASES, METHODS, bounded, sample_points
 
@@ -169,7 +172,8 @@ def sample_study(spec: SweepSpec, sample: Sample, options: RunOptions) -> Sample
     return summarise_sample(out_dir, spec, params, cases, outcome)
 
 
-def summarise_sample(out_dir, spec, params, cases, outcome):
+def summarise_sample(out_dir: Path, spec: SweepSpec, params: list[Param], cases: list,
+                     outcome: Outcome) -> SampleResult:
     """The sample's table and summary, written to ``out_dir/sample/``."""
     import pandas as pd
 
@@ -182,7 +186,7 @@ def summarise_sample(out_dir, spec, params, cases, outcome):
     frame = pd.DataFrame([{"case_id": cid, "status": outcome.statuses.get(cid, "missing"),
                            **{k: point[k] for k in keys},
                            **{w: rr[cid].get(w, math.nan) for w in wheels}}
-                          for cid, point in zip(ids, spec.points)])
+                          for cid, point in zip(ids, spec.points or [])])
     probabilities, influence, notes = summarise(frame, params, wheels, spec.design["seed"])
     failed = int((frame.status != "ok").sum())
     if failed:
@@ -329,7 +333,7 @@ ONSET_COLUMNS = ("search_id", "axis", "wheel", "onset", "bracket_low", "bracket_
                  "status", "crossing", "crossings", "direction", "rr_low", "rr_high", "note")
 
 
-def _write_onsets(out_dir, rows, search_id, design):
+def _write_onsets(out_dir: Path, rows: list[dict], search_id: str, design: dict) -> None:
     import pyarrow as pa
 
     folder = Path(out_dir) / "onsets"
@@ -344,7 +348,7 @@ def _write_onsets(out_dir, rows, search_id, design):
     _write_summary(lambda: atomic_write(table.replace_schema_metadata(meta), path), path)
 
 
-def read_onsets(out_dir):
+def read_onsets(out_dir: Path | str) -> "pd.DataFrame":
     """Every search's rows in ``out_dir/onsets/`` as a DataFrame (empty if none)."""
     import pandas as pd
 
