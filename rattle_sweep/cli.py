@@ -141,15 +141,17 @@ def run(
 ) -> None:
     """Simulate one case, print a summary and write its Parquet datasets."""
     with input_errors(debug):
-        from .model import resolve_case
+        from .request import CaseSpec, resolve
         from .simulation import simulate
         from .storage import check_out_dir, locked, prepare_dir
 
         solver = solver_from(duration_s, settle_s, dt_us)
-        case = resolve_case(gearbox, temperature_c=temperature_c, viscosity_pa_s=viscosity_pa_s,
-                            journal_clearance_um=journal_clearance_um, journal=journal,
-                            backlash_um=backlash_um, mesh=mesh, idle_rpm=idle_rpm, solver=solver,
-                            budget=budget_from(max_steps, max_memory_gib))
+        given = {"temperature_c": temperature_c, "viscosity_pa_s": viscosity_pa_s,
+                 "journal_clearance_um": journal_clearance_um, "backlash_um": backlash_um,
+                 "idle_rpm": idle_rpm}
+        case = resolve(CaseSpec(gearbox, fixed={k: v for k, v in given.items() if v is not None},
+                                solver=solver, budget=budget_from(max_steps, max_memory_gib),
+                                journal=journal, mesh=mesh))
         out_dir = out or Path("results") / f"{case.gearbox.name}-run"
         check_out_dir(out_dir)  # before the computation: a bad --out costs nothing
         result = simulate(case, timeseries=timeseries, audio=audio)  # a failure is a status

@@ -28,6 +28,7 @@ from .sampling import Param
 
 if TYPE_CHECKING:
     from .design import OnsetResult, SampleResult
+    from .model import Case
     from .sweep import Outcome, SweepSpec
 
 DEFAULT_ROOT = Path("results")
@@ -182,6 +183,13 @@ def sweep_spec(spec: CaseSpec, design: Design) -> "SweepSpec":
     return SweepSpec(axes={}, points=[fixed] if fixed else None, **common)
 
 
+def resolve(spec: CaseSpec) -> "Case":
+    """The one case of ``spec`` alone: its fixed values over the gearbox (``rattle-sweep run``)."""
+    from .sweep import resolve_point
+
+    return resolve_point(sweep_spec(spec, Grid({})), dict(spec.fixed))
+
+
 @overload
 def run_study(spec: CaseSpec, design: Grid, options: RunOptions | None = None) -> "Outcome": ...
 @overload
@@ -272,5 +280,5 @@ def read_request(path: str | Path) -> tuple[CaseSpec, Design, RunOptions]:
 
 
 __all__ = ["CaseSpec", "Grid", "Sample", "Onset", "Design", "RunOptions", "run_study",
-           "read_request", "study_request", "sweep_spec", "default_name",
+           "read_request", "study_request", "sweep_spec", "resolve", "default_name",
            "folder_name"]
