@@ -167,10 +167,11 @@ def sweep_spec(spec: CaseSpec, design: Design) -> "SweepSpec":
     from .sweep import SweepSpec
 
     name = spec.name or default_name(spec, design)
-    common: dict[str, Any] = {"name": name, "gearbox": spec.gearbox, "solver": spec.solver,
-              "timeseries": spec.timeseries, "audio": spec.audio, "journal": spec.journal,
-              "mesh": spec.mesh, "gearbox_overrides": dict(spec.gearbox_overrides),
-              "budget": spec.budget}
+    common: dict[str, Any] = {
+        "name": name, "gearbox": spec.gearbox, "solver": spec.solver,
+        "timeseries": spec.timeseries, "audio": spec.audio, "journal": spec.journal,
+        "mesh": spec.mesh, "gearbox_overrides": dict(spec.gearbox_overrides),
+        "budget": spec.budget}
     fixed = dict(spec.fixed)
     if isinstance(design, Grid):
         both = [k for k in design.axes if k in fixed]
