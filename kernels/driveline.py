@@ -31,30 +31,40 @@ from .layout import (
 
 
 @kernel(inline="always")
-def damper_torque(theta, theta_dot, d):
+def main_stage(theta, d):
+    """1.0 when the wind-up ``θ`` is beyond the pre-damper travel ``θ_1``, else 0.0."""
+    return 1.0 if abs(theta) > d[D_THETA1] else 0.0
+
+
+@kernel(inline="always")
+def damper_torque(theta, theta_dot, d, stage):
     """Torque [N m] of the damper on the input shaft at wind-up ``θ``, rate ``θ̇``.
 
     ``k(θ)`` piecewise linear and continuous (``k_1`` over ``|θ| ≤ θ_1``, ``k_2``
-    beyond) plus each stage's hysteresis ``T_h(|θ|) tanh(θ̇/ω_ε)``.
+    beyond) plus each stage's hysteresis ``T_h(|θ|) tanh(θ̇/ω_ε)``. ``stage``
+    (:func:`main_stage`) says which stage acts: the time loop holds it through a
+    step and switches it where ``|θ|`` crosses ``θ_1`` (located inside the step,
+    docs/numerics.md), since the friction jumps there. Both stages' springs agree
+    at ``|θ| = θ_1``, so a held stage stays continuous across the crossing.
     """
-    a = abs(theta)
-    if a <= d[D_THETA1]:
+    if stage < 0.5:
         spring = d[D_K1] * theta
         hyst = d[D_HYST1]
     else:
         s = 1.0 if theta > 0.0 else -1.0
-        spring = s * (d[D_K1] * d[D_THETA1] + d[D_K2] * (a - d[D_THETA1]))
+        spring = s * (d[D_K1] * d[D_THETA1] + d[D_K2] * (abs(theta) - d[D_THETA1]))
         hyst = d[D_HYST2]
     return spring + hyst * math.tanh(theta_dot / d[D_OMEGA_EPS])
 
 
 @kernel(inline="always")  # called by the time loop, guarded: inlined there
-def input_shaft(k, d, x, v, w_f, a_f, driver, r_bp, cos_bb, w_roll, w_sq, force, acc, damper):
+def input_shaft(k, d, x, v, w_f, a_f, driver, r_bp, cos_bb, w_roll, w_sq, force, acc, damper,
+                stage):
     """The input shaft's acceleration ``q̈_in`` into ``acc[k]`` (nothing when prescribed).
 
     ``I_in φ̈_in = T_d − Σ_{m driven by the input} r_bp cos β_b (W_d − W_c)
     − c_in φ̇_in − T_0,in sgn φ̇_in``, ``q̈_in = φ̈_in − φ̈_f``; ``damper`` gets
-    ``(T_d, θ, θ̇)``.
+    ``(T_d, θ, θ̇)``; ``stage``: the damper stage in effect (:func:`damper_torque`).
     """
     if k < 0:
         return
@@ -64,7 +74,7 @@ def input_shaft(k, d, x, v, w_f, a_f, driver, r_bp, cos_bb, w_roll, w_sq, force,
             torque -= r_bp[m] * cos_bb[m] * (w_roll[m, 0] + w_sq[m, 0] - w_roll[m, 1]
                                              - w_sq[m, 1])
     theta, theta_dot = -x[k], -v[k]
-    td = damper_torque(theta, theta_dot, d)
+    td = damper_torque(theta, theta_dot, d, stage)
     om = w_f + v[k]
     sense = 1.0 if om >= 0.0 else -1.0
     force[k] = torque + td - d[D_C_IN] * om - d[D_T0_IN] * sense

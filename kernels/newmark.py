@@ -14,12 +14,13 @@ import numpy as np
 
 from .arith import floor_mod
 from .bearings import bearing_force
-from .driveline import input_shaft, record_driveline
+from .driveline import input_shaft, main_stage, record_driveline
 from .excitation import input_motion
 from .films import flank_friction_torques, flank_loads, petrov_drag
 from .jit import kernel
 from .layout import (
     COAST,
+    D_THETA1,
     DRIVE,
     FILM_COLLAPSE,
     INFO_EVALUATIONS,
@@ -64,6 +65,14 @@ from .layout import (
     W_LOAD_DRIVE,
     W_SR,
 )
+
+# A step's damper stage change (integrate): none, locating its crossing, its two pieces.
+NO_EVENT, PROBE, PIECES = 0, 1, 2
+MAX_PROBES = 40  # regula falsi (Illinois) converges in far fewer
+# The crossing is located in time, not only in angle: a damper creeping over θ_1 in its
+# friction's stick zone (|θ̇| ~ 1e-3 rad/s) moves 1e-9 rad in a microsecond.
+EVENT_TOL_RAD = 1e-15
+EVENT_TOL_STEPS = 1e-9
 
 
 class Params(NamedTuple):
@@ -134,6 +143,9 @@ class StepSettings(NamedTuple):
     # ... 2^max_halvings sub-steps (the stored samples stay on the fixed grid).
     err_tol: float = 0.0
     max_halvings: int = 0
+    # Damper stage changes located inside the step (docs/numerics.md); False takes them
+    # at step ends, as before (kept for the convergence study that shows the difference).
+    locate_stages: bool = True
 
 
 class Outputs(NamedTuple):
@@ -425,7 +437,8 @@ def _input_shaft(x, v, w_f, a_f, p, wk):
     measured; reference-count pruning, as in driveline.py).
     """
     input_shaft(p.input_dof, p.driveline, x, v, w_f, a_f, p.driver, p.r_bp, p.cos_bb,
-                wk.w_roll, wk.w_sq, wk.force, wk.acc, wk.damper)
+                wk.w_roll, wk.w_sq, wk.force, wk.acc, wk.damper,
+                main_stage(x[p.input_dof], p.driveline))
 
 
 @kernel(inline="always")  # inside the time loop: no copies of p, wk per call
@@ -550,8 +563,16 @@ def integrate(p, x0, settings, out):
     block, n_settle, err_tol, max_halvings = (settings.block, settings.n_settle,
                                               settings.err_tol, settings.max_halvings)
     evaluations = 0
-    a_f = 0.0
+    w_f = a_f = 0.0
     adaptive = err_tol > 0.0
+    # Damper stage changes (docs/numerics.md): the stage held through each step, and where
+    # |θ| = θ_1 located inside it.
+    events = input_dof >= 0 and settings.locate_stages
+    theta1 = driveline[D_THETA1] if events else 0.0
+    stage = main_stage(x[input_dof], driveline) if events else 0.0
+    tau = t_lo = t_hi = g_lo = g_hi = 0.0
+    probes = 0
+    h_saved = dt
     h_prev = dt  # size of the previous (sub-)step, for the predictor
     since_block = 0  # steps since the last stored block
     for n in range(n_steps):
@@ -560,7 +581,7 @@ def integrate(p, x0, settings, out):
         closes_block = since_block == block
         if closes_block:
             since_block = 0
-        if adaptive:
+        if adaptive or events:
             for i in range(ndof):
                 saved[0, i] = x[i]
                 saved[1, i] = v[i]
@@ -569,16 +590,37 @@ def integrate(p, x0, settings, out):
             h_saved = h_prev
         level = 0
         replayed = False
+        event = NO_EVENT  # damper stage change in this step: PROBE, then PIECES
+        flipped = False
         while True:
             n_sub = 1 << level
             hs = dt / n_sub
+            if event != NO_EVENT:
+                n_sub = 1 if event == PROBE else 2
             worst = 0.0
             converged = True
             for k in range(n_sub):
-                t1 = (n + 1) * dt if n_sub == 1 else n * dt + (k + 1) * hs
+                if event == NO_EVENT:
+                    t1 = (n + 1) * dt if n_sub == 1 else n * dt + (k + 1) * hs
+                elif k == 0:  # the probe, or the piece up to the crossing
+                    hs = tau
+                    t1 = n * dt + tau
+                else:  # the piece after it, in the other stage
+                    hs = dt - tau
+                    t1 = (n + 1) * dt
+                    stage = 1.0 - stage
+                    # The piece starts from the new stage's acceleration at the crossing
+                    # (the old one would put half the friction's jump on the wrong side).
+                    input_shaft(input_dof, driveline, x, v, w_f, a_f, driver, r_bp, cos_bb,
+                                w_roll, w_sq, force, acc, damper, stage)
+                    a[input_dof] = acc[input_dof]
                 ratio = hs / h_prev
-                # Predictor: linear extrapolation of the acceleration over the last step.
-                if ratio == 1.0:
+                # Predictor: linear extrapolation of the acceleration over the last step
+                # (held constant after a damper stage change: the acceleration jumps there).
+                if event == PIECES and k == 1:
+                    for i in range(ndof):
+                        a_new[i] = a[i]
+                elif ratio == 1.0:
                     for i in range(ndof):
                         a_new[i] = 2.0 * a[i] - a_prev[i]
                 else:
@@ -610,8 +652,10 @@ def integrate(p, x0, settings, out):
                     shaft_forces(x_new, v_new, nw, mass, bearing_dof, bearing_k, bearing_gap,
                                  bearing_c, force, acc, bearing)
                     if input_dof >= 0:  # here, not in forces(): see driveline.py
+                        if not events:  # the stage of the trial state (step-end changes)
+                            stage = main_stage(x_new[input_dof], driveline)
                         input_shaft(input_dof, driveline, x_new, v_new, w_f, a_f, driver, r_bp,
-                                    cos_bb, w_roll, w_sq, force, acc, damper)
+                                    cos_bb, w_roll, w_sq, force, acc, damper, stage)
                     evaluations += 1
                     for m in range(nm):  # films at the trial state, as the forces saw them
                         h_old[m, DRIVE] = h[m, DRIVE]
@@ -659,7 +703,48 @@ def integrate(p, x0, settings, out):
                     break
                 if not replayed and level < max_halvings and err > err_tol:
                     break  # rejected: no need to finish this level
-            if not adaptive or replayed:
+            if replayed:
+                break
+            if events and event != PIECES and converged and level == 0 and not flipped:
+                # The damper's friction jumps where |θ| crosses θ_1: a jump taken at a step
+                # end is a first-order error for any step, so the crossing is located
+                # (regula falsi, Illinois) and the step taken as two pieces, each in its
+                # stage (docs/numerics.md, "Damper stage changes").
+                g = abs(x[input_dof]) - theta1
+                if event == PROBE or (g > 0.0) != (stage > 0.5):
+                    for i in range(ndof):
+                        x[i] = saved[0, i]
+                        v[i] = saved[1, i]
+                        a[i] = saved[2, i]
+                        a_prev[i] = saved[3, i]
+                    h_prev = h_saved
+                    if event == NO_EVENT:
+                        g_lo = abs(x[input_dof]) - theta1
+                        if g_lo == 0.0 or (g_lo > 0.0) == (g > 0.0):
+                            # On the far side at the step's start already (it turned back
+                            # at θ_1): the other stage from the start, for the whole step.
+                            stage = 1.0 - stage
+                            flipped = True
+                            continue
+                        t_lo, t_hi, g_hi = 0.0, dt, g
+                        event = PROBE
+                        probes = 0
+                    else:
+                        probes += 1
+                        if (abs(g) <= EVENT_TOL_RAD or t_hi - t_lo <= EVENT_TOL_STEPS * dt
+                                or probes >= MAX_PROBES):
+                            event = PIECES
+                            replayed = True  # run the two pieces, recording each
+                            continue
+                        if (g > 0.0) == (g_hi > 0.0):
+                            t_hi, g_hi = tau, g
+                            g_lo *= 0.5
+                        else:
+                            t_lo, g_lo = tau, g
+                            g_hi *= 0.5
+                    tau = t_hi - g_hi * (t_hi - t_lo) / (g_hi - g_lo)
+                    continue
+            if not adaptive:
                 break
             if level == 0 and converged and not both_flanks:
                 # A flank switch inside the step (the load jumps from one film to the

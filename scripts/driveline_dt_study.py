@@ -12,8 +12,9 @@ The transaxle at 39.4 °C with ``[driveline] kind = "damper"`` for dt in
   wind-up, so that the damper crosses into its main stage (stiffness ×30,
   friction 0.2 → 3 N·m, a jump) and back on every swing.
 
-Both the stage change and the friction's steep tanh are resolved by the step
-iteration (the input DOF is converged with the lateral DOFs). Each row gives the
+The friction's steep tanh is resolved by the step iteration (the input DOF is
+converged with the lateral DOFs); the stage change is located inside the step
+(docs/numerics.md, "Damper stage changes"; its table was made before that). Each row gives the
 metrics and their relative difference to dt = 0.5 µs. Writes a markdown table.
 """
 

@@ -5,18 +5,22 @@
 * the damper's hysteresis loop: its area against ``2 T_h θ_pp`` (a Coulomb loop)
   and against the work the flywheel puts in (energy balance);
 * the static wind-up angle against the gearbox's mean drag / ``k_1``;
-* a very stiff damper converges to the prescribed input shaft.
+* a very stiff damper converges to the prescribed input shaft;
+* the two-stage damper's friction jump, located inside the step, against SciPy's
+  DOP853 with event location on the same equations (second order, as without a
+  jump; taken at step ends it is first order and ~1000x off).
 """
 
 import math
 
 import numpy as np
 import pytest
+from scipy.integrate import solve_ivp
 
 from rattle_sweep.errors import InputError
 from rattle_sweep.kernels import layout as L
 from rattle_sweep.kernels import newmark
-from rattle_sweep.kernels.driveline import damper_torque
+from rattle_sweep.kernels.driveline import damper_torque, main_stage
 from rattle_sweep.model import Solver, pack, resolve_case
 from rattle_sweep.simulation import simulate
 from rattle_sweep.solve import allocate, evaluate, static_state, step_settings
@@ -97,12 +101,103 @@ def test_hysteresis_loop_area_and_energy_balance():
 
 def test_damper_torque_is_continuous_piecewise_linear_with_stage_friction():
     dl = np.array([I_IN, 10.0, 0.05, 300.0, 0.2, 3.0, 0.0, 0.0, 0.01])
-    assert damper_torque(0.03, 0.0, dl) == pytest.approx(0.3)
-    assert damper_torque(0.05, 0.0, dl) == pytest.approx(0.5)
-    assert damper_torque(0.05 + 1e-12, 0.0, dl) == pytest.approx(0.5, rel=1e-9)
-    assert damper_torque(-0.07, 0.0, dl) == pytest.approx(-(0.5 + 300.0 * 0.02))
-    assert damper_torque(0.01, 1.0, dl) == pytest.approx(0.1 + 0.2 * math.tanh(100.0))
-    assert damper_torque(0.06, -1.0, dl) == pytest.approx(0.5 + 3.0 - 3.0 * math.tanh(100.0))
+
+    def torque(theta, rate):
+        return damper_torque(theta, rate, dl, main_stage(theta, dl))
+
+    assert torque(0.03, 0.0) == pytest.approx(0.3)
+    assert torque(0.05, 0.0) == pytest.approx(0.5)
+    assert torque(0.05 + 1e-12, 0.0) == pytest.approx(0.5, rel=1e-9)
+    assert torque(-0.07, 0.0) == pytest.approx(-(0.5 + 300.0 * 0.02))
+    assert torque(0.01, 1.0) == pytest.approx(0.1 + 0.2 * math.tanh(100.0))
+    assert torque(0.06, -1.0) == pytest.approx(0.5 + 3.0 - 3.0 * math.tanh(100.0))
+
+
+def test_a_held_stage_extends_its_own_spring_and_friction():
+    """Held through a step, each stage continues its own law past θ_1 (continuous there)."""
+    dl = np.array([I_IN, 10.0, 0.05, 300.0, 0.2, 3.0, 0.0, 0.0, 0.01])
+    assert damper_torque(0.06, 0.0, dl, 0.0) == pytest.approx(0.6)  # k_1 θ, pre-damper
+    assert damper_torque(0.04, 0.0, dl, 1.0) == pytest.approx(0.5 - 300.0 * 0.01)
+    assert damper_torque(0.05, 0.0, dl, 0.0) == pytest.approx(damper_torque(0.05, 0.0, dl, 1.0))
+    assert damper_torque(0.01, 1.0, dl, 1.0) - damper_torque(0.01, 1.0, dl, 0.0) != 0.0
+
+
+# The two-stage damper on the bare input shaft: static wind-up 0.168°, a 40 Hz flywheel
+# swing of ±0.02° around it, so the wind-up crosses θ_1 = 0.2° into the main stage
+# (friction 0.2 -> 3 N m, stiffness x30) and back four times in 50 ms. ω_ε = 0.1 rad/s
+# keeps the reference non-stiff for an explicit integrator.
+STAGES = dict(k1=0.5 * PER_DEG, k2=15.0 * PER_DEG, theta1=math.radians(0.2), hyst1=0.2,
+              hyst2=3.0, c_in=1e-3, omega_eps=0.1, freq_hz=40.0, accel=100.0)
+
+
+def _two_stage_input():
+    s = STAGES
+    p = _bare_input(s["k1"], s["hyst1"], s["c_in"], 2 * math.pi * s["freq_hz"], s["accel"])
+    dl = p.driveline.copy()
+    dl[[L.D_K2, L.D_THETA1, L.D_HYST2, L.D_OMEGA_EPS]] = (s["k2"], s["theta1"], s["hyst2"],
+                                                          s["omega_eps"])
+    return p._replace(driveline=dl)
+
+
+def _two_stage_kernel(p, dt, t_end_s, locate):
+    """Wind-up θ [rad] at every step end (block = 1) and the times [s]."""
+    n = int(round(t_end_s / dt))
+    out = allocate(p, n)
+    x0 = np.array([-STAGES["c_in"] * p.mean_speed / STAGES["k1"]])
+    settings = step_settings(Solver(tolerance=1e-10), dt, n, 0, 1)._replace(
+        locate_stages=locate)
+    assert newmark.integrate(p, x0, settings, out) == L.OK
+    return (np.arange(n) + 1) * dt, out.driveline[:, L.DL_ANGLE]
+
+
+def _two_stage_reference(p, t_eval):
+    """θ(t_eval) from DOP853 (rtol 1e-12) with the stage switched at located crossings."""
+    s = STAGES
+    omega = 2 * math.pi * s["freq_hz"]
+
+    def rhs(t, y, stage):
+        th, th_dot = -y[0], -y[1]
+        if stage == 0:
+            spring, hyst = s["k1"] * th, s["hyst1"]
+        else:
+            spring = math.copysign(s["k1"] * s["theta1"] + s["k2"] * (abs(th) - s["theta1"]),
+                                   th)
+            hyst = s["hyst2"]
+        torque = spring + hyst * math.tanh(th_dot / s["omega_eps"])
+        w_f = p.mean_speed - s["accel"] / omega * math.cos(omega * t)
+        return [y[1], (torque - s["c_in"] * (w_f + y[1])) / I_IN - s["accel"] * math.sin(omega * t)]
+
+    y = [-s["c_in"] * p.mean_speed / s["k1"], 0.0]
+    t, stage, crossings, out = 0.0, 0, 0, []
+    while True:
+        def leave(t, y, stage):
+            return abs(y[0]) - s["theta1"]
+        leave.terminal = True
+        leave.direction = -1.0 if stage == 1 else 1.0  # out of the stage it is in
+        sol = solve_ivp(rhs, (t, t_eval[-1]), y, method="DOP853", rtol=1e-12, atol=1e-15,
+                        args=(stage,), events=leave, dense_output=True)
+        here = t_eval[(t_eval > t) & (t_eval <= sol.t[-1])]
+        out.append(-sol.sol(here)[0] if here.size else here)
+        if sol.status != 1:
+            return np.concatenate(out), crossings
+        t, y, stage, crossings = sol.t[-1], sol.y[:, -1], 1 - stage, crossings + 1
+
+
+def test_damper_stage_changes_located_inside_the_step_match_scipy_to_second_order():
+    p = _two_stage_input()
+    t2, located2 = _two_stage_kernel(p, 2e-6, 0.05, True)
+    t1, located1 = _two_stage_kernel(p, 1e-6, 0.05, True)
+    _, step_end2 = _two_stage_kernel(p, 2e-6, 0.05, False)
+    ref, crossings = _two_stage_reference(p, t2)
+    assert crossings >= 4
+    err2 = np.max(np.abs(located2 - ref))
+    err1 = np.max(np.abs(located1[1::2] - ref))
+    err_end = np.max(np.abs(step_end2 - ref))
+    # Seen: 4.6e-10 and 1.2e-10 rad (ratio 3.8), step ends 8.4e-7 rad (1800x): the
+    # wind-up's swing is 3.5e-4 rad, so 1e-9 rad is 3e-6 of it.
+    assert err2 < 1e-9, err2
+    assert err2 / err1 > 3.0, (err2, err1)  # second order (4 for a smooth problem)
+    assert err_end > 100.0 * err2, (err_end, err2)  # the jump at step ends: first order
 
 
 def test_static_wind_up_is_mean_drag_over_k1():
@@ -195,3 +290,24 @@ def test_cli_run_accepts_a_transaxle_with_a_damper_and_writes_casing_channels(tm
     result = CliRunner().invoke(app, ["run", "--gearbox", str(bad), "--duration-s", "0.1",
                                       "--out", str(tmp_path / "o2")])
     assert result.exit_code == 2 and "driveline.pre_damper_stiffness_n_m_deg" in result.output
+
+
+def test_the_rattling_damper_pair_converges_in_dt_across_its_stage_changes():
+    """Issue 21 item 7: RR max within 2 % across dt 2 -> 1 -> 0.5 -> 0.25 µs.
+
+    The pair at 80 °C (W5 rattles, RR ~5.6) with its pre-damper travel cut to 0.4°:
+    the wind-up (0.13-0.39° mean, 0.7-0.8° swing) crosses θ_1 on every firing, and
+    the main stage's friction holds it there for long creeps. With the crossings taken
+    at step ends the same runs gave RR 5.48 / 9.09 / 5.36 / 5.78 (70 % spread,
+    docs/convergence-driveline.md); located, 5.66 / 5.62 / 5.59 / 5.58 (1.4 %).
+    """
+    rr = []
+    for dt_us in (2.0, 1.0, 0.5, 0.25):
+        case = resolve_case("pair", temperature_c=80.0,
+                            solver=Solver(dt_us=dt_us, settle_s=0.6, duration_s=0.9),
+                            gearbox_overrides={"driveline": {**DAMPER,
+                                                             "pre_damper_angle_deg": 0.4}})
+        res = simulate(case, timeseries=False)
+        assert res.cases.iloc[0]["status"] == "ok"
+        rr.append(float(res.metrics.iloc[0]["rr_max"]))
+    assert max(rr) / min(rr) - 1.0 <= 0.02, rr
