@@ -26,8 +26,8 @@ from .schema import check_value
 
 # Bump when the physics or a stored output changes: it is part of every case id, so a rerun
 # never mixes older results in. 2: load-based impacts and the flank loads (MODEL.md v4 §13),
-# settling judged on every DOF.
-MODEL_VERSION = 2
+# settling judged on every DOF. 3: damper stage changes located inside the step.
+MODEL_VERSION = 3
 MIN_STORE_RATE_HZ = 48_000.0
 STORE_INTERVAL_S = 20e-6  # stored samples every 20 µs (50 kHz) whatever the step
 MAX_DT_US = 20.0  # validity bound of the fixed step (docs/numerics.md)
