@@ -47,14 +47,21 @@ def damper_torque(theta, theta_dot, d, stage):
     docs/numerics.md), since the friction jumps there. Both stages' springs agree
     at ``|θ| = θ_1``, so a held stage stays continuous across the crossing.
     """
+    return stage_torque(theta, theta_dot, d[D_K1], d[D_THETA1], d[D_K2], d[D_HYST1],
+                        d[D_HYST2], d[D_OMEGA_EPS], stage)
+
+
+@kernel(inline="always")  # scalars only: the time loop calls it at a stage change
+def stage_torque(theta, theta_dot, k1, theta1, k2, hyst1, hyst2, omega_eps, stage):
+    """:func:`damper_torque` from the damper's parameters [SI]."""
     if stage < 0.5:
-        spring = d[D_K1] * theta
-        hyst = d[D_HYST1]
+        spring = k1 * theta
+        hyst = hyst1
     else:
         s = 1.0 if theta > 0.0 else -1.0
-        spring = s * (d[D_K1] * d[D_THETA1] + d[D_K2] * (abs(theta) - d[D_THETA1]))
-        hyst = d[D_HYST2]
-    return spring + hyst * math.tanh(theta_dot / d[D_OMEGA_EPS])
+        spring = s * (k1 * theta1 + k2 * (abs(theta) - theta1))
+        hyst = hyst2
+    return spring + hyst * math.tanh(theta_dot / omega_eps)
 
 
 @kernel(inline="always")  # called by the time loop, guarded: inlined there

@@ -14,12 +14,18 @@ import numpy as np
 
 from .arith import floor_mod
 from .bearings import bearing_force
-from .driveline import input_shaft, main_stage, record_driveline
+from .driveline import input_shaft, main_stage, record_driveline, stage_torque
 from .excitation import input_motion
 from .films import flank_friction_torques, flank_loads, petrov_drag
 from .jit import kernel
 from .layout import (
     COAST,
+    D_HYST1,
+    D_HYST2,
+    D_INERTIA,
+    D_K1,
+    D_K2,
+    D_OMEGA_EPS,
     D_THETA1,
     DRIVE,
     FILM_COLLAPSE,
@@ -563,12 +569,17 @@ def integrate(p, x0, settings, out):
     block, n_settle, err_tol, max_halvings = (settings.block, settings.n_settle,
                                               settings.err_tol, settings.max_halvings)
     evaluations = 0
+    status = OK
     w_f = a_f = 0.0
     adaptive = err_tol > 0.0
     # Damper stage changes (docs/numerics.md): the stage held through each step, and where
     # |θ| = θ_1 located inside it.
     events = input_dof >= 0 and settings.locate_stages
-    theta1 = driveline[D_THETA1] if events else 0.0
+    k1 = theta1 = k2 = hyst1 = hyst2 = omega_eps = inertia_in = 0.0
+    if input_dof >= 0:  # the damper's parameters, as scalars for the loop
+        k1, theta1, k2 = driveline[D_K1], driveline[D_THETA1], driveline[D_K2]
+        hyst1, hyst2, omega_eps = driveline[D_HYST1], driveline[D_HYST2], driveline[D_OMEGA_EPS]
+        inertia_in = driveline[D_INERTIA]
     stage = main_stage(x[input_dof], driveline) if events else 0.0
     tau = t_lo = t_hi = g_lo = g_hi = 0.0
     probes = 0
@@ -608,12 +619,15 @@ def integrate(p, x0, settings, out):
                 else:  # the piece after it, in the other stage
                     hs = dt - tau
                     t1 = (n + 1) * dt
-                    stage = 1.0 - stage
                     # The piece starts from the new stage's acceleration at the crossing
                     # (the old one would put half the friction's jump on the wrong side).
-                    input_shaft(input_dof, driveline, x, v, w_f, a_f, driver, r_bp, cos_bb,
-                                w_roll, w_sq, force, acc, damper, stage)
-                    a[input_dof] = acc[input_dof]
+                    # Scalars only: an array-taking helper here kept reference counts.
+                    theta, theta_dot = -x[input_dof], -v[input_dof]
+                    a[input_dof] += (stage_torque(theta, theta_dot, k1, theta1, k2, hyst1,
+                                                  hyst2, omega_eps, 1.0 - stage)
+                                     - stage_torque(theta, theta_dot, k1, theta1, k2, hyst1,
+                                                    hyst2, omega_eps, stage)) / inertia_in
+                    stage = 1.0 - stage
                 ratio = hs / h_prev
                 # Predictor: linear extrapolation of the acceleration over the last step
                 # (held constant after a damper stage change: the acceleration jumps there).
@@ -653,7 +667,7 @@ def integrate(p, x0, settings, out):
                                  bearing_c, force, acc, bearing)
                     if input_dof >= 0:  # here, not in forces(): see driveline.py
                         if not events:  # the stage of the trial state (step-end changes)
-                            stage = main_stage(x_new[input_dof], driveline)
+                            stage = 1.0 if abs(x_new[input_dof]) > theta1 else 0.0
                         input_shaft(input_dof, driveline, x_new, v_new, w_f, a_f, driver, r_bp,
                                     cos_bb, w_roll, w_sq, force, acc, damper, stage)
                     evaluations += 1
@@ -692,11 +706,6 @@ def integrate(p, x0, settings, out):
                             wheel_acc_abs, w_roll, w_sq, h, hdot, t_passed, t_petrov, t_fric,
                             t_extra, length, bearing, a, mesh_of, acc_block_w, acc_block_s,
                             trackers, x, hs / dt)
-                    if k == n_sub - 1 and closes_block:
-                        _store_block(n, block, acc_block_w, acc_block_s, wheel_out, shaft_out)
-                    if input_dof >= 0 and k == n_sub - 1:  # at the base step's end
-                        record_driveline(n, block, input_dof, damper, a, a_f, acc_block_d,
-                                         driveline_out)
                 worst = max(worst, err)
                 if not step_ok:
                     converged = False
@@ -771,33 +780,46 @@ def integrate(p, x0, settings, out):
         if adaptive:
             for m in range(nm):
                 drive_thinner[m] = h[m, DRIVE] <= h[m, COAST]
+        # One exit, after the loop: every return inside it would release each of the
+        # function's arrays there (a decref call site per array and return).
         for m in range(nm):
-            if not (h[m, DRIVE] > 0.0 and h[m, COAST] > 0.0):
+            if status == OK and not (h[m, DRIVE] > 0.0 and h[m, COAST] > 0.0):
                 info[INFO_FAIL_STEP], info[INFO_FAIL_INDEX] = n + 1, m
-                info[INFO_EVALUATIONS], info[INFO_FAIL_ON_MESH] = evaluations, 1.0
-                if math.isnan(h[m, DRIVE]) or math.isnan(h[m, COAST]):
-                    return NON_FINITE
-                return FILM_COLLAPSE
+                info[INFO_FAIL_ON_MESH] = 1.0
+                nan = math.isnan(h[m, DRIVE]) or math.isnan(h[m, COAST])
+                status = NON_FINITE if nan else FILM_COLLAPSE
         for i in range(ndof):
-            if not math.isfinite(x[i]) or not math.isfinite(a[i]):
+            if status == OK and not (math.isfinite(x[i]) and math.isfinite(a[i])):
                 info[INFO_FAIL_STEP], info[INFO_FAIL_INDEX] = n + 1, i
-                info[INFO_EVALUATIONS] = evaluations
-                return NON_FINITE
-        if not converged:
+                status = NON_FINITE
+        if status == OK and not converged:
             info[INFO_FAIL_STEP], info[INFO_FAIL_INDEX] = n + 1, -1
-            info[INFO_EVALUATIONS], info[INFO_FAIL_ITER] = evaluations, max_iter
-            return NO_CONVERGENCE
+            info[INFO_FAIL_ITER] = max_iter
+            status = NO_CONVERGENCE
+        if status != OK:
+            break
         if not replayed:  # a refined step was recorded sub-step by sub-step
             _record(n, n_settle, input_dof, driver, kin_ratio, r_eq_pitch, pv_coeff,
                     wheel_acc_abs, w_roll, w_sq, h, hdot, t_passed, t_petrov, t_fric, t_extra,
                     length, bearing, a, mesh_of, acc_block_w, acc_block_s, trackers, x, 1.0)
-            if closes_block:
-                _store_block(n, block, acc_block_w, acc_block_s, wheel_out, shaft_out)
-            if input_dof >= 0:
-                record_driveline(n, block, input_dof, damper, a, a_f, acc_block_d,
-                                 driveline_out)
+        if closes_block:
+            # The block means, written out here: a helper taking these four arrays kept
+            # a reference-count pair per array in the loop, whatever the target.
+            k_out = (n + 1) // block - 1
+            if k_out < wheel_out.shape[0]:
+                inv = 1.0 / block
+                for i in range(nw):
+                    for c in range(acc_block_w.shape[1]):
+                        wheel_out[k_out, i, c] = acc_block_w[i, c] * inv
+                        acc_block_w[i, c] = 0.0
+                for j in range(acc_block_s.shape[0]):
+                    for c in range(acc_block_s.shape[1]):
+                        shaft_out[k_out, j, c] = acc_block_s[j, c] * inv
+                        acc_block_s[j, c] = 0.0
+        if input_dof >= 0:  # at the base step's end, however it was taken
+            record_driveline(n, block, input_dof, damper, a, a_f, acc_block_d, driveline_out)
     info[INFO_EVALUATIONS] = evaluations
-    return OK
+    return status
 
 
 @kernel(inline="always")  # inside the time loop: arrays and scalars only
@@ -809,7 +831,7 @@ def _record(n, n_settle, input_dof, driver, kin_ratio, r_eq_pitch, pv_coeff, whe
     The stored state is the last force evaluation's (the Work arrays), one fixed-point
     iterate behind the accepted step, which is within the convergence tolerance.
     ``weight``: this (sub-)step's share of a step (1 for the fixed step). The
-    time loop stores the block means (``_store_block``). Arrays and scalars only:
+    time loop stores the block means. Arrays and scalars only:
     a tuple passed to an inlined helper costs a reference-count pair (atomic
     operations) per member and call unless the pruning removes them.
     """
@@ -860,26 +882,6 @@ def _record(n, n_settle, input_dof, driver, kin_ratio, r_eq_pitch, pv_coeff, whe
         acc_s[j, S_DISP] += (x[dof]) * weight
         acc_s[j, S_ACCEL] += (a[dof]) * weight
         acc_s[j, S_BEARING_FORCE] += (bearing[dof]) * weight
-
-
-@kernel(inline="always")  # inside the time loop: no copies of p, wk per call
-def _store_block(n, block, acc_w, acc_s, wheel_out, shaft_out):
-    """Store the block means of the block that step ``n`` closes, and restart them.
-
-    Called by the time loop, not by ``_record``: arrays an inlined helper only
-    touches in a branch cost reference-count pairs on every call.
-    """
-    k = (n + 1) // block - 1
-    if k < wheel_out.shape[0]:
-        inv = 1.0 / block
-        for i in range(acc_w.shape[0]):
-            for c in range(acc_w.shape[1]):
-                wheel_out[k, i, c] = acc_w[i, c] * inv
-                acc_w[i, c] = 0.0
-        for j in range(acc_s.shape[0]):
-            for c in range(acc_s.shape[1]):
-                shaft_out[k, j, c] = acc_s[j, c] * inv
-                acc_s[j, c] = 0.0
 
 
 @kernel
