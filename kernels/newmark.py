@@ -767,6 +767,8 @@ def integrate(p, x0, settings, out):
             accept = level >= max_halvings or (converged and worst <= err_tol)
             if accept and level == 0:
                 break
+            # The step's start again (as for a stage change above; written out, not a
+            # helper taking the five arrays: see "Final state of the step").
             for i in range(ndof):
                 x[i] = saved[0, i]
                 v[i] = saved[1, i]
