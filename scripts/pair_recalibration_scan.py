@@ -1,4 +1,4 @@
-"""Can the pair's W5 be recalibrated to claims 2 and 1 inside the bounds? (issue 21 item 8)
+"""Whether the pair's W5 can be recalibrated to claims 2 and 1 inside the bounds (issue 21 item 8).
 
     python scripts/pair_recalibration_scan.py
 
