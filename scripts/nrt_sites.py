@@ -17,14 +17,24 @@ from the ``; preds =`` lists LLVM prints), or in a block of a loop that calls a
 function of the module which itself has such calls. For ``integrate`` that is
 every call the time loop can make per step.
 
+The kernels' argument values are built by a child process under the host
+target (``pack`` runs the compiled mesh-table builder) and pickled to this one,
+which only calls ``dispatcher.compile(signature)`` and ``inspect_llvm`` on the
+``numba.typeof`` of them: no code of the requested target ever runs, so
+``znver5`` or ``skylake-avx512`` can be counted on a CPU without AVX-512.
+
 Run in a fresh process per target with its own cache directory: a cache hit
 would return the IR of whatever target compiled it first.
 """
 
 import json
 import os
+import pickle
 import re
+import subprocess
 import sys
+import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
@@ -161,9 +171,13 @@ def count_module(ir_text, entry):
     return {"incref": incref, "decref": decref, "in_loop": in_loop}
 
 
-def _entry_points():
-    """``(name, dispatcher, args)`` of every kernel a case uses (the pair: the same types)."""
-    from rattle_sweep.kernels import decimate, newmark, statics, tables
+def _prepared_arguments():
+    """``[(name, args)]`` of every kernel a case uses (the pair: the same types).
+
+    Building them runs compiled code (``pack`` builds the mesh tables with compiled
+    kernels, ``static_state`` is not needed), so this runs in a parent process under the
+    host target (``prepare``); the child only compiles.
+    """
     from rattle_sweep.model import pack, resolve_case
     from rattle_sweep.solve import allocate, step_settings
 
@@ -176,15 +190,15 @@ def _entry_points():
     series = np.zeros((8, 1))
     v = np.zeros(x0.size)
     nm = p.driver.size
-    yield "integrate", newmark.integrate, (p, x0, settings, out)
-    yield "evaluate", newmark.evaluate, (0.0, x0, v, p, v.copy(), np.zeros((nm, 2)),
-                                         np.zeros((nm, 2)))
-    yield "fd_jacobian", statics.fd_jacobian, (p, x0, np.ones(x0.size), np.ones(x0.size))
-    yield "gather_channels", decimate.gather_channels, (
-        np.zeros((8, 1, 8)), np.zeros((8, 0, 3)), index, index, np.ones(1), index[:0],
-        index[:0], series, np.arange(8))
-    yield "decimate_outputs", decimate.decimate_outputs, (series, np.ones(3), 2, 0, 1, 0)
-    yield "line_integral_table", tables.line_integral_table, _table_args()
+    return [
+        ("integrate", (p, x0, settings, out)),
+        ("evaluate", (0.0, x0, v, p, v.copy(), np.zeros((nm, 2)), np.zeros((nm, 2)))),
+        ("fd_jacobian", (p, x0, np.ones(x0.size), np.ones(x0.size))),
+        ("gather_channels", (np.zeros((8, 1, 8)), np.zeros((8, 0, 3)), index, index,
+                             np.ones(1), index[:0], index[:0], series, np.arange(8))),
+        ("decimate_outputs", (series, np.ones(3), 2, 0, 1, 0)),
+        ("line_integral_table", _table_args()),
+    ]
 
 
 def _table_args():
@@ -198,25 +212,73 @@ def _table_args():
     return tuple(kinds.get(n, 1.0) for n in names)
 
 
+def _dispatchers():
+    """``{name: dispatcher}`` of the entry points ``_prepared_arguments`` names."""
+    from rattle_sweep.kernels import decimate, newmark, statics, tables
+
+    return {"integrate": newmark.integrate, "evaluate": newmark.evaluate,
+            "fd_jacobian": statics.fd_jacobian, "gather_channels": decimate.gather_channels,
+            "decimate_outputs": decimate.decimate_outputs,
+            "line_integral_table": tables.line_integral_table}
+
+
+def prepare(path):
+    """Pickle the entry points' arguments to ``path`` (run under the host target)."""
+    with open(path, "wb") as fh:
+        pickle.dump(_prepared_arguments(), fh)
+
+
+def _arguments_from_host():
+    """The arguments, built by a child process under the host target and unpickled here.
+
+    The child gets this process's environment without ``NUMBA_CPU_NAME`` /
+    ``NUMBA_CPU_FEATURES`` (so a target this CPU cannot execute never runs) and the
+    project's usual cache (host code, which it may reuse).
+    """
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("NUMBA_CPU_NAME", "NUMBA_CPU_FEATURES", "NUMBA_CACHE_DIR")}
+    with tempfile.TemporaryDirectory(prefix="nrt-args-") as tmp:
+        path = Path(tmp) / "args.pickle"
+        subprocess.run([sys.executable, __file__, "--prepare", str(path)], env=env,
+                       check=True)
+        with open(path, "rb") as fh:
+            return pickle.load(fh)
+
+
 def main():
     """Compile every entry point for this process's target; print the counts as JSON."""
+    import llvmlite
     import numba
     from numba.core import config
+    from numba.core.registry import cpu_target
 
+    codegen = cpu_target.target_context.codegen()
     record = {"cpu_name": config.CPU_NAME or "host", "cpu_features": config.CPU_FEATURES,
-              "numba": numba.__version__, "kernels": {}}
-    for name, dispatcher, args in _entry_points():
+              # what the code generator compiles for (the host CPU's name when unset)
+              "codegen_cpu": codegen._get_host_cpu_name(),
+              "host_cpu": llvmlite.binding.get_host_cpu_name(), "numba": numba.__version__,
+              "llvmlite": llvmlite.__version__, "kernels": {}}
+    arguments = _arguments_from_host()
+    dispatchers = _dispatchers()
+    start = time.perf_counter()
+    for name, args in arguments:
+        dispatcher = dispatchers[name]
         sig = tuple(numba.typeof(a) for a in args)
-        dispatcher.compile(sig)
-        ir_text = dispatcher.inspect_llvm(dispatcher.signatures[-1])
+        dispatcher.compile(sig)  # compiles only: nothing of the target's code runs here
+        ir_text = dispatcher.inspect_llvm(sig)
         record["kernels"][name] = count_module(ir_text, name)
+    record["compile_s"] = round(time.perf_counter() - start, 1)
     record["total"] = sum(k["incref"] + k["decref"] for k in record["kernels"].values())
+    record["in_loop"] = sum(k["in_loop"] for k in record["kernels"].values())
     json.dump(record, sys.stdout)
     print()
     return 0
 
 
 if __name__ == "__main__":
+    if len(sys.argv) == 3 and sys.argv[1] == "--prepare":
+        prepare(sys.argv[2])
+        sys.exit(0)
     if "NUMBA_CACHE_DIR" not in os.environ:  # never the shared cache: see the docstring
         import tempfile
 
