@@ -48,6 +48,7 @@ CALL = re.compile(r"\bcall\b[^@]*@(\"[^\"]+\"|[\w.$]+)\(")
 DEFINE = re.compile(r"^define\b.*?@(\"[^\"]+\"|[\w.$]+)\(")
 LABEL = re.compile(r"^(\"[^\"]+\"|[\w.$-]+):")
 PREDS = re.compile(r";\s*preds\s*=\s*(.*)$")
+VECTOR = re.compile(r"<(\d+) x double>")
 WRAPPERS = ("cpython.", "cfunc.")
 
 
@@ -267,6 +268,11 @@ def main():
         dispatcher.compile(sig)  # compiles only: nothing of the target's code runs here
         ir_text = dispatcher.inspect_llvm(sig)
         record["kernels"][name] = count_module(ir_text, name)
+        # The target shows in the vector types the optimiser chose (a check that the
+        # code generator took NUMBA_CPU_NAME: <2 x double> for generic, wider with AVX).
+        record["kernels"][name]["vector_types"] = dict(sorted(
+            (f"<{w} x double>", ir_text.count(f"<{w} x double>"))
+            for w in set(VECTOR.findall(ir_text))))
     record["compile_s"] = round(time.perf_counter() - start, 1)
     record["total"] = sum(k["incref"] + k["decref"] for k in record["kernels"].values())
     record["in_loop"] = sum(k["in_loop"] for k in record["kernels"].values())

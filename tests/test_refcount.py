@@ -6,8 +6,9 @@ source kept 51 ``NRT_incref`` call sites under ``skylake-avx512`` and 151 under
 ``znver5``, and the pair step ran 2.5x slower for it. The kernels are written
 so the time loop creates, slices and returns no array and gets no tuple of
 arrays; this test compiles them for several targets (each in its own process
-and Numba cache, without running them) and counts the call sites in the
-optimised IR (``scripts/nrt_sites.py``).
+and Numba cache, without running them: the arguments are built under the host
+target by a child process and only their types reach the compiler) and counts
+the call sites in the optimised IR (``scripts/nrt_sites.py``).
 """
 
 import json
@@ -25,15 +26,18 @@ from nrt_sites import count_module  # noqa: E402
 
 TARGETS = ("generic", "skylake-avx512", "znver5")
 MAX_SITES = 20  # NRT_incref + NRT_decref over every kernel a case uses (issue 22 item 2)
-# Not met yet (issue 22 items 1, 2): measured with scripts/nrt_sites.py on the host
-# target (Zen 1), the loop still holds 20 call sites after the tuples left it (20 before:
-# all of them _store_block's array parameters), and all kernels 878 (905 before): see
-# benchmarks/NOTES.md. Not strict: the three
-# targets were not all measured, and an unexpected pass is reported (XPASS), not hidden.
-NOT_MET = pytest.mark.xfail(strict=False, reason="issue 22: reference counts left in the "
-                            "time loop (20 call sites on the host target)")
-# Three cold compiles of every kernel cost 4-5 CPU-minutes each: while the target is not met
-# they run under `make refcount` (RATTLE_REFCOUNT=1), not in every `make test`.
+# Not met yet (issue 22 items 1, 2). Measured with scripts/nrt_sites.py (compile only, each
+# target in its own process and cache, numba 0.68.1 / llvmlite 0.50.0, on the Zen 1 host of
+# 2026-12-21): generic, haswell, skylake-avx512 and znver5 give the same counts, 874 call
+# sites over all kernels (integrate 47 increfs + 349 decrefs; the host, znver1, 878) and 20 on
+# the time loop's cycles (all of them _store_block's array parameters: benchmarks/NOTES.md).
+# Not strict: an unexpected pass (the coordinator's _store_block change) shows as XPASS.
+NOT_MET = pytest.mark.xfail(strict=False, reason="issue 22: 20 reference-count call sites on "
+                            "the time loop and 874 over all kernels on every target measured "
+                            "(target: 0 and <= 20)")
+# One cold compile of every kernel takes 1.5 CPU-minutes (znver5 alone: 91 s) to 3 minutes
+# of wall time when two run side by side on the shared 2-core machine; the three targets
+# take ~6 minutes, so they run under `make refcount` (RATTLE_REFCOUNT=1), not `make test`.
 TARGETS_COMPILED = pytest.mark.skipif(os.environ.get("RATTLE_REFCOUNT") != "1",
                                       reason="make refcount compiles the three targets")
 
@@ -58,6 +62,20 @@ def counts(tmp_path_factory):
         assert proc.returncode == 0, err[-2000:]
         results[target] = json.loads(out)
     return results
+
+
+@pytest.mark.slow
+@TARGETS_COMPILED
+@pytest.mark.parametrize("target", TARGETS)
+def test_each_target_is_compiled_for_itself_without_running(counts, target):
+    # The code generator took the target (its CPU name; the vector types differ), and
+    # the counting process never ran that code: znver5 and skylake-avx512 would die of
+    # SIGILL on a host without AVX-512 (returncode checked in the fixture).
+    record = counts[target]
+    assert record["codegen_cpu"] == target
+    assert set(record["kernels"]) == {"integrate", "evaluate", "fd_jacobian",
+                                      "gather_channels", "decimate_outputs",
+                                      "line_integral_table"}
 
 
 @pytest.mark.slow
