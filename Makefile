@@ -11,7 +11,7 @@ UV     := uv==0.13.8
 FIGURES := fig06-07 fig08 fig09 fig10 fig11 fig12 fig14-15 fig16 fig18-19
 
 .PHONY: run test test-fast lint lock bench studies readme-figures docs damper-study clean $(FIGURES) \
-	grid-example sample-example onset-example fuzz refcount
+	grid-example sample-example onset-example fuzz refcount bench-targets
 
 $(STAMP): pyproject.toml $(LOCK)
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -69,6 +69,12 @@ $(BENCH_STAMP): $(STAMP)
 
 bench: $(BENCH_STAMP)
 	$(BIN)/python benchmarks/run.py $(BENCH_ARGS)
+
+# The kernels per CPU target only (benchmarks/targets.py: generic, haswell, the host, the
+# AVX-512 targets where this CPU has them; own process and Numba cache each, with the naive
+# pair kernel), rewriting that section of benchmarks/README.md: ~10 minutes.
+bench-targets: $(STAMP)
+	$(BIN)/python benchmarks/targets.py $(BENCH_ARGS)
 
 # One target per paper figure, each running its study file from studies/.
 $(FIGURES): $(STAMP)

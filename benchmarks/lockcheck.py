@@ -9,6 +9,7 @@ failed) is no mismatch: the bench reports that peer as missing.
 
 import importlib.metadata as metadata
 import re
+import sys
 from pathlib import Path
 
 from packaging.markers import Marker
@@ -58,3 +59,13 @@ def versions(names=("numpy", "numba", "llvmlite", "scipy", "pandas", "pyarrow", 
         except metadata.PackageNotFoundError:
             found[name] = "not installed"
     return found
+
+
+def refuse_unlocked(path=LOCK):
+    """Exit (code 2) when the installed versions are not the lock's: no table is written."""
+    wrong = mismatches(path)
+    if wrong:
+        print("benchmarks: installed versions differ from requirements.lock, so no table "
+              "is written (run `make` to install the locked versions, or `make lock` "
+              "after changing the dependencies):\n  " + "\n  ".join(wrong), file=sys.stderr)
+        sys.exit(2)

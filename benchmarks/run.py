@@ -4,6 +4,11 @@ Every target is a ratio measured in this run (absolute times vary between
 machines); steps per second are reported beside them with the machine.
 Usage: python benchmarks/run.py [--quick] [--scale]
 
+The per-CPU-target section (``benchmarks/targets.py``: generic, haswell, the host,
+and the AVX-512 targets where this CPU runs them, each in its own process and
+cache, with the naive pair kernel as baseline) can be run alone:
+``make bench-targets``.
+
 ``--scale`` adds the 200-case sweep on a Dask LocalCluster of 2 workers
 against joblib (long: a few minutes).
 """
@@ -27,6 +32,7 @@ sys.path.insert(0, str(HERE))
 
 import before  # noqa: E402
 import lockcheck  # noqa: E402
+import targets  # noqa: E402
 from baseline import integrate_direct, lines_of  # noqa: E402
 from driveline_casing import casing_cost, driveline_cost, driveline_cost_fresh  # noqa: E402
 from phases import PHASES, breakdown  # noqa: E402
@@ -220,13 +226,15 @@ def main():
     parser.add_argument("--scale", action="store_true",
                         help="Also the 200-case sweep on a Dask LocalCluster vs joblib (long).")
     args = parser.parse_args()
-    refuse_unlocked()
+    lockcheck.refuse_unlocked()
     res = {"quick": args.quick}
     steps = 200_000 if args.quick else 1_000_000
     res["kernel"] = {}
     for gearbox in ("pair", "transaxle"):
         res["kernel"][gearbox] = kernel_speed(gearbox, steps if gearbox == "pair" else steps // 3)
         print(gearbox, res["kernel"][gearbox], flush=True)
+    # Per CPU target, each in its own process and cache, with the naive pair kernel.
+    res["targets"] = targets.run_targets(args.quick)
     tree, res["before_after"] = kernel_before_after(args.quick)
     print("kernel before/after", res["before_after"], flush=True)
     # Per-phase breakdown of one default transaxle case, before and now.
@@ -289,17 +297,8 @@ def main():
     except OSError:
         load = (float("nan"),) * 3
     res["load"] = load
-    refuse_unlocked()  # again: nothing may have changed the environment meanwhile
+    lockcheck.refuse_unlocked()  # again: nothing may have changed the environment meanwhile
     write_readme(res)
-
-
-def refuse_unlocked():
-    """Exit (code 2) when the installed versions are not the lock's: no table is written."""
-    wrong = lockcheck.mismatches()
-    if wrong:
-        sys.exit("benchmarks: installed versions differ from requirements.lock, so no table "
-                 "is written (run `make` to install the locked versions, or `make lock` "
-                 "after changing the dependencies):\n  " + "\n  ".join(wrong))
 
 
 def _cell(r):
@@ -495,6 +494,8 @@ def write_readme(res):
     else:
         checks.append(("Dask LocalCluster (2 workers) within 10 % of joblib's wall time",
                        "not run (`--scale`)", False))
+    checks += targets.checks(res["targets"])
+    lines += [targets.BEGIN, *targets.section(res["targets"]), targets.END, ""]
     lines += ["## Targets", "", "| target | measured | met |", "|---|---|---|"]
     lines += [f"| {t} | {m} | {'yes' if ok else '**no**'} |" for t, m, ok in checks]
     lines += ["", "Where a target is missed, see the notes below.", ""]

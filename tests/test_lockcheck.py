@@ -1,6 +1,8 @@
 import sys
 from pathlib import Path
 
+import pytest
+
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
 
 from lockcheck import locked  # noqa: E402
@@ -14,3 +16,13 @@ def test_a_universal_lock_counts_only_the_pin_whose_marker_holds(tmp_path):
                     "pyuff==2.5.8 ; python_full_version < '3.0'\n"
                     "pyuff==2.8.0 ; python_full_version >= '3.0'\n")
     assert locked(lock) == {"numpy": "2.4.6", "pyuff": "2.8.0"}
+
+
+def test_the_bench_refuses_to_write_tables_when_a_version_differs(tmp_path):
+    from lockcheck import refuse_unlocked
+
+    lock = tmp_path / "requirements.lock"
+    lock.write_text("numpy==0.0.1\n")
+    with pytest.raises(SystemExit) as exc:
+        refuse_unlocked(lock)
+    assert exc.value.code == 2
