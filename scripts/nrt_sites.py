@@ -2,6 +2,7 @@
 
     NUMBA_CPU_NAME=znver5 NUMBA_CPU_FEATURES= NUMBA_CACHE_DIR=$(mktemp -d) \
         python scripts/nrt_sites.py          # prints one JSON record
+    python scripts/nrt_sites.py --only integrate   # one kernel (the suite's host check)
 
 Compiles (does not run: the target may not be this CPU) every kernel a case
 and its analysis use, for the CPU target Numba was given, and counts the
@@ -246,8 +247,11 @@ def _arguments_from_host():
             return pickle.load(fh)
 
 
-def main():
-    """Compile every entry point for this process's target; print the counts as JSON."""
+def main(only=None):
+    """Compile every entry point (or those named in ``only``) for this process's target.
+
+    Prints the counts as JSON.
+    """
     import llvmlite
     import numba
     from numba.core import config
@@ -263,6 +267,8 @@ def main():
     dispatchers = _dispatchers()
     start = time.perf_counter()
     for name, args in arguments:
+        if only and name not in only:
+            continue
         dispatcher = dispatchers[name]
         sig = tuple(numba.typeof(a) for a in args)
         dispatcher.compile(sig)  # compiles only: nothing of the target's code runs here
@@ -289,4 +295,5 @@ if __name__ == "__main__":
         import tempfile
 
         os.environ["NUMBA_CACHE_DIR"] = tempfile.mkdtemp(prefix="nrt-sites-")
-    sys.exit(main())
+    names = sys.argv[2].split(",") if len(sys.argv) == 3 and sys.argv[1] == "--only" else None
+    sys.exit(main(names))

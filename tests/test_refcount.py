@@ -26,15 +26,16 @@ from nrt_sites import count_module  # noqa: E402
 
 TARGETS = ("generic", "skylake-avx512", "znver5")
 MAX_SITES = 20  # NRT_incref + NRT_decref over every kernel a case uses (issue 22 item 2)
-# Not met yet (issue 22 items 1, 2). Measured with scripts/nrt_sites.py (compile only, each
-# target in its own process and cache, numba 0.68.1 / llvmlite 0.50.0, on the Zen 1 host of
-# 2026-12-21): generic, haswell, skylake-avx512 and znver5 give the same counts, 874 call
-# sites over all kernels (integrate 47 increfs + 349 decrefs; the host, znver1, 878) and 20 on
-# the time loop's cycles (all of them _store_block's array parameters: benchmarks/NOTES.md).
-# Not strict: an unexpected pass (the coordinator's _store_block change) shows as XPASS.
-NOT_MET = pytest.mark.xfail(strict=False, reason="issue 22: 20 reference-count call sites on "
-                            "the time loop and 874 over all kernels on every target measured "
-                            "(target: 0 and <= 20)")
+# The time loop (issue 22 item 1) is met: 0 call sites on its cycles under generic,
+# skylake-avx512 and znver5 since the block store is written on the loop's own variables
+# (20 before, all _store_block's array parameters) and the loop has one exit (commit
+# 6d872c8; scripts/nrt_sites.py, compile only, numba 0.68.1 / llvmlite 0.50.0, Zen 1 host
+# of 2026-12-21). The totals (item 2) are not: 718 call sites over all kernels on every
+# target (integrate 39 increfs + 203 decrefs, evaluate 59 + 205, fd_jacobian 35 + 121: the
+# arrays each kernel allocates or takes from its tuples, released at its exit).
+# Not strict: an unexpected pass shows as XPASS.
+NOT_MET = pytest.mark.xfail(strict=False, reason="issue 22 item 2: 718 reference-count call "
+                            "sites over all kernels on every target measured (target <= 20)")
 # One cold compile of every kernel takes 1.5 CPU-minutes (znver5 alone: 91 s) to 3 minutes
 # of wall time when two run side by side on the shared 2-core machine; the three targets
 # take ~6 minutes, so they run under `make refcount` (RATTLE_REFCOUNT=1), not `make test`.
@@ -80,7 +81,6 @@ def test_each_target_is_compiled_for_itself_without_running(counts, target):
 
 @pytest.mark.slow
 @TARGETS_COMPILED
-@NOT_MET
 @pytest.mark.parametrize("target", TARGETS)
 def test_time_loop_has_no_reference_counts(counts, target):
     record = counts[target]
@@ -130,3 +130,24 @@ def test_counter_finds_calls_in_loops_and_in_callees():
     # The loop holds one decref and a call of a function that increfs: 2 in the loop;
     # the wrapper is not counted; 2 increfs (entry, helper) and 2 decrefs in all.
     assert count_module(IR_WITH_LOOP, "integrate") == {"incref": 2, "decref": 2, "in_loop": 2}
+
+
+@pytest.mark.slow
+def test_the_time_loop_keeps_no_reference_counts_on_the_host_target(tmp_path):
+    """In every ``make test`` (the three targets above need ``make refcount``).
+
+    ``integrate`` alone, compiled for this machine in a fresh process and cache (about a
+    minute of compile): no NRT_incref / NRT_decref call on the time loop's cycles, nor a
+    call of a function that makes one. It failed on the loop before the block store was
+    written on the loop's own variables (20 call sites, benchmarks/NOTES.md).
+    """
+    env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CPU_NAME",
+                                                            "NUMBA_CPU_FEATURES")}
+    env["NUMBA_CACHE_DIR"] = str(tmp_path / "numba")
+    proc = subprocess.run([sys.executable, str(ROOT / "scripts" / "nrt_sites.py"), "--only",
+                           "integrate"], env=env, capture_output=True, text=True,
+                          timeout=1800)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    record = json.loads(proc.stdout)
+    assert list(record["kernels"]) == ["integrate"]
+    assert record["kernels"]["integrate"]["in_loop"] == 0, record
