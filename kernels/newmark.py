@@ -712,8 +712,8 @@ def integrate(p, x0, settings, out):
                     break
                 if not replayed and level < max_halvings and err > err_tol:
                     break  # rejected: no need to finish this level
-            if replayed:
-                break
+            if replayed or (event == PROBE and not converged):
+                break  # done, or a probe failed: the step ends as NO_CONVERGENCE below
             if events and event != PIECES and converged and level == 0 and not flipped:
                 # The damper's friction jumps where |θ| crosses θ_1: a jump taken at a step
                 # end is a first-order error for any step, so the crossing is located
