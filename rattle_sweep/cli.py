@@ -433,34 +433,46 @@ def _run_study(spec: "CaseSpec", design: "Design", options: "RunOptions",
 
 def _run_grid(spec: "CaseSpec", grid: "Grid", options: "RunOptions") -> None:
     """A sweep: the bar starts once every case is planned (input errors print alone)."""
-    from contextlib import ExitStack
-    from dataclasses import replace
-
     from .design import Interrupted
-    from .report.console import print_sweep, sweep_progress
+    from .report.console import print_sweep
     from .request import run_study, sweep_spec
 
     summary = sweep_spec(spec, grid)  # the summary's name and swept axes
-    with ExitStack() as stack:
-        bar = []
-
-        def planned(count):
-            bar.append(stack.enter_context(sweep_progress(count)))
-
-        def advance(*args):
-            bar[0](*args)
-
-        try:
-            outcome = run_study(spec, grid, replace(options, progress=advance,
-                                                    on_planned=planned))
-        except Interrupted as stop:
-            outcome = stop.outcome
+    try:
+        outcome = _with_bar(lambda bar: run_study(spec, grid, bar(options)))
+    except Interrupted as stop:
+        outcome = stop.outcome
     if outcome.planning:
         _interrupted(outcome)
     print_sweep(summary, outcome)
     if outcome.interrupted:
         _interrupted(outcome)
     _exit_if_failed(outcome.failed, len(set(outcome.case_ids)), outcome.out_dir)
+
+
+def _with_bar(run: Callable[[Callable[["RunOptions"], "RunOptions"]], T]) -> T:
+    """``run(with_bar)``: ``with_bar(options)`` adds a progress bar opened once planned.
+
+    The bar starts when every case is planned (``RunOptions.on_planned``), so an input
+    error found while planning prints its one line and no empty bar.
+    """
+    from contextlib import ExitStack
+    from dataclasses import replace
+
+    from .report.console import sweep_progress
+
+    with ExitStack() as stack:
+        bar: list[Callable[..., None]] = []
+
+        def planned(count: int) -> None:
+            if not bar:
+                bar.append(stack.enter_context(sweep_progress(count)))
+
+        def advance(*args: object) -> None:
+            planned(0)
+            bar[0](*args)
+
+        return run(lambda options: replace(options, progress=advance, on_planned=planned))
 
 
 def _exit_if_failed(failed: list[str], total: int, out_dir: Path) -> None:
@@ -603,14 +615,12 @@ def _study_outcome(run: Callable[[], T]) -> T:
 
 def _run_sample(spec: "CaseSpec", sample: "Sample", options: "RunOptions",
                 plots: bool) -> None:
-    from dataclasses import replace
 
-    from .report.console import print_sample, sweep_progress
+    from .report.console import print_sample
     from .request import run_study
 
-    with sweep_progress(sample.n) as advance:
-        result = _study_outcome(lambda: run_study(spec, sample,
-                                                  replace(options, progress=advance)))
+    result = _with_bar(lambda bar: _study_outcome(lambda: run_study(spec, sample,
+                                                                    bar(options))))
     print_sample(result)
     if plots:
         from .report.plots import histogram_figure
@@ -623,14 +633,12 @@ def _run_sample(spec: "CaseSpec", sample: "Sample", options: "RunOptions",
 
 def _run_onset(spec: "CaseSpec", onset: "Onset", options: "RunOptions",
                plots: bool) -> None:
-    from dataclasses import replace
 
-    from .report.console import print_onsets, sweep_progress
+    from .report.console import print_onsets
     from .request import run_study
 
-    with sweep_progress(0) as advance:
-        result = _study_outcome(lambda: run_study(spec, onset,
-                                                  replace(options, progress=advance)))
+    result = _with_bar(lambda bar: _study_outcome(lambda: run_study(spec, onset,
+                                                                    bar(options))))
     print_onsets(result)
     if plots:
         from .report.plots import onset_figure

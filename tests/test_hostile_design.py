@@ -400,3 +400,16 @@ def test_modes_without_a_static_state_is_a_failed_case_not_a_traceback():
                     "--backlash-um", "1")
     assert result.exit_code == 1 and isinstance(result.exception, SystemExit), result.output
     assert result.stderr.startswith("static_failed: no static equilibrium at t = 0")
+
+
+@pytest.mark.parametrize("args,field", [
+    (["sample", 5000, "--param", "excitation.scale~uniform(0.8,0.9)"], "cases"),
+    (["onset", "temperature", "20:80", "--jobs", "0"], "jobs"),
+    (["grid", "temperature=20,30", "--jobs", "0"], "jobs"),
+])
+def test_a_refusal_while_planning_prints_no_progress_bar(no_planning, args, field):
+    """sample and onset opened their progress bar before planning: a refusal found then
+    printed an empty bar on stdout beside its error line (grid waited for the plan)."""
+    result = invoke(*args, "--gearbox", "pair")
+    one_line(result, field)
+    assert result.stdout == "", result.stdout
