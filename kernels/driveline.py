@@ -31,9 +31,9 @@ from .layout import (
 
 
 @kernel(inline="always")
-def main_stage(theta, d):
+def main_stage(theta, theta1):
     """1.0 when the wind-up ``θ`` is beyond the pre-damper travel ``θ_1``, else 0.0."""
-    return 1.0 if abs(theta) > d[D_THETA1] else 0.0
+    return 1.0 if abs(theta) > theta1 else 0.0
 
 
 @kernel(inline="always")

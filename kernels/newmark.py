@@ -444,7 +444,7 @@ def _input_shaft(x, v, w_f, a_f, p, wk):
     """
     input_shaft(p.input_dof, p.driveline, x, v, w_f, a_f, p.driver, p.r_bp, p.cos_bb,
                 wk.w_roll, wk.w_sq, wk.force, wk.acc, wk.damper,
-                main_stage(x[p.input_dof], p.driveline))
+                main_stage(x[p.input_dof], p.driveline[D_THETA1]))
 
 
 @kernel(inline="always")  # inside the time loop: no copies of p, wk per call
@@ -580,7 +580,7 @@ def integrate(p, x0, settings, out):
         k1, theta1, k2 = driveline[D_K1], driveline[D_THETA1], driveline[D_K2]
         hyst1, hyst2, omega_eps = driveline[D_HYST1], driveline[D_HYST2], driveline[D_OMEGA_EPS]
         inertia_in = driveline[D_INERTIA]
-    stage = main_stage(x[input_dof], driveline) if events else 0.0
+    stage = main_stage(x[input_dof], theta1) if events else 0.0
     tau = t_lo = t_hi = g_lo = g_hi = 0.0
     probes = 0
     h_saved = dt
@@ -603,7 +603,16 @@ def integrate(p, x0, settings, out):
         replayed = False
         event = NO_EVENT  # damper stage change in this step: PROBE, then PIECES
         flipped = False
+        retry = False  # every attempt after the first starts again from the step's start
         while True:
+            if retry:  # written out, not a helper taking the five arrays (reference counts)
+                for i in range(ndof):
+                    x[i] = saved[0, i]
+                    v[i] = saved[1, i]
+                    a[i] = saved[2, i]
+                    a_prev[i] = saved[3, i]
+                h_prev = h_saved
+            retry = True
             n_sub = 1 << level
             hs = dt / n_sub
             if event != NO_EVENT:
@@ -667,7 +676,7 @@ def integrate(p, x0, settings, out):
                                  bearing_c, force, acc, bearing)
                     if input_dof >= 0:  # here, not in forces(): see driveline.py
                         if not events:  # the stage of the trial state (step-end changes)
-                            stage = 1.0 if abs(x_new[input_dof]) > theta1 else 0.0
+                            stage = main_stage(x_new[input_dof], theta1)
                         input_shaft(input_dof, driveline, x_new, v_new, w_f, a_f, driver, r_bp,
                                     cos_bb, w_roll, w_sq, force, acc, damper, stage)
                     evaluations += 1
@@ -721,14 +730,8 @@ def integrate(p, x0, settings, out):
                 # stage (docs/numerics.md, "Damper stage changes").
                 g = abs(x[input_dof]) - theta1
                 if event == PROBE or (g > 0.0) != (stage > 0.5):
-                    for i in range(ndof):
-                        x[i] = saved[0, i]
-                        v[i] = saved[1, i]
-                        a[i] = saved[2, i]
-                        a_prev[i] = saved[3, i]
-                    h_prev = h_saved
                     if event == NO_EVENT:
-                        g_lo = abs(x[input_dof]) - theta1
+                        g_lo = abs(saved[0, input_dof]) - theta1
                         if g_lo == 0.0 or (g_lo > 0.0) == (g > 0.0):
                             # On the far side at the step's start already (it turned back
                             # at θ_1): the other stage from the start, for the whole step.
@@ -767,14 +770,6 @@ def integrate(p, x0, settings, out):
             accept = level >= max_halvings or (converged and worst <= err_tol)
             if accept and level == 0:
                 break
-            # The step's start again (as for a stage change above; written out, not a
-            # helper taking the five arrays: see "Final state of the step").
-            for i in range(ndof):
-                x[i] = saved[0, i]
-                v[i] = saved[1, i]
-                a[i] = saved[2, i]
-                a_prev[i] = saved[3, i]
-            h_prev = h_saved
             if accept:  # run the accepted sub-steps again, recording each (deterministic)
                 replayed = True
             else:

@@ -103,7 +103,7 @@ def test_damper_torque_is_continuous_piecewise_linear_with_stage_friction():
     dl = np.array([I_IN, 10.0, 0.05, 300.0, 0.2, 3.0, 0.0, 0.0, 0.01])
 
     def torque(theta, rate):
-        return damper_torque(theta, rate, dl, main_stage(theta, dl))
+        return damper_torque(theta, rate, dl, main_stage(theta, dl[L.D_THETA1]))
 
     assert torque(0.03, 0.0) == pytest.approx(0.3)
     assert torque(0.05, 0.0) == pytest.approx(0.5)
