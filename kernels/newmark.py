@@ -434,6 +434,17 @@ def forces(t, x, v, p, wk):
     return phi_in, w_in, a_in
 
 
+@kernel  # a call, not inlined: one compile shared by integrate's start, evaluate, fd_jacobian
+def forces_call(t, x, v, p, wk):
+    """``forces(t, x, v, p, wk)`` as a compiled call (docs/numerics.md, "Compile time").
+
+    Each inlined copy of ``forces`` costs its callers the whole force model's compile
+    again (Numba's passes, in Python, over the copied IR); outside the time loop a
+    call costs nothing that matters.
+    """
+    return forces(t, x, v, p, wk)
+
+
 @kernel(inline="always")
 def _input_shaft(x, v, w_f, a_f, p, wk):
     """The clutch damper's input shaft (MODEL.md §2 driveline), after ``forces()``.
@@ -517,7 +528,7 @@ def integrate(p, x0, settings, out):
     wk = make_work(p)
     x = x0.copy()
     v = np.zeros(ndof)
-    _, w_f, a_f = forces(0.0, x, v, p, wk)
+    _, w_f, a_f = forces_call(0.0, x, v, p, wk)
     if p.input_dof >= 0:
         _input_shaft(x, v, w_f, a_f, p, wk)
     a = wk.acc.copy()
@@ -889,11 +900,12 @@ def evaluate(t, x, v, p, acc, h, loads):
     loads ``loads`` (nm, 2) = rolling + squeeze [N].
     """
     wk = make_work(p)
-    _, w_f, a_f = forces(t, x, v, p, wk)
+    _, w_f, a_f = forces_call(t, x, v, p, wk)
     if p.input_dof >= 0:
         _input_shaft(x, v, w_f, a_f, p, wk)
-    acc[:] = wk.acc
-    h[:, :] = wk.h
+    for i in range(acc.size):  # loops, not slice assignments: those compile their
+        acc[i] = wk.acc[i]       # shape-mismatch message's string code (~5 s)
     for m in range(h.shape[0]):
         for f in range(2):
+            h[m, f] = wk.h[m, f]
             loads[m, f] = wk.w_roll[m, f] + wk.w_sq[m, f]

@@ -8,7 +8,7 @@ iteration instead of ``2 ndof`` Python-level force evaluations.
 import numpy as np
 
 from .jit import kernel
-from .newmark import forces, make_work
+from .newmark import forces_call, make_work
 
 
 @kernel
@@ -22,11 +22,11 @@ def fd_jacobian(p, x, steps, mass):
     r_plus = np.empty(n)
     for k in range(n):
         xs[k] = x[k] + steps[k]
-        forces(0.0, xs, v, p, wk)
+        forces_call(0.0, xs, v, p, wk)
         for i in range(n):
             r_plus[i] = wk.acc[i] * mass[i]
         xs[k] = x[k] - steps[k]
-        forces(0.0, xs, v, p, wk)
+        forces_call(0.0, xs, v, p, wk)
         for i in range(n):
             jac[i, k] = (r_plus[i] - wk.acc[i] * mass[i]) / (2 * steps[k])
         xs[k] = x[k]
