@@ -131,14 +131,32 @@ def kernels_cached():
                                       decimate.gather_channels, decimate.decimate_outputs))
 
 
-def warm_up(case):
-    """Compile every kernel once, in the parent, before the workers start.
+def warm_up(case, n_jobs=1):
+    """Compile every kernel once, before the sweep's cases run.
 
     For a cold cache only (:func:`kernels_cached`): otherwise every worker would
-    compile the same kernels at once (and hold a compiler's memory each).
+    compile the same kernels at once (and hold a compiler's memory each). With two
+    workers or more the time loop compiles in one loky worker while the static
+    state's and the spectra's kernels compile in another (the two halves cost about
+    the same), in the workers the sweep then reuses; with one, here.
     A case that cannot even be packed fails here too; its worker then says why
     in its row, so the warm-up never stops a sweep.
     """
+    if n_jobs < 2:
+        for part in WARM_PARTS:
+            _warm_part(case, part)
+        return
+    from joblib import Parallel, delayed
+
+    Parallel(n_jobs=len(WARM_PARTS), backend="loky")(
+        delayed(_warm_part)(case, part) for part in WARM_PARTS)
+
+
+WARM_PARTS = ("time loop", "static state and spectra")
+
+
+def _warm_part(case, part):
+    """Compile one of :data:`WARM_PARTS` on ``case`` (its results are thrown away)."""
     from .kernels import newmark
     from .model import pack
     from .solve import allocate, static_state, step_settings
@@ -146,8 +164,12 @@ def warm_up(case):
     try:
         with np.errstate(all="ignore"):
             p = pack(case)
-            x0, _ = static_state(p, max_iter=1)
-            newmark.integrate(p, x0, step_settings(case.solver, 1e-6, 2, 0, 1), allocate(p, 2))
+            if part == WARM_PARTS[0]:  # from a zero state: only the types matter here
+                x0 = np.zeros(p.inertia.size + 2 * p.mass.size + (p.input_dof >= 0))
+                newmark.integrate(p, x0, step_settings(case.solver, 1e-6, 2, 0, 1),
+                                  allocate(p, 2))
+                return
+            static_state(p, max_iter=1)
             # The spectra's kernels too, or both workers compile them at once on a cold cache.
             from .kernels.decimate import decimate_outputs, gather_channels
 
@@ -347,7 +369,8 @@ def _execute_locked(spec, cases, out, jobs, fresh, retry_failed, client, progres
     results = _results(todo, Outputs(spec.timeseries, spec.audio), jobs, client)
     try:
         if not kernels_cached():
-            warm_up(todo[0])
+            warm_up(todo[0], 1 if client is not None or len(todo) == 1
+                    else jobs or os.cpu_count() or 1)
         for result in results:
             write_case(out, with_wavs(out, result), params[result.case_id])
             statuses[result.case_id] = result.status

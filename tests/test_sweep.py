@@ -320,7 +320,7 @@ def test_the_parent_warms_up_only_for_a_cold_cache(tmp_path, monkeypatch, cached
 
     calls = []
     monkeypatch.setattr(sweep_module, "kernels_cached", lambda: cached)
-    monkeypatch.setattr(sweep_module, "warm_up", calls.append)
+    monkeypatch.setattr(sweep_module, "warm_up", lambda case, n_jobs=1: calls.append(case))
     spec = SweepSpec("w", "pair", {"temperature_c": [40.0]}, solver=SOLVER)  # in-process
     outcome = execute(spec, tmp_path / "out", jobs=1)
     assert outcome.failed == [] and outcome.computed == 1
