@@ -436,7 +436,7 @@ def forces(t, x, v, p, wk):
 
 @kernel  # a call, not inlined: one compile shared by integrate's start, evaluate, fd_jacobian
 def forces_call(t, x, v, p, wk):
-    """``forces(t, x, v, p, wk)`` as a compiled call (docs/numerics.md, "Compile time").
+    """``forces(t, x, v, p, wk)`` as a compiled call (benchmarks/NOTES.md, "Compile time").
 
     Each inlined copy of ``forces`` costs its callers the whole force model's compile
     again (Numba's passes, in Python, over the copied IR); outside the time loop a
