@@ -11,7 +11,7 @@ import pytest
 
 from rattle_sweep.errors import InputError
 from rattle_sweep.kernels import newmark
-from rattle_sweep.kernels.layout import OK, W_H_COAST, W_H_DRIVE
+from rattle_sweep.kernels.layout import INFO_EVALUATIONS, OK, W_H_COAST, W_H_DRIVE
 from rattle_sweep.model import Solver, pack, resolve_case
 from rattle_sweep.solve import allocate, static_state, step_settings
 
@@ -44,7 +44,7 @@ def test_step_control_cuts_the_error_across_flank_switches(pair_120):
     err_fixed = np.mean(np.abs(fixed - ref_d))
     err_controlled = np.mean(np.abs(controlled[1:] - ref_d[1:]))
     assert err_controlled < 0.5 * err_fixed
-    assert evals < 3.0  # refined only around switches and large estimates
+    assert 1.0 < evals < 3.0  # refined only around switches and large estimates
 
 
 def test_no_control_is_the_fixed_step(pair_120):
@@ -55,6 +55,9 @@ def test_no_control_is_the_fixed_step(pair_120):
     out = allocate(p, settings.n_steps)
     newmark.integrate(p, x0, settings, out)
     assert np.array_equal(out.wheel[1::2, 0, W_H_DRIVE], a)
+    # The count the kernel reports: at least one force evaluation a step, at most
+    # max_iter (a count of 0 is how a dropped store showed, benchmarks/NOTES.md).
+    assert 1.0 <= out.info[INFO_EVALUATIONS] / settings.n_steps <= settings.max_iter
 
 
 def test_step_error_tol_range_is_checked():
