@@ -32,11 +32,11 @@ sys.path.insert(0, str(HERE))
 
 import before  # noqa: E402
 import lockcheck  # noqa: E402
+import scipy_compare  # noqa: E402
 import targets  # noqa: E402
 from baseline import integrate_direct, lines_of  # noqa: E402
 from driveline_casing import casing_cost, driveline_cost, driveline_cost_fresh  # noqa: E402
 from phases import PHASES, breakdown  # noqa: E402
-from scipy_compare import CASES, COMPILED_PEERS, best_compiled_peer, compare  # noqa: E402
 
 from rattle_sweep.kernels import newmark  # noqa: E402
 from rattle_sweep.kernels.layout import INFO_EVALUATIONS  # noqa: E402
@@ -243,13 +243,9 @@ def main():
                                 key=lambda r: r["total"])}
     res["phases"]["before"] = before.phases(tree) if tree is not None else None
     print("phases", res["phases"], flush=True)
-    res["peers"] = []
-    for gearbox, temperature in CASES:
-        peers = None if not args.quick else ["CyRK RK45"]
-        result = compare(gearbox, temperature, targets=(1e-2, 1e-3), peers=peers,
-                         log=lambda *a: None)
-        res["peers"].append((gearbox, temperature, result))
-        print("peers", gearbox, temperature, result, flush=True)
+    # The race against the compiled peers (its own section, as scipy_compare.py writes it).
+    res["peers"] = scipy_compare.race(args.quick)
+    print("peers", res["peers"], flush=True)
     res["driveline"] = driveline_cost_fresh(steps // 10, rounds=20)
     res["driveline_in_process"] = driveline_cost(steps // 10, rounds=20)
     res["casing"] = casing_cost()
@@ -299,14 +295,6 @@ def main():
     res["load"] = load
     lockcheck.refuse_unlocked()  # again: nothing may have changed the environment meanwhile
     write_readme(res)
-
-
-def _cell(r):
-    if r is None:
-        return "-"
-    if "missing" in r:
-        return r["missing"]
-    return f"{r['setting']}, {r['wall_s'] * 1e3:.1f} ms"
 
 
 def write_readme(res):
@@ -361,41 +349,8 @@ def write_readme(res):
         "the parent's writing of the case): *tables* is pack (geometry and mesh tables), "
         "*static state* the Newton solve and the drag film, *metrics* the wheel and shaft "
         "metrics with the settling check.", "",
-        "## Against adaptive integrators at equal accuracy (same Numba-compiled equations)", "",
-        "0.4 s simulated from the static state; film mean, peak-to-peak and minimum, the "
-        "largest wheel acceleration and the mesh-line and order-2 spectral amplitudes of "
-        "every wheel over the last 0.3 s, each within the target of a Newmark reference at "
-        "dt = 0.25 µs. Each method at its cheapest setting meeting the target "
-        "(`benchmarks/scipy_compare.py`; tolerances by decades, Newmark steps 20, 10, 5, 2, "
-        "1, 0.5 µs). Compiled peers: CyRK (RK45, DOP853, Numba) and SUNDIALS CVODE (BDF, "
-        "Adams; scikit-sundae, a Python callback into the compiled right-hand side) from "
-        "the `[bench]` extra; LSODA and Radau (SciPy, pair only).", "",
-        "| case | impacts in window | target | Newmark | CyRK RK45 | CyRK DOP853 | CVODE BDF | "
-        "CVODE Adams | LSODA | Radau | best compiled peer / Newmark |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    peer_ratios, ivp_ratios = [], []
-    for gearbox, temperature, result in res["peers"]:
-        for target in (1e-2, 1e-3):
-            r = result[target]
-            best = best_compiled_peer(r)
-            tried = [n for n in COMPILED_PEERS
-                     if n in r and "not installed" not in r[n].get("missing", "")]
-            if "wall_s" not in r.get("Newmark", {}) or not tried:
-                ratio = float("nan")
-            elif best is None:  # every compiled peer tried and none met the target
-                ratio = float("inf")
-            else:
-                ratio = best[1] / r["Newmark"]["wall_s"]
-            peer_ratios.append(ratio)
-            for name in ("LSODA", "Radau"):
-                if name in r and "wall_s" in r[name]:
-                    ivp_ratios.append(r[name]["wall_s"] / r["Newmark"]["wall_s"])
-            cells = [_cell(r.get(n)) for n in ("Newmark", "CyRK RK45", "CyRK DOP853",
-                                                "CVODE BDF", "CVODE Adams", "LSODA", "Radau")]
-            lines.append(f"| {gearbox} {temperature:g} °C | {result['impacts']} | "
-                         f"{target:.0e} | " + " | ".join(cells) +
-                         f" | {ratio:.1f}× ({best[0] if best else '-'}) |")
+    lines += [scipy_compare.BEGIN, *scipy_compare.section(res["peers"]), scipy_compare.END]
     driveline, in_process, casing = res["driveline"], res["driveline_in_process"], res["casing"]
     lines += [
         "", "## Driveline DOF and casing response (issue 15)", "",
@@ -452,8 +407,6 @@ def write_readme(res):
     pair, trans = kern["pair"], kern["transaxle"]
     ba = res["before_after"]
     evals = max(pair["evals_per_step"], trans["evals_per_step"])
-    worst_peer = min(peer_ratios, default=float("nan"))
-    worst_ivp = min(ivp_ratios, default=float("nan"))
     overhead = now["overhead / kernel"]
     checks = [
         ("pair kernel >= 3× its baseline", f"{pair['ratio']:.1f}×", pair["ratio"] >= 3),
@@ -469,10 +422,6 @@ def write_readme(res):
     checks += [
         ("per-case overhead <= 25 % of the kernel (transaxle case)", f"{overhead:.0%}",
          overhead <= 0.25),
-        (">= 2× the best compiled peer at equal accuracy (worst case)",
-         f"{worst_peer:.1f}×", worst_peer >= 2),
-        (">= 20× the best solve_ivp at equal accuracy (worst case)", f"{worst_ivp:.0f}×",
-         worst_ivp >= 20),
         ("2-worker sweep efficiency >= 90 %", f"{s1 / s2 / 2:.0%}", s1 / s2 / 2 >= 0.9),
         ("`make run` <= 10 s warm", f"{res['make_run'][0]:.1f} s (cold "
          f"{res['make_run_cold'][0]:.1f} s)", res["make_run"][0] <= 10),
@@ -494,6 +443,7 @@ def write_readme(res):
     else:
         checks.append(("Dask LocalCluster (2 workers) within 10 % of joblib's wall time",
                        "not run (`--scale`)", False))
+    checks += scipy_compare.checks(res["peers"])
     checks += targets.checks(res["targets"])
     lines += [targets.BEGIN, *targets.section(res["targets"]), targets.END, ""]
     lines += ["## Targets", "", "| target | measured | met |", "|---|---|---|"]
