@@ -65,18 +65,20 @@ TARGET = 0.01  # relative accuracy asked of every quantity
 SPAN_S = 0.4  # simulated time
 WINDOW_S = 0.3  # the last four crank revolutions are analysed
 SAMPLE_S = 20e-6  # the kernel's storage interval
-# The pair smooth (20 °C) and rattling (120 °C: free flights, closures and flank
-# switches in the window), the transaxle at the kernel bench's 39.4 °C (no impact in
-# the window) and rattling (80 °C).
-CASES = (("pair", 20.0), ("pair", 120.0), ("transaxle", 39.4), ("transaxle", 80.0))
+# The pair smooth (20 °C) and rattling (120 °C: free flights and closures in the
+# window), the transaxle at the kernel bench's 39.4 °C (no impact in the window). The
+# rattling transaxle (80 °C) is chaotic over this window: no method comes within 8 %
+# of the reference (benchmarks/NOTES.md), so it cannot be raced at equal accuracy.
+CASES = (("pair", 20.0), ("pair", 120.0), ("transaxle", 39.4))
 # Half-decades: Newmark steps per 20 µs sample (dt = 20, 6.67, 2, 0.625 µs), and rtol.
 NEWMARK_STEPS_PER_SAMPLE = (1, 3, 10, 32)
 NEWMARK_DT_US = tuple(SAMPLE_S * 1e6 / n for n in NEWMARK_STEPS_PER_SAMPLE)
 RTOLS = tuple(10.0 ** (-k / 2) for k in range(4, 21))  # 1e-2 ... 1e-10
-OUTPUT_PER_SAMPLE = (1, 3, 10)  # a peer's dense-output instants per 20 µs sample
+OUTPUT_PER_SAMPLE = (1, 3, 10, 32)  # a peer's dense-output instants per 20 µs sample
 REFERENCE_DT = 0.25e-6
 REPEAT = 3  # best of, for runs shorter than REPEAT_BELOW_S
 REPEAT_BELOW_S = 1.0
+RETIME_ROUNDS = 3  # the chosen settings once more each, in turn
 MAX_WALL_S = 30.0  # a peer slower than this at one setting is not tried tighter
 
 
@@ -217,18 +219,24 @@ def _tolerances(prob, rtol):
     return rtol * np.concatenate([scale_x, 1e3 * scale_x])
 
 
-def _outputs(prob, dense, start, per_samples):
-    """``{per_sample: (quantities, wall s)}`` from a dense output, timed from ``start``."""
+def _outputs(prob, dense, start, per_samples, until):
+    """``{per_sample: (quantities, wall s)}`` from a dense output, timed from ``start``.
+
+    The densities in turn, each timed as if alone (the integration plus its own
+    output); ``until(q)`` true ends the search (the search's cost, not timed).
+    """
     out, integrated = {}, time.perf_counter() - start
     for per in per_samples:
         t0 = time.perf_counter()
         t = output_times(per)
         q = _from_samples(prob, t, dense(t).T, per)  # (2n, k) -> rows
         out[per] = (q, integrated + time.perf_counter() - t0)
+        if until is not None and until(q):
+            break
     return out
 
 
-def ivp_run(prob, method, rtol, per_samples=OUTPUT_PER_SAMPLE):
+def ivp_run(prob, method, rtol, per_samples=OUTPUT_PER_SAMPLE, until=None):
     """SciPy solve_ivp (a Python loop over compiled RHS calls), its dense output."""
     from scipy.integrate import solve_ivp
 
@@ -239,10 +247,10 @@ def ivp_run(prob, method, rtol, per_samples=OUTPUT_PER_SAMPLE):
                     method=method, rtol=rtol, atol=_tolerances(prob, rtol), dense_output=True)
     if sol.status != 0:
         return None
-    return _outputs(prob, sol.sol, start, per_samples)
+    return _outputs(prob, sol.sol, start, per_samples, until)
 
 
-def cyrk_run(prob, method, rtol, per_samples=OUTPUT_PER_SAMPLE):
+def cyrk_run(prob, method, rtol, per_samples=OUTPUT_PER_SAMPLE, until=None):
     """CyRK's C++ solver (``nbsolve2_ivp``), a compiled callback, its interpolants."""
     from CyRK import nbsolve2_ivp
 
@@ -258,13 +266,13 @@ def cyrk_run(prob, method, rtol, per_samples=OUTPUT_PER_SAMPLE):
     try:
         if not res.success:
             return None
-        return _outputs(prob, res.call_vectorize, start, per_samples)
+        return _outputs(prob, res.call_vectorize, start, per_samples, until)
     finally:
         res.free()
         del desc, wk
 
 
-def cvode_run(prob, method, rtol, per_samples=OUTPUT_PER_SAMPLE):
+def cvode_run(prob, method, rtol, per_samples=OUTPUT_PER_SAMPLE, until=None):
     """SUNDIALS CVODE (BDF or Adams, dense direct solver, scikit-sundae's defaults).
 
     Compiled callback; ``CV_NORMAL`` to each output instant, which CVODE reaches by
@@ -316,6 +324,8 @@ def cvode_run(prob, method, rtol, per_samples=OUTPUT_PER_SAMPLE):
             return None
         q = _from_samples(prob, t, ys, per)
         out[per] = (q, time.perf_counter() - start)
+        if until is not None and until(q):
+            break
     return out
 
 
@@ -577,16 +587,35 @@ COMPILED_PEERS = ("CyRK RK45", "CyRK DOP853", "CyRK Tsit5", "CVODE BDF", "CVODE 
 
 
 def _best_of(run):
-    """``run()`` -> ``{key: (quantities, wall)}`` or None, again while short; least wall each."""
+    """``run()`` -> ``{key: (quantities, wall)}`` or None, again while short; least wall each.
+
+    The repeats run the keys (output densities) of the first, ``run(tuple(keys))``.
+    """
     best = run()
     if best is None:
         return None
     for _ in range(REPEAT - 1):
         if max(w for _, w in best.values()) >= REPEAT_BELOW_S:
             break
-        again = run()
+        again = run(tuple(best))
+        if again is None or set(again) != set(best):
+            raise RuntimeError("a repeated run differs from the first")
         best = {k: (q, min(w, again[k][1])) for k, (q, w) in best.items()}
     return best
+
+
+def _density_search(error, tightest):
+    """``until(q)``: stop adding output density once the tightest target is met, or once
+    a denser output no longer helps (error above 0.7x the previous: the integration's
+    error dominates, not the sampling's)."""
+    errs = []
+
+    def until(q):
+        e = error(q)
+        done = e <= tightest or bool(errs and not e < 0.7 * errs[-1])
+        errs.append(e)
+        return done
+    return until
 
 
 def _warm(prob, peers):
@@ -605,7 +634,10 @@ def compare(gearbox="pair", temperature_c=20.0, targets=(TARGET,), peers=None, l
     Returns ``{target: {method: {setting, wall_s, error} or {"missing": reason}}}``
     and, under the key ``"impacts"``, the reference's impacts in the window.
     ``extra_newmark``: ``(label, Solver)`` variants of the kernel, also searched over dt.
-    Every wall time runs from the static state to the quantities (best of ``REPEAT``).
+    Every wall time runs from the static state to the quantities: the least of the
+    search's ``REPEAT`` runs and of ``RETIME_ROUNDS`` more, in which the chosen settings
+    of all methods run in turn (so that a burst of load on the shared machine falls
+    on every method of a row alike).
     """
     prob = Problem(gearbox, temperature_c)
     names = [n for n in (peers or PEERS) if not (PEERS[n][3] and gearbox != "pair")]
@@ -617,6 +649,12 @@ def compare(gearbox="pair", temperature_c=20.0, targets=(TARGET,), peers=None, l
 
     out = {t: {} for t in targets}
     out["impacts"] = n_impacts
+    again = {}  # (method, setting) -> (run it: wall s, the entries it fills)
+
+    def choose(target, name, entry, rerun):
+        out[target][name] = entry
+        again.setdefault((name, entry["setting"]), (rerun, []))[1].append(entry)
+
     variants = [("Newmark", Solver()), *extra_newmark]
     for label, solver in variants:
         todo = sorted(targets, reverse=True)
@@ -624,7 +662,7 @@ def compare(gearbox="pair", temperature_c=20.0, targets=(TARGET,), peers=None, l
             if not todo:
                 break
 
-            def run(dt=dt_us * 1e-6, solver=solver, per=per):
+            def run(_keys=None, dt=dt_us * 1e-6, solver=solver, per=per):
                 q, wall, _, _ = newmark_run(prob, dt, solver, timed_post=True)
                 return {per: (q, wall)}
 
@@ -632,8 +670,10 @@ def compare(gearbox="pair", temperature_c=20.0, targets=(TARGET,), peers=None, l
             err = error(q)
             log(prob.name, label, f"dt {dt_us:.3g} µs", err, wall)
             while todo and err <= todo[0]:
-                out[todo.pop(0)][label] = {"setting": f"dt = {dt_us:.3g} µs", "wall_s": wall,
-                                           "error": err}
+                choose(todo.pop(0), label, {"setting": f"dt = {dt_us:.3g} µs", "wall_s": wall,
+                                            "error": err},
+                       lambda dt=dt_us * 1e-6, solver=solver:
+                       newmark_run(prob, dt, solver, timed_post=True)[1])
     for name in names:
         runner, method, module, _ = PEERS[name]
         if not installed(module):
@@ -643,7 +683,12 @@ def compare(gearbox="pair", temperature_c=20.0, targets=(TARGET,), peers=None, l
         todo = sorted(targets, reverse=True)
         rtol = RTOLS[0]
         for rtol in RTOLS:
-            res = _best_of(lambda f=runner, m=method, r=rtol: f(prob, m, r))
+            def run(keys=None, f=runner, m=method, r=rtol, tightest=todo[-1]):
+                if keys is not None:
+                    return f(prob, m, r, keys)
+                return f(prob, m, r, until=_density_search(error, tightest))
+
+            res = _best_of(run)
             if res is None:
                 log(prob.name, name, rtol, "failed")
                 continue
@@ -656,12 +701,20 @@ def compare(gearbox="pair", temperature_c=20.0, targets=(TARGET,), peers=None, l
                 if not meeting:
                     break
                 wall, per, err = min(meeting)
-                out[todo.pop(0)][name] = {"setting": f"rtol = {rtol_label(rtol)}, {per}/sample",
-                                          "wall_s": wall, "error": err}
+                choose(todo.pop(0), name, {"setting": f"rtol = {rtol_label(rtol)}, {per}/sample",
+                                           "wall_s": wall, "error": err},
+                       lambda f=runner, m=method, r=rtol, per=per: f(prob, m, r, (per,))[per][1])
             if not todo or min(w for _, w in errs.values()) > MAX_WALL_S:
                 break
         for t in todo:
             out[t][name] = {"missing": f"none up to rtol {rtol_label(rtol)}"}
+    for _ in range(RETIME_ROUNDS):
+        for (name, setting), (rerun, entries) in again.items():
+            if min(e["wall_s"] for e in entries) < REPEAT_BELOW_S:
+                wall = rerun()
+                log(prob.name, name, setting, "again", wall)
+                for e in entries:
+                    e["wall_s"] = min(e["wall_s"], wall)
     return out
 
 
@@ -678,8 +731,11 @@ PEER_TARGET = 2.0  # issue 22: Newmark >= 2x the best compiled peer, every row
 IVP_TARGET = 20.0  # >= 20x the best solve_ivp
 TABLE_TARGETS = (1e-2, 1e-3)
 LIBRARIES = ("numpy", "numba", "llvmlite", "scipy", "cyrk", "scikit-sundae")
-COLUMNS = ("Newmark", "CyRK RK45", "CyRK DOP853", "CyRK Tsit5", "CVODE BDF", "CVODE Adams",
-           "LSODA", "Radau")
+# The kernel's step control (docs/numerics.md, "Step control") as a second Newmark: a
+# user's option (``Solver.step_error_tol``), searched over the same base steps.
+STEP_CONTROL = ("Newmark, step control", Solver(step_error_tol=1e-5))
+COLUMNS = ("Newmark", STEP_CONTROL[0], "CyRK RK45", "CyRK DOP853", "CyRK Tsit5", "CVODE BDF",
+           "CVODE Adams", "LSODA", "Radau")
 BEGIN, END = "<!-- peers: begin -->", "<!-- peers: end -->"
 
 
@@ -733,7 +789,8 @@ def race(quick=False, log=lambda *a: None):
     for gearbox, temperature in CASES:
         peers = ["CyRK RK45"] if quick else None
         rows.append((gearbox, temperature, compare(gearbox, temperature, targets=TABLE_TARGETS,
-                                                   peers=peers, log=log)))
+                                                   peers=peers, log=log,
+                                                   extra_newmark=(STEP_CONTROL,))))
         loads.append(os.getloadavg()[0])
     return {"rows": rows, "when": f"{datetime.now(UTC):%Y-%m-%d %H:%M} UTC",
             "minutes": (time.perf_counter() - start) / 60, "cpu": cpu_line(),
@@ -750,8 +807,11 @@ def _cell(r):
     return f"{r['setting']}: {r['wall_s'] * 1e3:.1f} ms"
 
 
-def ratios(res):
-    """Per row ``(case, target, best compiled peer / Newmark, peer name, best ivp / Newmark)``."""
+def ratios(res, newmark="Newmark"):
+    """Per row ``(case, target, best compiled peer / Newmark, peer name, best ivp / Newmark)``.
+
+    ``newmark``: the column of the kernel compared (the fixed step, or its step control).
+    """
     out = []
     for gearbox, temperature, result in res["rows"]:
         for target in TABLE_TARGETS:
@@ -759,30 +819,30 @@ def ratios(res):
             best = best_compiled_peer(r)
             tried = [n for n in COMPILED_PEERS
                      if n in r and "not installed" not in r[n].get("missing", "")]
-            if "wall_s" not in r.get("Newmark", {}) or not tried:
+            if "wall_s" not in r.get(newmark, {}) or not tried:
                 ratio = float("nan")
             elif best is None:  # every compiled peer tried and none met the target
                 ratio = float("inf")
             else:
-                ratio = best[1] / r["Newmark"]["wall_s"]
+                ratio = best[1] / r[newmark]["wall_s"]
             ivp = [r[n]["wall_s"] for n in ("LSODA", "Radau") if "wall_s" in r.get(n, {})]
-            ivp_ratio = (min(ivp) / r["Newmark"]["wall_s"]
-                         if ivp and "wall_s" in r.get("Newmark", {}) else float("nan"))
+            ivp_ratio = (min(ivp) / r[newmark]["wall_s"]
+                         if ivp and "wall_s" in r.get(newmark, {}) else float("nan"))
             out.append((f"{gearbox} {temperature:g} °C", target, ratio,
                         best[0] if best else None, ivp_ratio))
     return out
 
 
-def _verdict(ratio, peer):
+def _verdict(ratio, peer, newmark="Newmark"):
     if math.isnan(ratio):
         return "-"
     if math.isinf(ratio):
         return "no compiled peer meets it"
     if ratio < 1.0:
-        return f"**{peer} wins: {1 / ratio:.1f}× faster than Newmark**"
+        return f"**{peer} wins: {1 / ratio:.2f}× faster than {newmark}**"
     if ratio < PEER_TARGET:
-        return f"{ratio:.1f}× ({peer}): **short of {PEER_TARGET:g}×**"
-    return f"{ratio:.1f}× ({peer})"
+        return f"{ratio:.2f}× ({peer}): **short of {PEER_TARGET:g}×**"
+    return f"{ratio:.2f}× ({peer})"
 
 
 def checks(res):
@@ -791,11 +851,11 @@ def checks(res):
     peer = [r for r in rows if not math.isnan(r[2])]
     ivp = [r[4] for r in rows if not math.isnan(r[4])]
     worst = min(peer, key=lambda r: r[2], default=None)
-    short = [f"{c} {t:.0e} ({x:.1f}×, {n})" for c, t, x, n, _ in peer if x < PEER_TARGET]
+    short = [f"{c} {t:.0e} ({x:.2f}×, {n})" for c, t, x, n, _ in peer if x < PEER_TARGET]
     out = []
     if worst is not None:
         out.append((f">= {PEER_TARGET:g}× the best compiled peer at equal accuracy (worst case)",
-                    f"{worst[2]:.1f}× ({worst[0]} {worst[1]:.0e}, {worst[3]})"
+                    f"{worst[2]:.2f}× ({worst[0]} {worst[1]:.0e}, {worst[3]})"
                     + (f"; short of it: {', '.join(short)}" if short else ""),
                     not short))
     if ivp:
@@ -822,8 +882,11 @@ def section(res):
         f"reference at dt = {REFERENCE_DT * 1e6:g} µs. Each method at its cheapest setting "
         "meeting the target, searched by half-decades: Newmark 1, 3, 10, 32 steps per 20 µs "
         "sample (dt = 20, 6.67, 2, 0.625 µs), the peers rtol = 1e-2, 3.2e-3, 1e-3, ... 1e-10 "
-        "(atol scaled from it per state) and, from the same integration, 1, 3 or 10 output "
+        "(atol scaled from it per state) and, from the same integration, 1, 3, 10 or 32 output "
         "instants per 20 µs sample (*n/sample*, averaged as the kernel averages its steps). "
+        f"*Newmark, step control*: the kernel with `step_error_tol = "
+        f"{STEP_CONTROL[1].step_error_tol:g}` (steps redone in halves where the film changes "
+        "fast; docs/numerics.md), over the same base steps. "
         "Every peer calls the kernel's force function compiled into a C callback (a Numba "
         "`cfunc`; no Python on the step path but SciPy's) and is read through its own dense "
         "output: CyRK's interpolants (`nbsolve2_ivp`, `dense_output=True`), CVODE's "
@@ -832,26 +895,31 @@ def section(res):
         "direct solver, order 5 / 12), SciPy's `dense_output`. Every time runs from the "
         "static state to the compared quantities: the integration, the output (Newmark's "
         "recorder in its loop; a peer's dense output and the films and accelerations at its "
-        f"instants) and the quantities; best of {REPEAT} for runs under "
-        f"{REPEAT_BELOW_S:g} s. Compiled peers: CyRK and CVODE (`[bench]` extra); LSODA and "
+        f"instants) and the quantities; the least of {REPEAT} runs in the search and "
+        f"{RETIME_ROUNDS} more in which a row's chosen settings run in turn (runs under "
+        f"{REPEAT_BELOW_S:g} s). Compiled peers: CyRK and CVODE (`[bench]` extra); LSODA and "
         "Radau (SciPy, pair only) are Python loops.", "",
         "| case | impacts in window | target | " + " | ".join(COLUMNS)
-        + " | best compiled peer / Newmark |",
-        "|---|---|---|" + "---|" * len(COLUMNS) + "---|",
+        + " | best compiled peer / Newmark | best compiled peer / Newmark, step control |",
+        "|---|---|---|" + "---|" * len(COLUMNS) + "---|---|",
     ]
     verdicts = iter(ratios(res))
+    controlled = iter(ratios(res, STEP_CONTROL[0]))
     for gearbox, temperature, result in res["rows"]:
         for target in TABLE_TARGETS:
             _, _, ratio, peer, _ = next(verdicts)
+            _, _, ratio_sc, _, _ = next(controlled)
             r = result[target]
             lines.append(f"| {gearbox} {temperature:g} °C | {result['impacts']} | {target:.0e} | "
                          + " | ".join(_cell(r.get(n)) for n in COLUMNS)
-                         + f" | {_verdict(ratio, peer)} |")
-    wins = [f"{c} at {t:.0e} ({n}, {1 / x:.1f}× faster)" for c, t, x, n, _ in ratios(res)
+                         + f" | {_verdict(ratio, peer)} | "
+                         + f"{_verdict(ratio_sc, peer, 'Newmark, step control')} |")
+    wins = [f"{c} at {t:.0e} ({n}, {1 / x:.2f}× faster)" for c, t, x, n, _ in ratios(res)
             if x < 1.0]
-    short = [f"{c} at {t:.0e} ({x:.1f}×, {n})" for c, t, x, n, _ in ratios(res)
+    short = [f"{c} at {t:.0e} ({x:.2f}×, {n})" for c, t, x, n, _ in ratios(res)
              if 1.0 <= x < PEER_TARGET]
-    lines += ["", "Where a peer wins: " + ("; ".join(wins) if wins else "nowhere") + ". "
+    lines += ["", "Where a peer wins (against the default fixed step): "
+              + ("; ".join(wins) if wins else "nowhere") + ". "
               f"Where Newmark wins by less than {PEER_TARGET:g}×: "
               + ("; ".join(short) if short else "nowhere")
               + ". Why: `benchmarks/NOTES.md`, \"Against adaptive integrators\".", "",

@@ -13,6 +13,7 @@ offset or a shifted output grid gives errors of order 1, a working one 1e-4.
 import ctypes
 import math
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -94,20 +95,20 @@ def test_peer_meets_the_reference_through_its_dense_output(monkeypatch, peer):
 
 
 def test_newmark_timed_to_the_quantities(monkeypatch):
+    """The race times Newmark up to its quantities, as it times the peers."""
     _short_window(monkeypatch)
     prob = sc.Problem("pair", 20.0)
-    calls = []
     quantities = prob.quantities
 
-    def counted(*args):
-        calls.append(1)
+    def slow(*args):
+        time.sleep(0.05)
         return quantities(*args)
 
-    prob.quantities = counted
+    prob.quantities = slow
     q1, kernel_only, _, _ = sc.newmark_run(prob, 20e-6)
     q2, to_quantities, _, _ = sc.newmark_run(prob, 20e-6, timed_post=True)
-    assert np.array_equal(q1, q2) and len(calls) == 2
-    assert to_quantities > 0 and kernel_only > 0
+    assert np.array_equal(q1, q2)
+    assert kernel_only < 0.05 <= to_quantities
 
 
 def _result(newmark_s, peer_s, peer="CyRK RK45"):
@@ -135,11 +136,12 @@ def test_table_says_where_a_peer_wins():
                       ("transaxle 39.4 °C", 1e-2, 3.0, "CVODE BDF"),
                       ("transaxle 39.4 °C", 1e-3, 0.5, "CVODE BDF")]
     text = "\n".join(sc.section(res))
-    assert "**CVODE BDF wins: 2.0× faster than Newmark**" in text
-    assert "Where a peer wins: transaxle 39.4 °C at 1e-03 (CVODE BDF, 2.0× faster)" in text
-    assert "1.5× (CyRK RK45): **short of 2×**" in text
+    assert "**CVODE BDF wins: 2.00× faster than Newmark**" in text
+    assert ("Where a peer wins (against the default fixed step): transaxle 39.4 °C at 1e-03 "
+            "(CVODE BDF, 2.00× faster)") in text
+    assert "1.50× (CyRK RK45): **short of 2×**" in text
     (target, measured, met), = [c for c in sc.checks(res) if "compiled peer" in c[0]]
-    assert not met and measured.startswith("0.5× (transaxle 39.4 °C 1e-03, CVODE BDF)")
+    assert not met and measured.startswith("0.50× (transaxle 39.4 °C 1e-03, CVODE BDF)")
 
 
 def test_no_peer_meeting_the_target_is_not_a_win():
@@ -161,5 +163,28 @@ def test_write_section_replaces_the_section_and_the_summary_row(tmp_path):
     text = readme.read_text()
     assert "old race" not in text and text.count(sc.BEGIN) == 1
     assert old_row not in text
-    assert ("| >= 2× the best compiled peer at equal accuracy (worst case) | 0.5× "
+    assert ("| >= 2× the best compiled peer at equal accuracy (worst case) | 0.50× "
             "(pair 20 °C 1e-02, CyRK RK45)") in text
+
+
+def test_compare_picks_settings_from_the_grids_that_meet_the_targets(monkeypatch):
+    if not sc.installed("CyRK"):
+        pytest.skip("CyRK not installed (the [bench] extra)")
+    _short_window(monkeypatch)
+    monkeypatch.setattr(sc, "RETIME_ROUNDS", 1)
+    logged = []
+    out = sc.compare("pair", 20.0, targets=(1e-2, 1e-3), peers=["CyRK RK45"],
+                     log=lambda *a: logged.append(a))
+    newmark = [f"dt = {dt:.3g} µs" for dt in sc.NEWMARK_DT_US]
+    for target in (1e-2, 1e-3):
+        for name, grid in (("Newmark", newmark), ("CyRK RK45", None)):
+            r = out[target][name]
+            assert r["error"] <= target and r["wall_s"] > 0, (target, name, r)
+            if grid is not None:
+                assert r["setting"] in grid
+            else:
+                rtol, per = r["setting"].removeprefix("rtol = ").split(", ")
+                assert rtol in [sc.rtol_label(x) for x in sc.RTOLS]
+                assert int(per.removesuffix("/sample")) in sc.OUTPUT_PER_SAMPLE
+    # The chosen settings were timed again, in turn.
+    assert any(a[-2] == "again" for a in logged)
