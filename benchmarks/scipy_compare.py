@@ -784,6 +784,7 @@ def race(quick=False, log=lambda *a: None):
     import lockcheck
 
     start = time.perf_counter()
+    when = f"{datetime.now(UTC):%Y-%m-%d %H:%M} UTC"
     loads = [os.getloadavg()[0]]
     rows = []
     for gearbox, temperature in CASES:
@@ -792,7 +793,7 @@ def race(quick=False, log=lambda *a: None):
                                                    peers=peers, log=log,
                                                    extra_newmark=(STEP_CONTROL,))))
         loads.append(os.getloadavg()[0])
-    return {"rows": rows, "when": f"{datetime.now(UTC):%Y-%m-%d %H:%M} UTC",
+    return {"rows": rows, "when": when,
             "minutes": (time.perf_counter() - start) / 60, "cpu": cpu_line(),
             "cores": os.cpu_count(), "load": (min(loads), max(loads)),
             "versions": {**lockcheck.versions(LIBRARIES), "SUNDIALS": sundials_version()},
@@ -870,7 +871,7 @@ def section(res):
     lines = [
         "## Against adaptive integrators at equal accuracy (same Numba-compiled equations)",
         "",
-        f"Run {res['when']} on {res['cpu']}, {res['cores']} cores; {versions}; 1-min load "
+        f"Run from {res['when']} on {res['cpu']}, {res['cores']} cores; {versions}; 1-min load "
         f"{res['load'][0]:.1f}-{res['load'][1]:.1f} during the run (the machine is shared: "
         "compare times within a row, not across machines); the race took "
         f"{res['minutes']:.1f} min{' (--quick: CyRK RK45 only)' if res['quick'] else ''}. "
@@ -949,7 +950,14 @@ def write_section(res, readme=None):
         start = f"| {target} | "
         rest = "\n".join(f"{start}{measured} | {'yes' if ok else '**no**'} |"
                          if line.startswith(start) else line for line in rest.split("\n"))
-    readme.write_text(head + END + rest)
+    text = head + END + rest
+    # And the hand-written notes it ends with (run.py appends NOTES.md).
+    notes = readme.parent / "NOTES.md"
+    if notes.exists():
+        first = notes.read_text().split("\n", 1)[0]
+        if first and first in text:
+            text = text[:text.index(first)] + notes.read_text()
+    readme.write_text(text)
 
 
 def main():

@@ -154,9 +154,12 @@ def test_no_peer_meeting_the_target_is_not_a_win():
 
 def test_write_section_replaces_the_section_and_the_summary_row(tmp_path):
     readme = tmp_path / "README.md"
+    notes = "## Notes on the figures (hand-written, appended by `make bench`)\n"
+    (tmp_path / "NOTES.md").write_text(notes + "* new note\n")
     old_row = "| >= 2× the best compiled peer at equal accuracy (worst case) | 9.9× | yes |"
     readme.write_text(f"# Benchmarks\n\n{sc.BEGIN}\nold race\n{sc.END}\n\n## Targets\n\n"
-                      f"| target | measured | met |\n|---|---|---|\n{old_row}\n")
+                      f"| target | measured | met |\n|---|---|---|\n{old_row}\n\n"
+                      f"{notes}* old note\n")
     res = _res([("pair", 20.0, {1e-2: _result(0.01, 0.005), 1e-3: _result(0.01, 0.05),
                                 "impacts": 0})])
     sc.write_section(res, readme)
@@ -165,6 +168,7 @@ def test_write_section_replaces_the_section_and_the_summary_row(tmp_path):
     assert old_row not in text
     assert ("| >= 2× the best compiled peer at equal accuracy (worst case) | 0.50× "
             "(pair 20 °C 1e-02, CyRK RK45)") in text
+    assert text.endswith(notes + "* new note\n") and "old note" not in text
 
 
 def test_compare_picks_settings_from_the_grids_that_meet_the_targets(monkeypatch):
