@@ -292,6 +292,7 @@ def cvode_run(prob, method, rtol, per_samples=OUTPUT_PER_SAMPLE, until=None):
         ctx = ctypes.c_void_p()
         if lib.SUNContext_Create(0, ctypes.byref(ctx)) != 0:
             raise RuntimeError("SUNContext_Create failed")
+        lib.SUNContext_ClearErrHandlers(ctx)  # a failed run is reported as such, not printed
         yvec = lib.N_VNew_Serial(n2, ctx)
         atol = lib.N_VNew_Serial(n2, ctx)
         carr = ctypes.c_double * n2
@@ -534,6 +535,7 @@ class _Sundials:
 
         self.SUNContext_Create = fn(core, "SUNContext_Create", i32, i32, vp)
         self.SUNContext_Free = fn(core, "SUNContext_Free", i32, vp)
+        self.SUNContext_ClearErrHandlers = fn(core, "SUNContext_ClearErrHandlers", i32, vp)
         self.N_VGetArrayPointer = fn(core, "N_VGetArrayPointer", ctypes.POINTER(f8), vp)
         self.N_VGetArrayPointer_int = fn(core, "N_VGetArrayPointer", ctypes.POINTER(f8), sz)
         self.N_VDestroy = fn(core, "N_VDestroy", None, vp)
