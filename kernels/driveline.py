@@ -64,6 +64,13 @@ def stage_torque(theta, theta_dot, k1, theta1, k2, hyst1, hyst2, omega_eps, stag
     return spring + hyst * math.tanh(theta_dot / omega_eps)
 
 
+@kernel(inline="always")  # scalars only: the time loop's stage changes
+def stage_jump(theta, theta_dot, k1, theta1, k2, hyst1, hyst2, omega_eps, stage):
+    """The damper torque's jump [N m] from ``stage`` to the other one at ``(θ, θ̇)``."""
+    return (stage_torque(theta, theta_dot, k1, theta1, k2, hyst1, hyst2, omega_eps, 1.0 - stage)
+            - stage_torque(theta, theta_dot, k1, theta1, k2, hyst1, hyst2, omega_eps, stage))
+
+
 @kernel(inline="always")  # called by the time loop, guarded: inlined there
 def input_shaft(k, d, x, v, w_f, a_f, driver, r_bp, cos_bb, w_roll, w_sq, force, acc, damper,
                 stage):

@@ -14,7 +14,7 @@ import numpy as np
 
 from .arith import floor_mod
 from .bearings import bearing_force
-from .driveline import input_shaft, main_stage, record_driveline, stage_torque
+from .driveline import input_shaft, main_stage, record_driveline, stage_jump
 from .excitation import input_motion
 from .films import flank_friction_torques, flank_loads, petrov_drag
 from .jit import kernel
@@ -504,6 +504,106 @@ def _loaded_film_change(h_new, h_old, both_flanks):
     return dmax, hmin
 
 
+@kernel(inline="always")  # inside the time loop: arrays and scalars only
+def _save_state(x, v, a, a_prev, saved):
+    """Keep a step's start (its re-attempts and pieces start from it) in ``saved``."""
+    for i in range(x.size):
+        saved[0, i] = x[i]
+        saved[1, i] = v[i]
+        saved[2, i] = a[i]
+        saved[3, i] = a_prev[i]
+
+
+@kernel(inline="always")  # inside the time loop: arrays and scalars only
+def _restore_state(saved, x, v, a, a_prev):
+    """Back to the state :func:`_save_state` kept."""
+    for i in range(x.size):
+        x[i] = saved[0, i]
+        v[i] = saved[1, i]
+        a[i] = saved[2, i]
+        a_prev[i] = saved[3, i]
+
+
+@kernel(inline="always")  # inside the time loop: arrays and scalars only
+def _accept(x_new, v_new, a_new, x, v, a, a_prev):
+    """The (sub-)step's end becomes the state; the last acceleration ``a_prev``."""
+    for i in range(x.size):
+        a_prev[i] = a[i]
+        a[i] = a_new[i]
+        x[i] = x_new[i]
+        v[i] = v_new[i]
+
+
+@kernel(inline="always")  # inside the time loop: arrays and scalars only
+def _store_block(k, inv_block, acc_w, acc_s, wheel_out, shaft_out):
+    """Store block ``k``'s means (the sums times ``inv_block``) and clear the sums."""
+    for i in range(acc_w.shape[0]):
+        for c in range(acc_w.shape[1]):
+            wheel_out[k, i, c] = acc_w[i, c] * inv_block
+            acc_w[i, c] = 0.0
+    for j in range(acc_s.shape[0]):
+        for c in range(acc_s.shape[1]):
+            shaft_out[k, j, c] = acc_s[j, c] * inv_block
+            acc_s[j, c] = 0.0
+
+
+@kernel(inline="always")  # inside the time loop: arrays and scalars only
+def _predict(a, a_prev, ratio, hold, a_new):
+    """The predictor: ``a_new`` extrapolated linearly from the last (sub-)step.
+
+    ``ratio`` = this step / the last one; ``hold`` keeps ``a`` (after a damper stage
+    change: the acceleration jumps there). One loop, the branch inside it: three
+    loops under the branch kept seven reference-count sites in the time loop.
+    """
+    for i in range(a.size):
+        if hold:
+            a_new[i] = a[i]
+        elif ratio == 1.0:
+            a_new[i] = 2.0 * a[i] - a_prev[i]
+        else:
+            a_new[i] = a[i] + (a[i] - a_prev[i]) * ratio
+
+
+@kernel(inline="always")  # inside the time loop: arrays and scalars only
+def _flank_switched(h, drive_thinner):
+    """Whether a mesh's thinner flank is not the one of the last accepted step."""
+    switched = False
+    for m in range(h.shape[0]):
+        if (h[m, DRIVE] <= h[m, COAST]) != drive_thinner[m]:
+            switched = True
+    return switched
+
+
+@kernel(inline="always")  # inside the time loop: arrays and scalars only
+def _note_thinner(h, drive_thinner):
+    """Keep which flank of each mesh is the thinner one (:func:`_flank_switched`)."""
+    for m in range(h.shape[0]):
+        drive_thinner[m] = h[m, DRIVE] <= h[m, COAST]
+
+
+@kernel(inline="always")  # inside the time loop: arrays and scalars only
+def _monitor(h, x, a, converged):
+    """The checks at a step's end: ``(status, where, on_mesh)``.
+
+    ``status``: OK, FILM_COLLAPSE or NON_FINITE (the first mesh whose film is not
+    positive, then the first DOF not finite), or NO_CONVERGENCE; ``where``: that mesh
+    (``on_mesh``) or DOF, -1 for a step that did not converge. Scalars out, the loop
+    writes ``info``; one return: an early one kept six reference-count sites in the
+    loop.
+    """
+    status, where, on_mesh = OK, 0, False
+    for m in range(h.shape[0]):
+        if status == OK and not (h[m, DRIVE] > 0.0 and h[m, COAST] > 0.0):
+            nan = math.isnan(h[m, DRIVE]) or math.isnan(h[m, COAST])
+            status, where, on_mesh = (NON_FINITE if nan else FILM_COLLAPSE), m, True
+    for i in range(x.size):
+        if status == OK and not (math.isfinite(x[i]) and math.isfinite(a[i])):
+            status, where = NON_FINITE, i
+    if status == OK and not converged:
+        status, where = NO_CONVERGENCE, -1
+    return status, where, on_mesh
+
+
 @kernel
 def integrate(p, x0, settings, out):
     """Run ``settings.n_steps`` Newmark steps from the static state ``x0`` at ``t = 0``.
@@ -604,11 +704,7 @@ def integrate(p, x0, settings, out):
         if closes_block:
             since_block = 0
         if adaptive or events:
-            for i in range(ndof):
-                saved[0, i] = x[i]
-                saved[1, i] = v[i]
-                saved[2, i] = a[i]
-                saved[3, i] = a_prev[i]
+            _save_state(x, v, a, a_prev, saved)
             h_saved = h_prev
         level = 0
         replayed = False
@@ -616,12 +712,8 @@ def integrate(p, x0, settings, out):
         flipped = False
         retry = False  # every attempt after the first starts again from the step's start
         while True:
-            if retry:  # written out, not a helper taking the five arrays (reference counts)
-                for i in range(ndof):
-                    x[i] = saved[0, i]
-                    v[i] = saved[1, i]
-                    a[i] = saved[2, i]
-                    a_prev[i] = saved[3, i]
+            if retry:
+                _restore_state(saved, x, v, a, a_prev)
                 h_prev = h_saved
             retry = True
             n_sub = 1 << level
@@ -641,25 +733,10 @@ def integrate(p, x0, settings, out):
                     t1 = (n + 1) * dt
                     # The piece starts from the new stage's acceleration at the crossing
                     # (the old one would put half the friction's jump on the wrong side).
-                    # Scalars only: an array-taking helper here kept reference counts.
-                    theta, theta_dot = -x[input_dof], -v[input_dof]
-                    a[input_dof] += (stage_torque(theta, theta_dot, k1, theta1, k2, hyst1,
-                                                  hyst2, omega_eps, 1.0 - stage)
-                                     - stage_torque(theta, theta_dot, k1, theta1, k2, hyst1,
-                                                    hyst2, omega_eps, stage)) / inertia_in
+                    a[input_dof] += stage_jump(-x[input_dof], -v[input_dof], k1, theta1, k2,
+                                               hyst1, hyst2, omega_eps, stage) / inertia_in
                     stage = 1.0 - stage
-                ratio = hs / h_prev
-                # Predictor: linear extrapolation of the acceleration over the last step
-                # (held constant after a damper stage change: the acceleration jumps there).
-                if event == PIECES and k == 1:
-                    for i in range(ndof):
-                        a_new[i] = a[i]
-                elif ratio == 1.0:
-                    for i in range(ndof):
-                        a_new[i] = 2.0 * a[i] - a_prev[i]
-                else:
-                    for i in range(ndof):
-                        a_new[i] = a[i] + (a[i] - a_prev[i]) * ratio
+                _predict(a, a_prev, hs / h_prev, event == PIECES and k == 1, a_new)
                 step_ok = False
                 err = 0.0
                 for it in range(max_iter):
@@ -713,13 +790,7 @@ def integrate(p, x0, settings, out):
                         step_ok = True
                         break
                 # Final state of the step: forces consistent with the accepted x_new.
-                # Written out, not a helper: an inlined helper taking these seven arrays
-                # left seven reference-count pairs (atomic operations) in every step.
-                for i in range(ndof):
-                    a_prev[i] = a[i]
-                    a[i] = a_new[i]
-                    x[i] = x_new[i]
-                    v[i] = v_new[i]
+                _accept(x_new, v_new, a_new, x, v, a, a_prev)
                 h_prev = hs
                 if replayed:
                     _record(n, n_settle, input_dof, driver, kin_ratio, r_eq_pitch, pv_coeff,
@@ -769,15 +840,13 @@ def integrate(p, x0, settings, out):
                     continue
             if not adaptive:
                 break
-            if level == 0 and converged and not both_flanks:
+            if level == 0 and converged and not both_flanks and _flank_switched(h,
+                                                                              drive_thinner):
                 # A flank switch inside the step (the load jumps from one film to the
                 # other): first order for any fixed step, so it is located to dt / 2^max.
-                for m in range(nm):
-                    if (h[m, DRIVE] <= h[m, COAST]) != drive_thinner[m]:
-                        converged = False
-                if not converged:
-                    worst = 1e300
-                    level = max_halvings - 1
+                converged = False
+                worst = 1e300
+                level = max_halvings - 1
             accept = level >= max_halvings or (converged and worst <= err_tol)
             if accept and level == 0:
                 break
@@ -786,44 +855,26 @@ def integrate(p, x0, settings, out):
             else:
                 level += 1
         if adaptive:
-            for m in range(nm):
-                drive_thinner[m] = h[m, DRIVE] <= h[m, COAST]
+            _note_thinner(h, drive_thinner)
         # One exit, after the loop: every return inside it would release each of the
         # function's arrays there (a decref call site per array and return).
-        for m in range(nm):
-            if status == OK and not (h[m, DRIVE] > 0.0 and h[m, COAST] > 0.0):
-                info[INFO_FAIL_STEP], info[INFO_FAIL_INDEX] = n + 1, m
-                info[INFO_FAIL_ON_MESH] = 1.0
-                nan = math.isnan(h[m, DRIVE]) or math.isnan(h[m, COAST])
-                status = NON_FINITE if nan else FILM_COLLAPSE
-        for i in range(ndof):
-            if status == OK and not (math.isfinite(x[i]) and math.isfinite(a[i])):
-                info[INFO_FAIL_STEP], info[INFO_FAIL_INDEX] = n + 1, i
-                status = NON_FINITE
-        if status == OK and not converged:
-            info[INFO_FAIL_STEP], info[INFO_FAIL_INDEX] = n + 1, -1
-            info[INFO_FAIL_ITER] = max_iter
-            status = NO_CONVERGENCE
+        status, where, on_mesh = _monitor(h, x, a, converged)
         if status != OK:
+            info[INFO_FAIL_STEP], info[INFO_FAIL_INDEX] = n + 1, where
+            if on_mesh:
+                info[INFO_FAIL_ON_MESH] = 1.0
+            if status == NO_CONVERGENCE:
+                info[INFO_FAIL_ITER] = max_iter
             break
         if not replayed:  # a refined step was recorded sub-step by sub-step
             _record(n, n_settle, input_dof, driver, kin_ratio, r_eq_pitch, pv_coeff,
                     wheel_acc_abs, w_roll, w_sq, h, hdot, t_passed, t_petrov, t_fric, t_extra,
                     length, bearing, a, mesh_of, acc_block_w, acc_block_s, trackers, x, 1.0)
         if closes_block:
-            # The block means, written out here: a helper taking these four arrays kept
-            # a reference-count pair per array in the loop, whatever the target.
             k_out = (n + 1) // block - 1
-            if k_out < wheel_out.shape[0]:
-                inv = 1.0 / block
-                for i in range(nw):
-                    for c in range(acc_block_w.shape[1]):
-                        wheel_out[k_out, i, c] = acc_block_w[i, c] * inv
-                        acc_block_w[i, c] = 0.0
-                for j in range(acc_block_s.shape[0]):
-                    for c in range(acc_block_s.shape[1]):
-                        shaft_out[k_out, j, c] = acc_block_s[j, c] * inv
-                        acc_block_s[j, c] = 0.0
+            if k_out < wheel_out.shape[0]:  # here: the helper uses every array it takes
+                _store_block(k_out, 1.0 / block, acc_block_w, acc_block_s, wheel_out,
+                             shaft_out)
         if input_dof >= 0:  # at the base step's end, however it was taken
             record_driveline(n, block, input_dof, damper, a, a_f, acc_block_d, driveline_out)
     info[INFO_EVALUATIONS] = evaluations
