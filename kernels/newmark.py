@@ -505,6 +505,54 @@ def _loaded_film_change(h_new, h_old, both_flanks):
 
 
 @kernel(inline="always")  # inside the time loop: arrays and scalars only
+def _clear(force, t_passed):
+    """Zero the force sums and the torques passed on, before a force evaluation."""
+    for i in range(force.size):
+        force[i] = 0.0
+    for i in range(t_passed.size):
+        t_passed[i] = 0.0
+
+
+@kernel(inline="always")  # inside the time loop: arrays and scalars only
+def _keep_trial(h, acc, x_new, h_old, a_new, u_old):
+    """Keep the trial state's films (as the forces saw them) and lateral positions.
+
+    The new accelerations become the next trial's.
+    """
+    for m in range(h.shape[0]):
+        h_old[m, DRIVE] = h[m, DRIVE]
+        h_old[m, COAST] = h[m, COAST]
+    for i in range(acc.size):
+        a_new[i] = acc[i]
+    nw = x_new.size - u_old.size  # u_old: the DOFs after the wheels'
+    for j in range(u_old.size):
+        u_old[j] = x_new[nw + j]
+
+
+@kernel(inline="always")  # inside the time loop: arrays and scalars only
+def _shafts_settled(x_new, u_old, tol):
+    """Whether every lateral DOF (and the input's) moved ≤ ``tol`` relative (MODEL.md §7)."""
+    nw = x_new.size - u_old.size
+    ok = True
+    for j in range(u_old.size):
+        if abs(x_new[nw + j] - u_old[j]) > tol * max(abs(x_new[nw + j]), 1e-9):
+            ok = False
+    return ok
+
+
+@kernel(inline="always")  # scalars only
+def _illinois(g, tau, t_lo, t_hi, g_lo, g_hi):
+    """One Illinois update of the bracket ``[t_lo, t_hi]`` on the probe ``(tau, g)``.
+
+    The side whose sign ``g`` shares moves to ``tau``; the other end's value is halved
+    (so that regula falsi does not stall on one side). Returns the new bracket.
+    """
+    if (g > 0.0) == (g_hi > 0.0):
+        return t_lo, tau, g_lo * 0.5, g
+    return tau, t_hi, g, g_hi * 0.5
+
+
+@kernel(inline="always")  # inside the time loop: arrays and scalars only
 def _save_state(x, v, a, a_prev, saved):
     """Keep a step's start (its re-attempts and pieces start from it) in ``saved``."""
     for i in range(x.size):
@@ -747,10 +795,7 @@ def integrate(p, x0, settings, out):
                     mesh_films(x_new, v_new, nw, input_on, input_slot, driver, driven, r_bp,
                                r_bw, cos_bb, half_backlash, n_drive, n_coast, driver_dof,
                                driven_dof, frame, h, hdot)
-                    for i in range(ndof):
-                        force[i] = 0.0
-                    for i in range(nw):
-                        t_passed[i] = 0.0
+                    _clear(force, t_passed)
                     mesh_loads(x_new, v_new, phi_f, w_f, eta, both_flanks, signed_friction,
                                input_on, input_slot, kin_ratio, driver, driven, r_bp, base_pitch,
                                inv_base_pitch, phase, coast_shift, table, h, hdot, w_roll, w_sq,
@@ -768,19 +813,10 @@ def integrate(p, x0, settings, out):
                         input_shaft(input_dof, driveline, x_new, v_new, w_f, a_f, driver, r_bp,
                                     cos_bb, w_roll, w_sq, force, acc, damper, stage)
                     evaluations += 1
-                    for m in range(nm):  # films at the trial state, as the forces saw them
-                        h_old[m, DRIVE] = h[m, DRIVE]
-                        h_old[m, COAST] = h[m, COAST]
-                    for i in range(ndof):
-                        a_new[i] = acc[i]
+                    _keep_trial(h, acc, x_new, h_old, a_new, u_old)
                     # Re-place with the new accelerations and compare films and shafts.
-                    for j in range(ndof - nw):
-                        u_old[j] = x_new[nw + j]
                     place(x, v, a, a_new, hs, beta, gamma, x_new, v_new)
-                    ok_u = True
-                    for j in range(ndof - nw):
-                        if abs(x_new[nw + j] - u_old[j]) > tol * max(abs(x_new[nw + j]), 1e-9):
-                            ok_u = False
+                    ok_u = _shafts_settled(x_new, u_old, tol)
                     mesh_films(x_new, v_new, nw, input_on, input_slot, driver, driven, r_bp,
                                r_bw, cos_bb, half_backlash, n_drive, n_coast, driver_dof,
                                driven_dof, frame, h, hdot)
@@ -830,12 +866,7 @@ def integrate(p, x0, settings, out):
                             event = PIECES
                             replayed = True  # run the two pieces, recording each
                             continue
-                        if (g > 0.0) == (g_hi > 0.0):
-                            t_hi, g_hi = tau, g
-                            g_lo *= 0.5
-                        else:
-                            t_lo, g_lo = tau, g
-                            g_hi *= 0.5
+                        t_lo, t_hi, g_lo, g_hi = _illinois(g, tau, t_lo, t_hi, g_lo, g_hi)
                     tau = t_hi - g_hi * (t_hi - t_lo) / (g_hi - g_lo)
                     continue
             if not adaptive:
