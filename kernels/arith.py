@@ -1,5 +1,7 @@
 """Exact floating-point helpers that spare the time loop a library call."""
 
+from typing import Any
+
 import numpy as np
 from llvmlite import ir
 from numba import types
@@ -12,11 +14,11 @@ _EXACT_QUOTIENT = 2.0**52  # below it, trunc(a / b) is the true quotient or one 
 
 
 @intrinsic
-def fma(typingctx, a, b, c):
+def fma(typingctx: Any, a: Any, b: Any, c: Any) -> Any:
     """``a * b + c`` rounded once (LLVM's ``llvm.fma``: one instruction on FMA hardware)."""
     sig = types.float64(types.float64, types.float64, types.float64)
 
-    def codegen(context, builder, signature, args):
+    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
         double = ir.DoubleType()
         fnty = ir.FunctionType(double, [double, double, double])
         return builder.call(cgutils.get_or_insert_function(builder.module, fnty, "llvm.fma.f64"),
@@ -26,7 +28,7 @@ def fma(typingctx, a, b, c):
 
 
 @kernel(inline="always")
-def floor_mod(a, b, inv_b):
+def floor_mod(a: float, b: float, inv_b: float) -> float:
     """``a % b`` for ``b > 0`` with ``inv_b = 1 / b``, bit for bit as Python's ``%``.
 
     Numba lowers ``%`` to ``fmod`` (a call into its helper library, ~11 % of a
@@ -46,7 +48,7 @@ def floor_mod(a, b, inv_b):
     t = np.trunc(a * inv_b)
     if not abs(t) < _EXACT_QUOTIENT:
         return a % b
-    r = fma(-t, b, a)
+    r: float = fma(-t, b, a)  # type: ignore[call-arg]  # Numba's intrinsic: its stub counts typingctx
     if abs(r) >= b:
         t += 1.0 if a > 0.0 else -1.0
         r = fma(-t, b, a)

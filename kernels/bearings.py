@@ -6,7 +6,7 @@ EXPONENT = 1.11
 
 
 @kernel
-def bearing_force(d, stiffness, clearance):
+def bearing_force(d: float, stiffness: float, clearance: float) -> float:
     """Restoring force along one direction [N] for a displacement ``d`` [m].
 
     ``Λ = sign(d) K (|d| − Δ)^{1.11}`` beyond the radial clearance ``Δ`` [m], else 0;
@@ -20,7 +20,7 @@ def bearing_force(d, stiffness, clearance):
 
 
 @kernel
-def bearing_tangent_stiffness(d, stiffness, clearance):
+def bearing_tangent_stiffness(d: float, stiffness: float, clearance: float) -> float:
     """``dΛ/dd = 1.11 K (|d| − Δ)^{0.11}`` [N/m] (0 inside the clearance)."""
     excess = abs(d) - clearance
     if excess <= 0.0:

@@ -15,7 +15,7 @@ from .jit import kernel
 
 
 @kernel
-def _extended(x, j, c, slope):
+def _extended(x: np.ndarray, j: int, c: int, slope: np.ndarray) -> float:
     """Sample ``j`` of channel ``c``, extended beyond the ends along the end-to-end line."""
     n = x.shape[0]
     if j < 0:
@@ -26,7 +26,8 @@ def _extended(x, j, c, slope):
 
 
 @kernel
-def decimate_outputs(x, taps, down, first, count, offset):
+def decimate_outputs(x: np.ndarray, taps: np.ndarray, down: int, first: int, count: int,
+                     offset: int) -> np.ndarray:
     """Outputs ``first .. first + count - 1`` of the decimated ``x`` (n, k).
 
     Output ``i`` is ``Σ_m x[(i + offset) down − m] taps[m]`` summed from the
@@ -62,8 +63,9 @@ def decimate_outputs(x, taps, down, first, count, offset):
 
 
 @kernel
-def gather_channels(wheel, shaft, wheel_idx, wheel_ch, wheel_scale, shaft_idx, shaft_ch, extra,
-                    rows):
+def gather_channels(wheel: np.ndarray, shaft: np.ndarray, wheel_idx: np.ndarray,
+                    wheel_ch: np.ndarray, wheel_scale: np.ndarray, shaft_idx: np.ndarray,
+                    shaft_ch: np.ndarray, extra: np.ndarray, rows: np.ndarray) -> np.ndarray:
     """The series to decimate, ``(len(rows), k)``: wheel, shaft, then ``extra`` channels.
 
     Wheel channels are scaled; ``extra`` (``(n, e)``) holds the input shaft's

@@ -12,6 +12,8 @@ slower (measured: 1.1 -> 1.65 µs/step; Numba's reference-count pruning).
 
 import math
 
+import numpy as np
+
 from .jit import kernel
 from .layout import (
     D_C_IN,
@@ -31,13 +33,13 @@ from .layout import (
 
 
 @kernel(inline="always")
-def main_stage(theta, theta1):
+def main_stage(theta: float, theta1: float) -> float:
     """1.0 when the wind-up ``θ`` is beyond the pre-damper travel ``θ_1``, else 0.0."""
     return 1.0 if abs(theta) > theta1 else 0.0
 
 
 @kernel(inline="always")
-def damper_torque(theta, theta_dot, d, stage):
+def damper_torque(theta: float, theta_dot: float, d: np.ndarray, stage: float) -> float:
     """Torque [N m] of the damper on the input shaft at wind-up ``θ``, rate ``θ̇``.
 
     ``k(θ)`` piecewise linear and continuous (``k_1`` over ``|θ| ≤ θ_1``, ``k_2``
@@ -52,7 +54,8 @@ def damper_torque(theta, theta_dot, d, stage):
 
 
 @kernel(inline="always")  # scalars only: the time loop calls it at a stage change
-def stage_torque(theta, theta_dot, k1, theta1, k2, hyst1, hyst2, omega_eps, stage):
+def stage_torque(theta: float, theta_dot: float, k1: float, theta1: float, k2: float, hyst1: float,
+                 hyst2: float, omega_eps: float, stage: float) -> float:
     """:func:`damper_torque` from the damper's parameters [SI]."""
     if stage < 0.5:
         spring = k1 * theta
@@ -65,15 +68,18 @@ def stage_torque(theta, theta_dot, k1, theta1, k2, hyst1, hyst2, omega_eps, stag
 
 
 @kernel(inline="always")  # scalars only: the time loop's stage changes
-def stage_jump(theta, theta_dot, k1, theta1, k2, hyst1, hyst2, omega_eps, stage):
+def stage_jump(theta: float, theta_dot: float, k1: float, theta1: float, k2: float, hyst1: float,
+               hyst2: float, omega_eps: float, stage: float) -> float:
     """The damper torque's jump [N m] from ``stage`` to the other one at ``(θ, θ̇)``."""
     return (stage_torque(theta, theta_dot, k1, theta1, k2, hyst1, hyst2, omega_eps, 1.0 - stage)
             - stage_torque(theta, theta_dot, k1, theta1, k2, hyst1, hyst2, omega_eps, stage))
 
 
 @kernel(inline="always")  # called by the time loop, guarded: inlined there
-def input_shaft(k, d, x, v, w_f, a_f, driver, r_bp, cos_bb, w_roll, w_sq, force, acc, damper,
-                stage):
+def input_shaft(k: int, d: np.ndarray, x: np.ndarray, v: np.ndarray, w_f: float, a_f: float,
+                driver: np.ndarray, r_bp: np.ndarray, cos_bb: np.ndarray, w_roll: np.ndarray,
+                w_sq: np.ndarray, force: np.ndarray, acc: np.ndarray, damper: np.ndarray,
+                stage: float) -> None:
     """The input shaft's acceleration ``q̈_in`` into ``acc[k]`` (nothing when prescribed).
 
     ``I_in φ̈_in = T_d − Σ_{m driven by the input} r_bp cos β_b (W_d − W_c)
@@ -99,7 +105,8 @@ def input_shaft(k, d, x, v, w_f, a_f, driver, r_bp, cos_bb, w_roll, w_sq, force,
 
 
 @kernel(inline="always")  # once per step, on arrays: no copy of the Params/Work tuples
-def record_driveline(n, block, k, damper, a, a_f, acc, out):
+def record_driveline(n: int, block: int, k: int, damper: np.ndarray, a: np.ndarray, a_f: float,
+                     acc: np.ndarray, out: np.ndarray) -> None:
     """Accumulate the driveline channels of step ``n`` (input DOF ``k``); store block means."""
     acc[DL_INPUT_ACCEL] += a_f + a[k]
     acc[DL_TORQUE] += damper[0]

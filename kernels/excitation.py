@@ -2,11 +2,14 @@
 
 import math
 
+import numpy as np
+
 from .jit import kernel
 
 
 @kernel(inline="always")  # in the time loop: its arrays are the caller's, no call
-def input_motion(t, mean_speed, omega, accel, phase, phi_offset):
+def input_motion(t: float, mean_speed: float, omega: np.ndarray, accel: np.ndarray,
+                 phase: np.ndarray, phi_offset: float) -> tuple[float, float, float]:
     """Angle [rad], speed [rad/s] and acceleration [rad/s^2] of the input at ``t`` [s].
 
     ``φ̈ = Σ a_k sin(ω_k t + θ_k)``, ``φ̇ = Ω − Σ (a_k/ω_k) cos(ω_k t + θ_k)``,

@@ -15,7 +15,7 @@ FRICTION_COEFF = math.pi / math.sqrt(2.0)  # Couette shear over the inlet half (
 
 
 @kernel
-def rolling_load_per_length(eta, u, r_eq, h):
+def rolling_load_per_length(eta: float, u: float, r_eq: float, h: float) -> float:
     """Rolling (entraining) film load per unit length, eq. (2) first term [N/m].
 
     ``w_roll = 4 η u r_eq / h`` with ``u`` the mean surface speed [m/s],
@@ -25,7 +25,7 @@ def rolling_load_per_length(eta, u, r_eq, h):
 
 
 @kernel
-def squeeze_load_per_length(eta, r_eq, h, hdot):
+def squeeze_load_per_length(eta: float, r_eq: float, h: float, hdot: float) -> float:
     """Squeeze film load per unit length, eq. (2) second term [N/m].
 
     ``w_sq = 3√2 π η (r_eq/h)^{3/2} max(-ḣ, 0)``: only while the film closes.
@@ -35,13 +35,14 @@ def squeeze_load_per_length(eta, r_eq, h, hdot):
 
 
 @kernel
-def friction_per_length(eta, u_s, r_eq, h):
+def friction_per_length(eta: float, u_s: float, r_eq: float, h: float) -> float:
     """Flank friction force per unit length, eq. (4) [N/m]: ``π η |u_s| √(r_eq/(2h))``."""
     return math.pi * eta * abs(u_s) * math.sqrt(r_eq / (2.0 * h))
 
 
 @kernel
-def flank_loads(eta, h, hdot, omega_p, omega_w, s_rp, s_rw, s_r32):
+def flank_loads(eta: float, h: float, hdot: float, omega_p: float, omega_w: float, s_rp: float,
+                s_rw: float, s_r32: float) -> tuple[float, float]:
     """Rolling and squeeze load of one flank from its mesh integrals [N].
 
     Parameters
@@ -66,7 +67,9 @@ def flank_loads(eta, h, hdot, omega_p, omega_w, s_rp, s_rw, s_r32):
 
 
 @kernel
-def flank_friction_torques(eta, h, omega_p, omega_w, a_lo, b_lo, c_lo, a_hi, b_hi, c_hi, signed):
+def flank_friction_torques(eta: float, h: float, omega_p: float, omega_w: float, a_lo: float,
+                           b_lo: float, c_lo: float, a_hi: float, b_hi: float, c_hi: float,
+                           signed: bool) -> tuple[float, float]:
     """Friction torques of one flank on the driven and the driving body [N m].
 
     The ``_lo`` integrals cover ``ξ < ξ_P`` (``u_s < 0`` at kinematic speeds),
@@ -91,7 +94,7 @@ def flank_friction_torques(eta, h, omega_p, omega_w, a_lo, b_lo, c_lo, a_hi, b_h
 
 
 @kernel
-def petrov_drag(eta, omega_w, coefficient):
+def petrov_drag(eta: float, omega_w: float, coefficient: float) -> float:
     """Petrov journal drag torque, eq. (5), opposing the wheel's rotation [N m].
 
     ``F_p = π η v l r_s / C`` with ``v = ω r_s``; torque ``F_p r_s = π η ω r_s³ l / C``.

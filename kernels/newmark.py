@@ -185,7 +185,7 @@ class Work(NamedTuple):
 
 
 @kernel
-def make_work(p):
+def make_work(p: Params) -> Work:
     """Allocate the scratch arrays for ``p``."""
     nw = p.inertia.size
     nm = p.driver.size
@@ -197,7 +197,7 @@ def make_work(p):
 
 
 @kernel(inline="always")  # inside the time loop: no copies of p, wk per call
-def _interp(table, offset, pitch):
+def _interp(table: np.ndarray, offset: float, pitch: float) -> tuple[int, int, float]:
     """Periodic linear interpolation of a mesh table at ``offset``: ``(i0, i1, frac)``."""
     n = table.shape[1]
     pos = offset / pitch * n
@@ -214,12 +214,12 @@ def _interp(table, offset, pitch):
 
 
 @kernel(inline="always")  # inside the time loop: no copies of p, wk per call
-def _col(table, m, i0, i1, frac, c):
+def _col(table: np.ndarray, m: int, i0: int, i1: int, frac: float, c: int) -> float:
     return table[m, i0, c] * (1.0 - frac) + table[m, i1, c] * frac
 
 
 @kernel(inline="always")  # inside the time loop: arrays and scalars only
-def _global_disp(x, frame, nw, dof):
+def _global_disp(x: np.ndarray, frame: np.ndarray, nw: int, dof: int) -> tuple[float, float]:
     """Global displacement (x, y) [m] of a lateral shaft from its local DOFs."""
     if dof < 0:
         return 0.0, 0.0
@@ -230,8 +230,11 @@ def _global_disp(x, frame, nw, dof):
 
 
 @kernel(inline="always")  # inside the time loop: arrays and scalars only
-def mesh_films(x, v, nw, input_on, input_slot, driver, driven, r_bp, r_bw, cos_bb,
-               half_backlash, n_drive, n_coast, driver_dof, driven_dof, frame, h, hdot):
+def mesh_films(x: np.ndarray, v: np.ndarray, nw: int, input_on: float, input_slot: int,
+               driver: np.ndarray, driven: np.ndarray, r_bp: np.ndarray, r_bw: np.ndarray,
+               cos_bb: np.ndarray, half_backlash: np.ndarray, n_drive: np.ndarray,
+               n_coast: np.ndarray, driver_dof: np.ndarray, driven_dof: np.ndarray,
+               frame: np.ndarray, h: np.ndarray, hdot: np.ndarray) -> None:
     """Drive and coast film thickness and rate of every mesh (MODEL.md §4)."""
     q_in = input_on * x[input_slot]  # the input shaft's deviation (0: prescribed)
     qd_in = input_on * v[input_slot]
@@ -258,7 +261,7 @@ def mesh_films(x, v, nw, input_on, input_slot, driver, driven, r_bp, r_bw, cos_b
 
 
 @kernel(inline="always")  # outside the time loop (benchmarks, tests): unpacks ``p``
-def films(x, v, p, h, hdot):
+def films(x: np.ndarray, v: np.ndarray, p: Params, h: np.ndarray, hdot: np.ndarray) -> None:
     """:func:`mesh_films` with the arrays of ``p``."""
     mesh_films(x, v, p.inertia.size, p.input_on, p.input_slot, p.driver, p.driven, p.r_bp,
                p.r_bw, p.cos_bb, p.half_backlash, p.n_drive, p.n_coast, p.driver_dof,
@@ -266,7 +269,7 @@ def films(x, v, p, h, hdot):
 
 
 @kernel(inline="always")  # a call per force evaluation: arrays and scalars only
-def loaded_flanks(h_drive, h_coast, both_flanks):
+def loaded_flanks(h_drive: float, h_coast: float, both_flanks: bool) -> tuple[bool, bool]:
     """Which films carry load (MODEL.md §5, eq. 3): ``(drive, coast)`` booleans.
 
     The paper's far-flank choice (``far_flank = "nearest"``): only the thinner
@@ -276,9 +279,13 @@ def loaded_flanks(h_drive, h_coast, both_flanks):
 
 
 @kernel(inline="always")  # a call per force evaluation: arrays and scalars only
-def mesh_loads(x, v, phi_in, w_in, eta, both_flanks, signed_friction, input_on, input_slot,
-               kin_ratio, driver, driven, r_bp, base_pitch, inv_base_pitch, phase, coast_shift,
-               tab, h, hdot, w_roll, w_sq, t_fric, t_fric_driver, length):
+def mesh_loads(x: np.ndarray, v: np.ndarray, phi_in: float, w_in: float, eta: float,
+               both_flanks: bool, signed_friction: bool, input_on: float, input_slot: int,
+               kin_ratio: np.ndarray, driver: np.ndarray, driven: np.ndarray, r_bp: np.ndarray,
+               base_pitch: np.ndarray, inv_base_pitch: np.ndarray, phase: np.ndarray,
+               coast_shift: np.ndarray, tab: np.ndarray, h: np.ndarray, hdot: np.ndarray,
+               w_roll: np.ndarray, w_sq: np.ndarray, t_fric: np.ndarray, t_fric_driver: np.ndarray,
+               length: np.ndarray) -> None:
     """Film loads and friction of every mesh's flanks.
 
     Per flank: rolling and squeeze load from the tabulated line integrals
@@ -332,9 +339,11 @@ def mesh_loads(x, v, phi_in, w_in, eta, both_flanks, signed_friction, input_on, 
 
 
 @kernel(inline="always")  # a call per force evaluation: arrays and scalars only
-def mesh_forces(nw, driver_reaction, driver, driven, r_bp, r_bw, cos_bb, n_drive, n_coast,
-                driver_dof, driven_dof, frame, w_roll, w_sq, t_fric, t_fric_driver, force,
-                t_passed):
+def mesh_forces(nw: int, driver_reaction: bool, driver: np.ndarray, driven: np.ndarray,
+                r_bp: np.ndarray, r_bw: np.ndarray, cos_bb: np.ndarray, n_drive: np.ndarray,
+                n_coast: np.ndarray, driver_dof: np.ndarray, driven_dof: np.ndarray,
+                frame: np.ndarray, w_roll: np.ndarray, w_sq: np.ndarray, t_fric: np.ndarray,
+                t_fric_driver: np.ndarray, force: np.ndarray, t_passed: np.ndarray) -> None:
     """The meshes' generalised forces, from :func:`mesh_loads`.
 
     On the wheels the net LOA load times ``r_b cos β_b`` plus friction (eqs. 1,
@@ -363,8 +372,10 @@ def mesh_forces(nw, driver_reaction, driver, driven, r_bp, r_bw, cos_bb, n_drive
 
 
 @kernel(inline="always")  # a call per force evaluation: arrays and scalars only
-def wheel_drag(v, w_in, a_in, eta, inertia, kin_ratio, petrov, extra_t0, extra_c1, force, acc,
-               t_petrov, t_extra, wheel_acc_abs):
+def wheel_drag(v: np.ndarray, w_in: float, a_in: float, eta: float, inertia: np.ndarray,
+               kin_ratio: np.ndarray, petrov: np.ndarray, extra_t0: np.ndarray,
+               extra_c1: np.ndarray, force: np.ndarray, acc: np.ndarray, t_petrov: np.ndarray,
+               t_extra: np.ndarray, wheel_acc_abs: np.ndarray) -> None:
     """Journal drag and the wheels' accelerations.
 
     Petrov drag (eq. 5) with its coefficient ``r_s³ l / C``, the optional
@@ -385,8 +396,9 @@ def wheel_drag(v, w_in, a_in, eta, inertia, kin_ratio, petrov, extra_t0, extra_c
 
 
 @kernel(inline="always")  # a call per force evaluation: arrays and scalars only
-def shaft_forces(x, v, nw, mass, bearing_dof, bearing_k, bearing_gap, bearing_c, force, acc,
-                 bearing):
+def shaft_forces(x: np.ndarray, v: np.ndarray, nw: int, mass: np.ndarray, bearing_dof: np.ndarray,
+                 bearing_k: np.ndarray, bearing_gap: np.ndarray, bearing_c: np.ndarray,
+                 force: np.ndarray, acc: np.ndarray, bearing: np.ndarray) -> None:
     """Bearing reactions (eqs. 10-15) and the lateral shafts' accelerations (eqs. 8, 9)."""
     for i in range(bearing.size):  # loops, not slices: no views in the time loop
         bearing[i] = 0.0
@@ -404,7 +416,8 @@ def shaft_forces(x, v, nw, mass, bearing_dof, bearing_k, bearing_gap, bearing_c,
 
 
 @kernel(inline="always")  # outside the time loop: the tuples' members, taken per call
-def forces(t, x, v, p, wk):
+def forces(t: float, x: np.ndarray, v: np.ndarray, p: Params,
+           wk: Work) -> tuple[float, float, float]:
     """Evaluate every force at ``(t, x, v)``; accelerations of the DOFs into ``wk.acc``.
 
     The input's motion (MODEL.md §2), the films (§4), then the mesh loads,
@@ -435,7 +448,8 @@ def forces(t, x, v, p, wk):
 
 
 @kernel  # a call, not inlined: one compile shared by integrate's start, evaluate, fd_jacobian
-def forces_call(t, x, v, p, wk):
+def forces_call(t: float, x: np.ndarray, v: np.ndarray, p: Params,
+                wk: Work) -> tuple[float, float, float]:
     """``forces(t, x, v, p, wk)`` as a compiled call (benchmarks/NOTES.md, "Compile time").
 
     Each inlined copy of ``forces`` costs its callers the whole force model's compile
@@ -446,7 +460,7 @@ def forces_call(t, x, v, p, wk):
 
 
 @kernel(inline="always")
-def _input_shaft(x, v, w_f, a_f, p, wk):
+def _input_shaft(x: np.ndarray, v: np.ndarray, w_f: float, a_f: float, p: Params, wk: Work) -> None:
     """The clutch damper's input shaft (MODEL.md §2 driveline), after ``forces()``.
 
     Its callers repeat ``forces(); if p.input_dof >= 0: _input_shaft()`` on purpose:
@@ -459,7 +473,8 @@ def _input_shaft(x, v, w_f, a_f, p, wk):
 
 
 @kernel(inline="always")  # inside the time loop: no copies of p, wk per call
-def place(x, v, a, a_new, dt, beta, gamma, x_out, v_out):
+def place(x: np.ndarray, v: np.ndarray, a: np.ndarray, a_new: np.ndarray, dt: float, beta: float,
+          gamma: float, x_out: np.ndarray, v_out: np.ndarray) -> None:
     """Newmark update (MODEL.md §7) for a trial end-of-step acceleration ``a_new``.
 
     ``x_{n+1} = x + dt v + dt² [(½ − β) a + β a_new]``,
@@ -473,7 +488,7 @@ def place(x, v, a, a_new, dt, beta, gamma, x_out, v_out):
 
 
 @kernel(inline="always")  # inside the time loop: no copies of p, wk per call
-def _film_change(h_new, h_old, tol, both_flanks):
+def _film_change(h_new: np.ndarray, h_old: np.ndarray, tol: float, both_flanks: bool) -> bool:
     """True when ``max |Δh| ≤ tol · min h`` over the loaded films (MODEL.md §7).
 
     The loaded films are the thinner one of each mesh, or both with
@@ -484,14 +499,15 @@ def _film_change(h_new, h_old, tol, both_flanks):
 
 
 @kernel(inline="always")  # inside the time loop: no copies of p, wk per call
-def _film_error(h_new, h_old, both_flanks):
+def _film_error(h_new: np.ndarray, h_old: np.ndarray, both_flanks: bool) -> float:
     """``max |Δh| / min h`` over the loaded films: the step's error estimate."""
     dmax, hmin = _loaded_film_change(h_new, h_old, both_flanks)
     return dmax / hmin
 
 
 @kernel(inline="always")  # inside the time loop: no copies of p, wk per call
-def _loaded_film_change(h_new, h_old, both_flanks):
+def _loaded_film_change(h_new: np.ndarray, h_old: np.ndarray,
+                        both_flanks: bool) -> tuple[float, float]:
     """``(max |Δh|, min h)`` over the loaded films of every mesh."""
     dmax = 0.0
     hmin = 1e300
@@ -505,7 +521,7 @@ def _loaded_film_change(h_new, h_old, both_flanks):
 
 
 @kernel(inline="always")  # inside the time loop: arrays and scalars only
-def _clear(force, t_passed):
+def _clear(force: np.ndarray, t_passed: np.ndarray) -> None:
     """Zero the force sums and the torques passed on, before a force evaluation."""
     for i in range(force.size):
         force[i] = 0.0
@@ -514,7 +530,8 @@ def _clear(force, t_passed):
 
 
 @kernel(inline="always")  # inside the time loop: arrays and scalars only
-def _keep_trial(h, acc, x_new, h_old, a_new, u_old):
+def _keep_trial(h: np.ndarray, acc: np.ndarray, x_new: np.ndarray, h_old: np.ndarray,
+                a_new: np.ndarray, u_old: np.ndarray) -> None:
     """Keep the trial state's films (as the forces saw them) and lateral positions.
 
     The new accelerations become the next trial's.
@@ -530,7 +547,7 @@ def _keep_trial(h, acc, x_new, h_old, a_new, u_old):
 
 
 @kernel(inline="always")  # inside the time loop: arrays and scalars only
-def _shafts_settled(x_new, u_old, tol):
+def _shafts_settled(x_new: np.ndarray, u_old: np.ndarray, tol: float) -> bool:
     """Whether every lateral DOF (and the input's) moved ≤ ``tol`` relative (MODEL.md §7)."""
     nw = x_new.size - u_old.size
     ok = True
@@ -541,7 +558,8 @@ def _shafts_settled(x_new, u_old, tol):
 
 
 @kernel(inline="always")  # scalars only
-def _illinois(g, tau, t_lo, t_hi, g_lo, g_hi):
+def _illinois(g: float, tau: float, t_lo: float, t_hi: float, g_lo: float,
+              g_hi: float) -> tuple[float, float, float, float]:
     """One Illinois update of the bracket ``[t_lo, t_hi]`` on the probe ``(tau, g)``.
 
     The side whose sign ``g`` shares moves to ``tau``; the other end's value is halved
@@ -553,7 +571,8 @@ def _illinois(g, tau, t_lo, t_hi, g_lo, g_hi):
 
 
 @kernel(inline="always")  # inside the time loop: arrays and scalars only
-def _save_state(x, v, a, a_prev, saved):
+def _save_state(x: np.ndarray, v: np.ndarray, a: np.ndarray, a_prev: np.ndarray,
+                saved: np.ndarray) -> None:
     """Keep a step's start (its re-attempts and pieces start from it) in ``saved``."""
     for i in range(x.size):
         saved[0, i] = x[i]
@@ -563,7 +582,8 @@ def _save_state(x, v, a, a_prev, saved):
 
 
 @kernel(inline="always")  # inside the time loop: arrays and scalars only
-def _restore_state(saved, x, v, a, a_prev):
+def _restore_state(saved: np.ndarray, x: np.ndarray, v: np.ndarray, a: np.ndarray,
+                   a_prev: np.ndarray) -> None:
     """Back to the state :func:`_save_state` kept."""
     for i in range(x.size):
         x[i] = saved[0, i]
@@ -573,7 +593,8 @@ def _restore_state(saved, x, v, a, a_prev):
 
 
 @kernel(inline="always")  # inside the time loop: arrays and scalars only
-def _accept(x_new, v_new, a_new, x, v, a, a_prev):
+def _accept(x_new: np.ndarray, v_new: np.ndarray, a_new: np.ndarray, x: np.ndarray, v: np.ndarray,
+            a: np.ndarray, a_prev: np.ndarray) -> None:
     """The (sub-)step's end becomes the state; the last acceleration ``a_prev``."""
     for i in range(x.size):
         a_prev[i] = a[i]
@@ -583,7 +604,8 @@ def _accept(x_new, v_new, a_new, x, v, a, a_prev):
 
 
 @kernel(inline="always")  # inside the time loop: arrays and scalars only
-def _store_block(k, inv_block, acc_w, acc_s, wheel_out, shaft_out):
+def _store_block(k: int, inv_block: float, acc_w: np.ndarray, acc_s: np.ndarray,
+                 wheel_out: np.ndarray, shaft_out: np.ndarray) -> None:
     """Store block ``k``'s means (the sums times ``inv_block``) and clear the sums."""
     for i in range(acc_w.shape[0]):
         for c in range(acc_w.shape[1]):
@@ -596,7 +618,8 @@ def _store_block(k, inv_block, acc_w, acc_s, wheel_out, shaft_out):
 
 
 @kernel(inline="always")  # inside the time loop: arrays and scalars only
-def _predict(a, a_prev, ratio, hold, a_new):
+def _predict(a: np.ndarray, a_prev: np.ndarray, ratio: float, hold: bool,
+             a_new: np.ndarray) -> None:
     """The predictor: ``a_new`` extrapolated linearly from the last (sub-)step.
 
     ``ratio`` = this step / the last one; ``hold`` keeps ``a`` (after a damper stage
@@ -613,7 +636,7 @@ def _predict(a, a_prev, ratio, hold, a_new):
 
 
 @kernel(inline="always")  # inside the time loop: arrays and scalars only
-def _flank_switched(h, drive_thinner):
+def _flank_switched(h: np.ndarray, drive_thinner: np.ndarray) -> bool:
     """Whether a mesh's thinner flank is not the one of the last accepted step."""
     switched = False
     for m in range(h.shape[0]):
@@ -623,14 +646,14 @@ def _flank_switched(h, drive_thinner):
 
 
 @kernel(inline="always")  # inside the time loop: arrays and scalars only
-def _note_thinner(h, drive_thinner):
+def _note_thinner(h: np.ndarray, drive_thinner: np.ndarray) -> None:
     """Keep which flank of each mesh is the thinner one (:func:`_flank_switched`)."""
     for m in range(h.shape[0]):
         drive_thinner[m] = h[m, DRIVE] <= h[m, COAST]
 
 
 @kernel(inline="always")  # inside the time loop: arrays and scalars only
-def _monitor(h, x, a, converged):
+def _monitor(h: np.ndarray, x: np.ndarray, a: np.ndarray, converged: bool) -> tuple[int, int, bool]:
     """The checks at a step's end: ``(status, where, on_mesh)``.
 
     ``status``: OK, FILM_COLLAPSE or NON_FINITE (the first mesh whose film is not
@@ -653,7 +676,7 @@ def _monitor(h, x, a, converged):
 
 
 @kernel
-def integrate(p, x0, settings, out):
+def integrate(p: Params, x0: np.ndarray, settings: StepSettings, out: Outputs) -> int:
     """Run ``settings.n_steps`` Newmark steps from the static state ``x0`` at ``t = 0``.
 
     Parameters
@@ -913,9 +936,12 @@ def integrate(p, x0, settings, out):
 
 
 @kernel(inline="always")  # inside the time loop: arrays and scalars only
-def _record(n, n_settle, input_dof, driver, kin_ratio, r_eq_pitch, pv_coeff, wheel_acc_abs,
-            w_roll, w_sq, h, hdot, t_passed, t_petrov, t_fric, t_extra, length, bearing, a,
-            mesh_of, acc_w, acc_s, trackers, x, weight):
+def _record(n: int, n_settle: int, input_dof: int, driver: np.ndarray, kin_ratio: np.ndarray,
+            r_eq_pitch: np.ndarray, pv_coeff: float, wheel_acc_abs: np.ndarray, w_roll: np.ndarray,
+            w_sq: np.ndarray, h: np.ndarray, hdot: np.ndarray, t_passed: np.ndarray,
+            t_petrov: np.ndarray, t_fric: np.ndarray, t_extra: np.ndarray, length: np.ndarray,
+            bearing: np.ndarray, a: np.ndarray, mesh_of: np.ndarray, acc_w: np.ndarray,
+            acc_s: np.ndarray, trackers: np.ndarray, x: np.ndarray, weight: float) -> None:
     """Accumulate block means and, inside the window, the per-step trackers.
 
     The stored state is the last force evaluation's (the Work arrays), one fixed-point
@@ -975,7 +1001,8 @@ def _record(n, n_settle, input_dof, driver, kin_ratio, r_eq_pitch, pv_coeff, whe
 
 
 @kernel
-def evaluate(t, x, v, p, acc, h, loads):
+def evaluate(t: float, x: np.ndarray, v: np.ndarray, p: Params, acc: np.ndarray, h: np.ndarray,
+             loads: np.ndarray) -> None:
     """One force evaluation from Python (static state, linearisation, tests).
 
     Writes the DOF accelerations, the films ``h`` (nm, 2) [m] and the flank

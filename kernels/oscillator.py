@@ -15,8 +15,9 @@ from .newmark import place
 
 
 @kernel
-def integrate_oscillator(m, c, k, force, omega, x0, v0, dt, n_steps, beta, gamma, tol,
-                         max_iter, x_out, v_out):
+def integrate_oscillator(m: float, c: float, k: float, force: float, omega: float, x0: float,
+                         v0: float, dt: float, n_steps: int, beta: float, gamma: float, tol: float,
+                         max_iter: int, x_out: np.ndarray, v_out: np.ndarray) -> int:
     """Integrate ``n_steps``; write ``x, v`` after every step into ``x_out, v_out``.
 
     Returns the total number of force evaluations.

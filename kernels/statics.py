@@ -8,11 +8,11 @@ iteration instead of ``2 ndof`` Python-level force evaluations.
 import numpy as np
 
 from .jit import kernel
-from .newmark import forces_call, make_work
+from .newmark import Params, forces_call, make_work
 
 
 @kernel
-def fd_jacobian(p, x, steps, mass):
+def fd_jacobian(p: Params, x: np.ndarray, steps: np.ndarray, mass: np.ndarray) -> np.ndarray:
     """``J[:, k] = (r(x + s_k e_k) − r(x − s_k e_k)) / (2 s_k)``, ``r = acc · mass``."""
     n = x.size
     wk = make_work(p)

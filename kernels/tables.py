@@ -15,19 +15,21 @@ N_COLUMNS = len(TABLE_COLUMNS)
 
 
 @kernel
-def _clip(x, lo, hi):
+def _clip(x: float, lo: float, hi: float) -> float:
     return min(max(x, lo), hi)
 
 
 @kernel
-def _sum8(v):
+def _sum8(v: np.ndarray) -> float:
     """``((v0 + v1) + (v2 + v3)) + ((v4 + v5) + (v6 + v7))``: numpy's order for 8 terms."""
     return ((v[0] + v[1]) + (v[2] + v[3])) + ((v[4] + v[5]) + (v[6] + v[7]))
 
 
 @kernel
-def line_integral_table(size, base_pitch, xi_start, xi_end, xi_pitch, loa_length, cos_b, tan_b,
-                        face_width, helical, j_max, nodes, weights):
+def line_integral_table(size: int, base_pitch: float, xi_start: float, xi_end: float,
+                        xi_pitch: float, loa_length: float, cos_b: float, tan_b: float,
+                        face_width: float, helical: bool, j_max: int, nodes: np.ndarray,
+                        weights: np.ndarray) -> np.ndarray:
     """Line integrals at ``size`` offsets ``k p_bt / size`` -> ``(size, N_COLUMNS)``.
 
     ``helical`` false: spur, the whole line at one ξ. ``nodes, weights``: the

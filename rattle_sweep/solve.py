@@ -12,8 +12,9 @@ import numpy as np
 
 from .kernels import layout, newmark
 from .kernels.bearings import EXPONENT as BEARING_EXPONENT
+from .kernels.newmark import Outputs, Params, StepSettings
 from .kernels.statics import fd_jacobian
-from .model import Case, pack, steps_for
+from .model import Case, Solver, pack, steps_for
 from .status import NAME_OF_CODE
 
 MAX_HALVINGS = 8  # step control: sub-steps down to dt / 256
@@ -48,7 +49,8 @@ class Raw:
     w_static: np.ndarray | None = None  # (nm, 2) drive, coast loads of that state [N]
 
 
-def evaluate(p, x, t=0.0, v=None):
+def evaluate(p: Params, x: np.ndarray, t: float = 0.0,
+             v: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Kernel force evaluation: ``(acc (ndof,), h (nm, 2) [m], loads (nm, 2) [N])``."""
     acc = np.zeros(x.size)
     h = np.zeros((p.driver.size, 2))
@@ -57,14 +59,14 @@ def evaluate(p, x, t=0.0, v=None):
     return acc, h, loads
 
 
-def _residual(p, x):
+def _residual(p: Params, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
     """Generalised force residual of the static state [N m | N]."""
     acc, h, _ = evaluate(p, x)
     nw = p.inertia.size
     return acc * dof_masses(p), h, nw
 
 
-def dof_masses(p):
+def dof_masses(p: Params) -> np.ndarray:
     """Inertia [kg m^2] or mass [kg] of every DOF, in the kernel's order.
 
     The wheels, the lateral shafts (x, y), then the input shaft when it is a DOF
@@ -74,7 +76,7 @@ def dof_masses(p):
     return np.concatenate([p.inertia, np.repeat(p.mass, 2), input_inertia])
 
 
-def static_state(p, max_iter=60):
+def static_state(p: Params, max_iter: int = 60) -> tuple[np.ndarray, bool]:
     """Newton solution of every wheel's torque and shaft's force balance at ``t = 0``.
 
     The wheels move at their kinematic speeds with ``q̈ = 0`` (so ``ḣ = 0``), the
@@ -139,7 +141,7 @@ def static_state(p, max_iter=60):
     return x, ok
 
 
-def allocate(p, n_store):
+def allocate(p: Params, n_store: int) -> Outputs:
     """Zeroed :class:`~rattle_sweep.kernels.newmark.Outputs` for ``n_store`` stored samples."""
     nw, ns2 = p.inertia.size, 2 * p.mass.size
     return newmark.Outputs(np.zeros((n_store, nw, len(layout.WHEEL_CHANNELS))),
@@ -149,7 +151,8 @@ def allocate(p, n_store):
                                      len(layout.DRIVELINE_CHANNELS))))
 
 
-def step_settings(solver, dt, n_steps, n_settle, block):
+def step_settings(solver: Solver, dt: float, n_steps: int, n_settle: int,
+                  block: int) -> StepSettings:
     """The kernel's :class:`~rattle_sweep.kernels.newmark.StepSettings` of a solver."""
     return newmark.StepSettings(float(dt), int(n_steps), int(n_settle), int(block),
                                 float(solver.beta), float(solver.gamma),
@@ -157,18 +160,19 @@ def step_settings(solver, dt, n_steps, n_settle, block):
                                 float(solver.step_error_tol), MAX_HALVINGS)
 
 
-def steps_of(case):
+def steps_of(case: Case) -> tuple[float, int, int, int]:
     """``(dt, n_settle, n_window, block)`` in steps for a case (window = whole revs)."""
     return steps_for(case.solver, case.idle_rpm)
 
 
-def _cycle_means(h_drive, start, stop, cycle):
+def _cycle_means(h_drive: np.ndarray, start: int, stop: int, cycle: int) -> np.ndarray:
     """Cycle-mean ``h_drive`` of each whole engine cycle in [start, stop), per wheel."""
     n = (stop - start) // cycle
     return h_drive[start:start + n * cycle].reshape(n, cycle, h_drive.shape[1]).mean(axis=1)
 
 
-def _series_settled(series, n_settle, cycle, scale):
+def _series_settled(series: np.ndarray, n_settle: int, cycle: int,
+                    scale: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Per column of ``series`` (n, k): whether its settling transient is over (MODEL.md §7).
 
     The cycle mean must change by less than 1 % of ``scale`` between the last two
@@ -189,7 +193,9 @@ def _series_settled(series, n_settle, cycle, scale):
     return ok, change / scale
 
 
-def settled(case, wheel, n_settle_samples, store_dt, shaft=None, driveline=None):
+def settled(case: Case, wheel: np.ndarray, n_settle_samples: int, store_dt: float,
+            shaft: np.ndarray | None = None,
+            driveline: np.ndarray | None = None) -> tuple[bool, str]:
     """Whether the settling transient is over in every DOF; ``(ok, worst DOF name)``.
 
     MODEL.md §7 on the cycle means of one channel per DOF (``_series_settled``):
@@ -223,12 +229,12 @@ def settled(case, wheel, n_settle_samples, store_dt, shaft=None, driveline=None)
     return (worst_name == ""), worst_name
 
 
-def drag_film(p, x0):
+def drag_film(p: Params, x0: np.ndarray) -> np.ndarray:
     """Films (nm, 2) [m] of the static state at the mean speed, with no fluctuation."""
     return drag_state(p, x0)[0]
 
 
-def drag_state(p, x0):
+def drag_state(p: Params, x0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Films (nm, 2) [m] and flank loads (nm, 2) [N] at the mean speed, no fluctuation.
 
     The film and load that carry the mean drag: the impacts' reference (MODEL.md
@@ -240,7 +246,8 @@ def drag_state(p, x0):
     return evaluate(steady, x_ref if ok else x0)[1:]
 
 
-def describe_failure(case, code, info, dt):
+def describe_failure(case: Case, code: int, info: np.ndarray,
+                     dt: float) -> tuple[float, str, str]:
     """``(fail_time_s, where, message)`` of a kernel failure, from its ``info`` slots."""
     s = case.solver
     fail_time = float(info[layout.INFO_FAIL_STEP] * dt)
@@ -264,7 +271,7 @@ def describe_failure(case, code, info, dt):
     return fail_time, where, f"non-finite state at t = {fail_time:.6f} s ({where})"
 
 
-def run(case: Case):
+def run(case: Case) -> Raw:
     """Integrate one case; never raises for a numerical failure (status in ``Raw``)."""
     start = time.perf_counter()
     p = pack(case)
