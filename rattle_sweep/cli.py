@@ -249,14 +249,17 @@ def validate(
                      "its 4.8 s window costs ~40 s a run on the shared machine).")
         runner = vd.Runner(out, solver, jobs, claim9_window_s=window9)
         to_stdout = json_out is not None and str(json_out) == "-"
+
+        def judged() -> dict[str, Any]:  # Ctrl-C: the study's cases kept, exit 130 / 143
+            return _study_outcome(lambda: vd.validate(runner, chosen, margins, variants,
+                                                      settings, rel_tol, light_claims))
+
         if to_stdout:  # the JSON alone on stdout: no progress bar
-            result = vd.validate(runner, chosen, margins, variants, settings, rel_tol,
-                                     light_claims)
+            result = judged()
         else:
             with sweep_progress(0) as advance:
                 runner.progress = advance
-                result = vd.validate(runner, chosen, margins, variants, settings, rel_tol,
-                                     light_claims)
+                result = judged()
         result["note"] = note
         text = "# Paper-claim verdicts (generated)\n\n" + vd.markdown(result, note)
         if to_stdout:

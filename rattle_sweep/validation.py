@@ -149,7 +149,11 @@ def run_studies(out_dir, names, solver=None, jobs=None, progress=None, overrides
     (all orders together, on top of any ``excitation.scale`` of the overrides).
     At 1.0× without overrides the cases are those of a plain run.
     ``claim9_window_s``: the window of claim 9's long study (shorter for quick runs).
+    Ctrl-C raises :class:`rattle_sweep.design.Interrupted`, every finished case kept
+    (the next study does not start).
     """
+    from .design import Interrupted
+
     dirs = {}
     for name, spec in _specs(solver, claim9_window_s).items():
         if name not in names:
@@ -161,7 +165,9 @@ def run_studies(out_dir, names, solver=None, jobs=None, progress=None, overrides
         if extra:
             spec.gearbox_overrides = _merge(spec.gearbox_overrides, extra)
         dirs[name] = Path(out_dir) / name
-        execute(spec, dirs[name], jobs=jobs, progress=progress)
+        outcome = execute(spec, dirs[name], jobs=jobs, progress=progress)
+        if outcome.interrupted:
+            raise Interrupted(outcome)
     return dirs
 
 

@@ -118,3 +118,36 @@ def test_validate_json_on_the_cli(tmp_path):
 def test_validate_refuses_an_unknown_claim(tmp_path):
     result = invoke("validate", "--out", tmp_path, "--claims", "5,11")
     assert result.exit_code == 2 and "claims" in result.output
+
+
+def _interrupt_after_one(*args):
+    raise KeyboardInterrupt
+
+
+def test_ctrl_c_stops_validate_at_the_study_it_lands_in(tmp_path):
+    # A Ctrl-C in a study's run keeps its finished case and starts no other study.
+    from rattle_sweep.design import Interrupted
+
+    runner = Runner(tmp_path, SHORT, jobs=1, progress=_interrupt_after_one)
+    with pytest.raises(Interrupted) as stop:
+        runner.dirs(("pair-backlash", "pair-clearance"))
+    assert stop.value.outcome.computed == 1
+    base = tmp_path / "base" / "scale-1"
+    assert (base / "pair-backlash").is_dir() and not (base / "pair-clearance").exists()
+
+
+def test_ctrl_c_in_validate_on_the_cli_exits_130(tmp_path, monkeypatch):
+    import contextlib
+
+    from rattle_sweep.report import console
+
+    @contextlib.contextmanager
+    def bar(total):
+        yield _interrupt_after_one
+
+    monkeypatch.setattr(console, "sweep_progress", bar)
+    result = invoke("validate", "--out", tmp_path / "v", "--claims", "5", "--quick",
+                    "--no-margins", "--no-variants", "--no-settings", "--jobs", "1")
+    assert result.exit_code == 130, result.output
+    assert "interrupted (SIGINT): 1 cases finished and kept in" in result.output
+    assert "pair-backlash" in result.output
