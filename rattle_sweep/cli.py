@@ -8,7 +8,7 @@ shows tracebacks instead. Exit code 1 means a case failed numerically.
 import errno
 import signal
 import sys
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NoReturn, TypeVar
@@ -118,6 +118,11 @@ def solver_from(duration_s: float | None, settle_s: float | None,
     return Solver().replaced(duration_s=duration_s, settle_s=settle_s, dt_us=dt_us).check()
 
 
+def _given(values: Mapping[str, float | None]) -> dict[str, float]:
+    """The options given (not None), as a :class:`~rattle_sweep.request.CaseSpec`'s ``fixed``."""
+    return {k: v for k, v in values.items() if v is not None}
+
+
 @app.command()
 def run(
     gearbox: str = GearboxOpt,
@@ -149,9 +154,9 @@ def run(
         given = {"temperature_c": temperature_c, "viscosity_pa_s": viscosity_pa_s,
                  "journal_clearance_um": journal_clearance_um, "backlash_um": backlash_um,
                  "idle_rpm": idle_rpm}
-        case = resolve(CaseSpec(gearbox, fixed={k: v for k, v in given.items() if v is not None},
-                                solver=solver, budget=budget_from(max_steps, max_memory_gib),
-                                journal=journal, mesh=mesh))
+        case = resolve(CaseSpec(gearbox, fixed=_given(given), solver=solver,
+                                budget=budget_from(max_steps, max_memory_gib), journal=journal,
+                                mesh=mesh))
         out_dir = out or Path("results") / f"{case.gearbox.name}-run"
         check_out_dir(out_dir)  # before the computation: a bad --out costs nothing
         result = simulate(case, timeseries=timeseries, audio=audio)  # a failure is a status
@@ -176,13 +181,14 @@ def modes(
 ) -> None:
     """Linearised natural frequencies about the static state (undamped and damped)."""
     with input_errors(debug):
-        from .model import resolve_case
         from .modes import natural_modes
         from .report.console import print_modes
+        from .request import CaseSpec, resolve
 
-        case = resolve_case(gearbox, temperature_c=temperature_c, viscosity_pa_s=viscosity_pa_s,
-                            journal_clearance_um=journal_clearance_um, backlash_um=backlash_um,
-                            idle_rpm=idle_rpm)
+        given = {"temperature_c": temperature_c, "viscosity_pa_s": viscosity_pa_s,
+                 "journal_clearance_um": journal_clearance_um, "backlash_um": backlash_um,
+                 "idle_rpm": idle_rpm}
+        case = resolve(CaseSpec(gearbox, fixed=_given(given)))
         import numpy as np
 
         try:
@@ -403,10 +409,10 @@ def gearbox_check(
 ) -> None:
     """Validate a gearbox file and print its derived geometry."""
     with input_errors(debug):
-        from .model import resolve_case
         from .report.console import print_geometry
+        from .request import CaseSpec, resolve
 
-        case = resolve_case(file, idle_rpm=idle_rpm)
+        case = resolve(CaseSpec(file, fixed=_given({"idle_rpm": idle_rpm})))
         print_geometry(case)
 
 

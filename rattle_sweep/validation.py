@@ -15,7 +15,7 @@ under other settings without re-running anything (MODEL.md §13).
 
 import functools
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -29,8 +29,8 @@ from .peaks import (
     resonance_band,
     strongest_peaks,
 )
+from .request import CaseSpec, Grid, RunOptions, run_study
 from .study import builtin_study, read_study
-from .sweep import SweepSpec, execute
 
 PAIR_TEMPS = (20.0, 30.0, 39.4, 40.0, 50.0, 60.0, 70.0, 80.0)
 NOMINAL = 1.0
@@ -103,29 +103,38 @@ class Outcome:
         return [name for name, ok in self.checks.items() if not ok]
 
 
-def _specs(solver, claim9_window_s=CLAIM9_WINDOW_S):
-    """Every validation study at the calibrated amplitudes, ``{name: SweepSpec}``."""
+def _requests(solver, claim9_window_s=CLAIM9_WINDOW_S):
+    """Every validation study at the calibrated amplitudes, ``{name: (CaseSpec, Grid)}``.
+
+    Each is a request of :mod:`rattle_sweep.request` named by its study: what a
+    claim holds fixed is the spec's ``fixed`` value, what it varies the grid's axis.
+    """
     from .model import Solver
 
     solver = solver or Solver()
     fig16 = read_study(builtin_study("fig16"))
     long = solver.replaced(duration_s=max(solver.duration_s, claim9_window_s))
+
+    def study(name, gearbox, axes, fixed=None, at=solver, overrides=None):
+        return (CaseSpec(gearbox, fixed=fixed or {}, solver=at,
+                         gearbox_overrides=overrides or {}, name=name), Grid(axes))
+
     return {
-        "pair-temperature": SweepSpec("pair-temperature", "pair",
-                                      {"temperature_c": list(PAIR_TEMPS)}, solver),
-        "pair-backlash": SweepSpec("pair-backlash", "pair", {"temperature_c": [20.0],
-                                   "backlash_um": [79.0, 150.0]}, solver),
-        "pair-clearance": SweepSpec("pair-clearance", "pair", {"temperature_c": [20.0],
-                                    "journal_clearance_um": [10.0, 60.0]}, solver),
-        "pair-tracking": SweepSpec("pair-tracking", "pair", {
-            "temperature_c": [39.4], "journal_clearance_um": list(TRACKING_CLEARANCES_UM)},
-            solver),
-        "transaxle-39.4": SweepSpec("transaxle-39.4", "transaxle", {"temperature_c": [39.4]},
-                                    solver),
-        "transaxle-24.2": SweepSpec("transaxle-24.2", "transaxle", {"temperature_c": [24.2]},
-                                    solver, gearbox_overrides=fig16.gearbox_overrides),
-        "transaxle-39.4-long": SweepSpec("transaxle-39.4-long", "transaxle",
-                                         {"temperature_c": [39.4]}, long),
+        "pair-temperature": study("pair-temperature", "pair",
+                                  {"temperature_c": list(PAIR_TEMPS)}),
+        "pair-backlash": study("pair-backlash", "pair", {"backlash_um": [79.0, 150.0]},
+                               {"temperature_c": 20.0}),
+        "pair-clearance": study("pair-clearance", "pair",
+                                {"journal_clearance_um": [10.0, 60.0]},
+                                {"temperature_c": 20.0}),
+        "pair-tracking": study("pair-tracking", "pair",
+                               {"journal_clearance_um": list(TRACKING_CLEARANCES_UM)},
+                               {"temperature_c": 39.4}),
+        "transaxle-39.4": study("transaxle-39.4", "transaxle", {"temperature_c": [39.4]}),
+        "transaxle-24.2": study("transaxle-24.2", "transaxle", {"temperature_c": [24.2]},
+                                overrides=fig16.gearbox_overrides),
+        "transaxle-39.4-long": study("transaxle-39.4-long", "transaxle",
+                                     {"temperature_c": [39.4]}, at=long),
     }
 
 
@@ -137,37 +146,48 @@ def _merge(base, extra):
 
 def study_names():
     """Names of the validation studies."""
-    return list(_specs(None))
+    return list(_requests(None))
 
 
-def run_studies(out_dir, names, solver=None, jobs=None, progress=None, overrides=None,
-                scale=NOMINAL, claim9_window_s=CLAIM9_WINDOW_S):
-    """Run (or reuse) the studies ``names`` in ``out_dir``; returns ``{name: directory}``.
+def study_requests(names, solver=None, overrides=None, scale=NOMINAL,
+                   claim9_window_s=CLAIM9_WINDOW_S):
+    """The requests of the studies ``names``: ``{name: (CaseSpec, Grid)}``.
 
     ``overrides`` are merged into every study's gearbox (a counter-case, a
     variant of the unknowns); ``scale`` multiplies the excitation amplitudes
     (all orders together, on top of any ``excitation.scale`` of the overrides).
     At 1.0× without overrides the cases are those of a plain run.
     ``claim9_window_s``: the window of claim 9's long study (shorter for quick runs).
-    Ctrl-C raises :class:`rattle_sweep.design.Interrupted`, every finished case kept
-    (the next study does not start).
     """
-    from .design import Interrupted
-
-    dirs = {}
-    for name, spec in _specs(solver, claim9_window_s).items():
+    extra = dict(overrides or {})
+    if scale != NOMINAL:
+        own = extra.get("excitation", {}).get("scale", 1.0)
+        extra = _merge(extra, {"excitation": {"scale": own * scale}})
+    out = {}
+    for name, (spec, grid) in _requests(solver, claim9_window_s).items():
         if name not in names:
             continue
-        extra = dict(overrides or {})
-        if scale != NOMINAL:
-            own = extra.get("excitation", {}).get("scale", 1.0)
-            extra = _merge(extra, {"excitation": {"scale": own * scale}})
         if extra:
-            spec.gearbox_overrides = _merge(spec.gearbox_overrides, extra)
+            spec = replace(spec, gearbox_overrides=_merge(spec.gearbox_overrides, extra))
+        out[name] = (spec, grid)
+    return out
+
+
+def run_studies(out_dir, names, solver=None, jobs=None, progress=None, overrides=None,
+                scale=NOMINAL, claim9_window_s=CLAIM9_WINDOW_S):
+    """Run (or reuse) the studies ``names`` in ``out_dir``; returns ``{name: directory}``.
+
+    Each study is one :func:`rattle_sweep.request.run_study` of its request
+    (:func:`study_requests`, which says what ``overrides``, ``scale`` and
+    ``claim9_window_s`` do) into ``out_dir/<name>``. Ctrl-C raises
+    :class:`rattle_sweep.design.Interrupted`, every finished case kept (the next
+    study does not start).
+    """
+    dirs = {}
+    for name, (spec, grid) in study_requests(names, solver, overrides, scale,
+                                             claim9_window_s).items():
         dirs[name] = Path(out_dir) / name
-        outcome = execute(spec, dirs[name], jobs=jobs, progress=progress)
-        if outcome.interrupted:
-            raise Interrupted(outcome)
+        run_study(spec, grid, RunOptions(out=dirs[name], jobs=jobs, progress=progress))
     return dirs
 
 
