@@ -17,6 +17,8 @@ bounds (:func:`bounds_problems` checks it), merged into every study's gearbox.
 from dataclasses import dataclass
 from pathlib import Path
 
+from . import validation as v
+
 TEST, CONSISTENCY, CONSTRUCTION = "test", "consistency", "by construction"
 KINDS = (TEST, CONSISTENCY, CONSTRUCTION)
 
@@ -43,94 +45,107 @@ def _subs(claim, *entries):
 
 
 _COUNTER = "counter-case {}.toml fails it"
+# The names are formatted from the judges' own numbers (rattle_sweep.validation).
+_COLD, _HOT, _PAPER, _PAPER24, _RR = (f"{x:g}" for x in (v.COLD_C, v.HOT_C, v.PAPER_C,
+                                                           v.PAPER_24_C, v.RATTLE))
+_SMALL, _LARGE = (f"{c:g}" for c in v.CLEARANCES_UM)
+_W_RATTLES, *_W_CALM = v.CLAIM7_NAMED
+_NTH = v.ordinal(v.HARMONIC)
 SUBS = {s.id: s for s in [
     *_subs("1",
-           ("RR(20 °C) < 1", TEST, _COUNTER.format("small-w5-journal")
+           (f"RR({_COLD} °C) < {_RR}", TEST, _COUNTER.format("small-w5-journal")
             + ": W5 on an 18 × 10 mm journal, +50 % inertia, 1.5× the amplitudes"),
-           ("RR(80 °C) > 1", TEST, _COUNTER.format("calm-engine")
+           (f"RR({_HOT} °C) > {_RR}", TEST, _COUNTER.format("calm-engine")
             + ": 0.6× the calibrated amplitudes"),
-           ("Spearman >= 0.9", CONSISTENCY,
+           (f"Spearman >= {v.SPEARMAN_MIN:g}", CONSISTENCY,
             "the wheel's drag is its film's, proportional to η(T), which the lubricant law "
             "makes fall monotonically with T, so RR max (inertia over drag) rises with T; "
             "it holds on the counter-cases that run claim 1 (asserted in the suite): no "
             "counter-case found")),
     *_subs("2",
-           ("2-5 µm at 20 °C", TEST, _COUNTER.format("calm-engine")
+           (f"{v.FILM_PP_COLD_UM[0]:g}-{v.FILM_PP_COLD_UM[1]:g} µm at {_COLD} °C", TEST,
+            _COUNTER.format("calm-engine")
             + " (1.0× fails it too)"),
-           ("> 10 µm at 80 °C", TEST, _COUNTER.format("calm-engine"))),
+           (f"> {v.FILM_PP_HOT_UM:g} µm at {_HOT} °C", TEST, _COUNTER.format("calm-engine"))),
     *_subs("3",
-           ("20 °C: strongest > 150 Hz is a mesh line", CONSISTENCY,
+           (f"{_COLD} °C: strongest > {v.DEFAULT_READING.lower_edge_hz:g} Hz is a mesh line",
+            CONSISTENCY,
             "at 20 °C the film is stiff and the wheel follows the mesh: the model's meshing "
             "period drives every flank force, and no gearbox inside the bounds makes "
             "another line above 150 Hz stronger (issue 21)"),
-           ("39.4 °C: strongest peak is an excitation order", CONSTRUCTION,
+           (f"{_PAPER} °C: strongest peak is an excitation order", CONSTRUCTION,
             "the input's order 2 (129.6 of 212 rad/s² summed) dominates and a wheel on its "
             "film follows the input below its film mode: the input decides it (issue 21)"),
-           ("39.4 °C: band in 150-600 Hz", TEST,
+           (f"{_PAPER} °C: band in {v.CLAIM3_BAND_HZ[0]:g}-{v.CLAIM3_BAND_HZ[1]:g} Hz", TEST,
             "band estimate; judged only if the estimate tracks the film mode "
             "(band_tracking), else not measurable"),
-           ("39.4 °C: band within ±30 % of the film mode", TEST,
+           (f"{_PAPER} °C: band within ±{v.percent(v.BAND_TOLERANCE)} of the film mode",
+            TEST,
             "band estimate; judged only if the estimate tracks the film mode "
             "(band_tracking), else not measurable"),
-           ("band(80 °C) < band(39.4 °C)", TEST,
+           (f"band({_HOT} °C) < band({_PAPER} °C)", TEST,
             "band estimate; judged only if the estimate tracks the film mode "
             "(band_tracking), else not measurable")),
     *_subs("4", *[(f"order {k} present", CONSTRUCTION,
                    "the input holds orders 1, 2, 4, 6, 8: any wheel it drives shows them "
-                   "(issue 21)") for k in (2, 4, 6, 8)],
+                   "(issue 21)") for k in v.CLAIM4_ORDERS],
            *[(f"sideband {s:+d} present", CONSTRUCTION,
               "the input's order-1 speed fluctuation modulates the mesh phase: the mesh ± "
-              "13.33 Hz lines follow from the input (issue 21)") for s in (-1, 1)]),
+              "13.33 Hz lines follow from the input (issue 21)") for s in v.CLAIM4_SIDEBANDS]),
     *_subs("5",
-           ("|ΔRR max| <= 20 %", CONSISTENCY,
+           (f"|ΔRR max| <= {v.percent(v.RR_CHANGE_MAX)}", CONSISTENCY,
             "at 20 °C the wheel never reaches the far flank, and RR (inertia over drag) does "
             "not depend on the backlash until it does; the small-W5-journal counter-case "
             "(RR max > 1 at 20 °C) still holds it (issue 21)")),
     *_subs("6",
-           ("band(10 µm) > band(60 µm)", TEST, _COUNTER.format("table-w5")
+           (f"band({_SMALL} µm) > band({_LARGE} µm)", TEST, _COUNTER.format("table-w5")
             + " (no band at 10 µm, 450 Hz at 60 µm); the estimate at 10 µm is 1.9× the "
             "film mode as built (it does not track it)"),
-           ("3rd/1st(10 µm) > 3rd/1st(60 µm)", TEST, _COUNTER.format("table-w5")
+           (f"{_NTH}/1st({_SMALL} µm) > {_NTH}/1st({_LARGE} µm)", TEST, _COUNTER.format("table-w5")
             + ": MODEL.md's own W5 (20 × 14 mm, 1.9e-4 kg m²) puts the 10 µm film mode "
             "at the mesh fundamental instead of its 3rd harmonic")),
     *_subs("7",
-           ("RR(W1) > 1", TEST, _COUNTER.format("calm-engine")),
-           ("RR(W4) <= 1", TEST, _COUNTER.format("small-w4-w6-journals")),
-           ("RR(W6) <= 1", TEST, _COUNTER.format("small-w4-w6-journals")),
-           ("SR(W1) < 1", TEST, _COUNTER.format("loud-engine")
+           (f"RR({_W_RATTLES}) > {_RR}", TEST, _COUNTER.format("calm-engine")),
+           (f"RR({_W_CALM[0]}) <= {_RR}", TEST, _COUNTER.format("small-w4-w6-journals")),
+           (f"RR({_W_CALM[1]}) <= {_RR}", TEST, _COUNTER.format("small-w4-w6-journals")),
+           (f"SR({_W_RATTLES}) < {_RR}", TEST, _COUNTER.format("loud-engine")
             + ": 1.4× the calibrated amplitudes"),
-           ("SR(W4) < 1", CONSISTENCY,
+           (f"SR({_W_CALM[0]}) < {_RR}", CONSISTENCY,
             "no counter-case found, so not counted as a test: W4 rattling at RR max 2.6 "
             "(W4 12 × 10 mm journal, 1.5× the amplitudes: loud-small-w4-w6) keeps SR 0.52; "
             "its squeeze film stays below its rolling film inside the bounds we ran"),
-           ("SR(W6) < 1", TEST, _COUNTER.format("loud-small-w4-w6"))),
+           (f"SR({_W_CALM[1]}) < {_RR}", TEST, _COUNTER.format("loud-small-w4-w6"))),
     *_subs("8",
-           ("RR(W1) > 1", TEST, _COUNTER.format("calm-engine")),
-           ("RR(WR) > 1", TEST, _COUNTER.format("calm-engine")),
-           ("SR > 1 exactly for WR", TEST, _COUNTER.format("loud-engine")
+           (f"RR(W1) > {_RR}", TEST, _COUNTER.format("calm-engine")),
+           (f"RR(WR) > {_RR}", TEST, _COUNTER.format("calm-engine")),
+           (f"SR > {_RR} exactly for {', '.join(v.CLAIM8_SR_ABOVE)}", TEST,
+            _COUNTER.format("loud-engine")
             + " (W1 too)")),
     *_subs("9",
-           ("W2: mesh line in the top 10", CONSISTENCY,
+           (f"W2: mesh line in the top {v.CLAIM9_TOP}", CONSISTENCY,
             "the meshing period drives the film force: the mesh line ranks 2nd for W2 "
             "and holds on small-w4-w6-journals (asserted in the suite); no counter-case "
             "found (W2's journal was not varied)"),
-           ("W4: mesh line in the top 10", TEST, _COUNTER.format("small-w4-w6-journals")
+           (f"W4: mesh line in the top {v.CLAIM9_TOP}", TEST,
+            _COUNTER.format("small-w4-w6-journals")
             + ": W4 rattling on a 12 × 10 mm journal (RR 1.9) puts its mesh line 35th"),
-           ("W2, W4 in 100-600 Hz", TEST, _COUNTER.format("small-w4-w6-journals")
+           (f"W2, W4 in {v.MODE_RANGE_HZ[0]:g}-{v.MODE_RANGE_HZ[1]:g} Hz", TEST,
+            _COUNTER.format("small-w4-w6-journals")
             + "; the journals were calibrated to the paper's modes (docs/calibration.md "
             "step 1), so it holds by that fit"),
            ("W2 < W4", TEST, _COUNTER.format("small-w4-w6-journals")
             + "; calibrated, as the row above"),
-           ("W4 rises at 24.2 °C", CONSISTENCY,
+           (f"W4 rises at {_PAPER24} °C", CONSISTENCY,
             "the film mode scales as √η (docs/calibration.md), and η(24.2) > η(39.4): the "
             "model's construction decides it"),
-           ("lowest lateral mode > 1 kHz", CONSTRUCTION,
+           (f"lowest lateral mode > {v.khz(v.LATERAL_MIN_HZ)}", CONSTRUCTION,
             "the shafts' masses and bearings are assumed (MODEL.md §10) and outside the "
             "calibration bounds: the assumption decides it")),
 ]}
 # Claim 10's lines are judged one by one; all are decided by the assumed casing.
 CLAIM10_WHY = ("the assumed casing (modes 1.25-3.4 kHz, MODEL.md §12) decides which lines "
-               "rank among the 20 strongest: it says nothing about the gears (issue 21)")
+               f"rank among the {v.CLAIM10_TOP} strongest: it says nothing about the gears "
+               "(issue 21)")
 # The band sub-criteria gated by the band-tracking test (MODEL.md §13).
 BAND_SUBS = ("3.3", "3.4", "3.5")
 

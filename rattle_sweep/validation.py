@@ -29,23 +29,50 @@ from .peaks import (
     resonance_band,
     strongest_peaks,
 )
+from .reference import PAPER_TEMPERATURES_C
 from .request import CaseSpec, Grid, RunOptions, run_study
 from .study import builtin_study, read_study
 
-PAIR_TEMPS = (20.0, 30.0, 39.4, 40.0, 50.0, 60.0, 70.0, 80.0)
+# Each claim's numbers, written once: its study points and the thresholds its judge
+# compares against. The criterion texts (CLAIM_TEXT, criteria.SUBS' names) are formatted
+# from them (tests/test_facts_once.py reads this module for literals elsewhere).
+PAPER_C, PAPER_24_C = PAPER_TEMPERATURES_C  # the paper's 39.4 °C and 24.2 °C comparisons
+COLD_C, HOT_C, STEP_C = 20.0, 80.0, 10.0  # claims 1-3: the pair's grid, 20:80:10 °C
+PAIR_GRID_C = tuple(COLD_C + STEP_C * k for k in range(round((HOT_C - COLD_C) / STEP_C) + 1))
+PAIR_TEMPS = tuple(sorted({*PAIR_GRID_C, PAPER_C}))
 NOMINAL = 1.0
+RATTLE = 1.0  # RR (and SR) above this: the wheel rattles (claims 1, 7, 8)
+SPEARMAN_MIN = 0.9  # claim 1: RR max rises with the temperature
+FILM_PP_COLD_UM = (2.0, 5.0)  # claim 2: the film's peak-to-peak at 20 °C (the paper's ≈ 3)
+FILM_PP_HOT_UM = 10.0  # ... and above this at 80 °C
+CLAIM3_BAND_HZ = (150.0, 600.0)  # claim 3: the band centre at 39.4 °C (the paper's ≈ 261)
+BAND_TOLERANCE = 0.3  # claim 3: band centre within ±30 % of the film mode
+CLAIM4_ORDERS = (2, 4, 6, 8)  # claim 4: the engine orders present
+CLAIM4_SIDEBANDS = (-1, 1)  # ... and the mesh line's first sidebands (× the crank frequency)
+PRESENT_DB = 40.0  # claim 4: a line is present within this many dB of its reference
+PRESENT_DB_RATIO = 10 ** (-PRESENT_DB / 20)  # ... as an amplitude ratio
+PEAK_BINS = 2  # claim 4: a line is a peak, the largest within ± this many bins
+MIN_LINE_HZ = 5.0  # the strongest line and the casing peaks are looked for above this
+BACKLASHES_UM = (79.0, 150.0)  # claim 5: the pair at 20 °C, backlash from and to
+RR_CHANGE_MAX = 0.2  # claim 5: |ΔRR max| at most 20 %
+CLEARANCES_UM = (10.0, 60.0)  # claim 6: the pair at 20 °C, journal clearance from and to
+HARMONIC = 3  # claim 6: the mesh harmonic compared with the fundamental
+CLAIM7_NAMED = ("W1", "W4", "W6")  # the wheels the paper's 39.4 °C comparison names
+CLAIM8_SR_ABOVE = ("WR",)  # claim 8: exactly these wheels have SR > 1 at 24.2 °C
 # Claim 9 separates WR's 108.33 Hz mesh line from order 8 (106.67 Hz): 1.67 Hz
 # apart. A 4.8 s window has 0.21 Hz bins, so the Hann-windowed lines (± 2 bins)
 # are 8 bins apart and resolved.
 CLAIM9_WINDOW_S = 4.8
 CLAIM9_TOP = 10  # the mesh line must be among this many strongest peaks
+RANK_SEARCH = 50  # ... searched among this many (a rank beyond: "> 50")
 CLAIM9_JUDGED = ("W2", "W4")  # the wheels whose spectra the paper shows (figs. 14-16)
-CLAIM7_NAMED = ("W1", "W4", "W6")  # the wheels the paper's 39.4 °C comparison names
-BAND_TOLERANCE = 0.3  # claim 3: band centre within ±30 % of the film mode
-PRESENT_DB_RATIO = 0.01  # claim 4: a line is present within 40 dB of its reference
+MODE_RANGE_HZ = (100.0, 600.0)  # claim 9: W2's and W4's modes (the paper's 198, 266 Hz)
+LATERAL_MIN_HZ = 1000.0  # claim 9: the lowest lateral (shaft) mode above this
 CLAIM10_TOP = 20  # claim 10: a line is among this many strongest casing peaks
 CLAIM10_TOLERANCE = 0.05  # ... within 5 % of its frequency
 CLAIM10_SENSORS = ("in_bearing", "s2_bearing")  # the paper's accelerometers (1), (2)
+CLAIM10_ORDERS = ((2, 26), (4, 52), (6, 80))  # claim 10: engine orders, the paper's Hz
+HIGH_CONTENT_HZ = 1000.0  # claim 10: a peak above this among the strongest
 # The band-tracking test (MODEL.md §13): the pair at 39.4 °C with its journal
 # clearance moved so that the film mode (∝ 1/C) moves by -30 % and +30 %.
 TRACKING_CLEARANCES_UM = (50.0, 35.0, 27.0)
@@ -122,19 +149,19 @@ def _requests(solver, claim9_window_s=CLAIM9_WINDOW_S):
     return {
         "pair-temperature": study("pair-temperature", "pair",
                                   {"temperature_c": list(PAIR_TEMPS)}),
-        "pair-backlash": study("pair-backlash", "pair", {"backlash_um": [79.0, 150.0]},
-                               {"temperature_c": 20.0}),
+        "pair-backlash": study("pair-backlash", "pair", {"backlash_um": list(BACKLASHES_UM)},
+                               {"temperature_c": COLD_C}),
         "pair-clearance": study("pair-clearance", "pair",
-                                {"journal_clearance_um": [10.0, 60.0]},
-                                {"temperature_c": 20.0}),
+                                {"journal_clearance_um": list(CLEARANCES_UM)},
+                                {"temperature_c": COLD_C}),
         "pair-tracking": study("pair-tracking", "pair",
                                {"journal_clearance_um": list(TRACKING_CLEARANCES_UM)},
-                               {"temperature_c": 39.4}),
-        "transaxle-39.4": study("transaxle-39.4", "transaxle", {"temperature_c": [39.4]}),
-        "transaxle-24.2": study("transaxle-24.2", "transaxle", {"temperature_c": [24.2]},
+                               {"temperature_c": PAPER_C}),
+        "transaxle-39.4": study("transaxle-39.4", "transaxle", {"temperature_c": [PAPER_C]}),
+        "transaxle-24.2": study("transaxle-24.2", "transaxle", {"temperature_c": [PAPER_24_C]},
                                 overrides=fig16.gearbox_overrides),
         "transaxle-39.4-long": study("transaxle-39.4-long", "transaxle",
-                                     {"temperature_c": [39.4]}, at=long),
+                                     {"temperature_c": [PAPER_C]}, at=long),
     }
 
 
@@ -275,17 +302,18 @@ def _claims_1_2(dirs, reading=DEFAULT_READING):
 
     pt = _metrics(dirs["pair-temperature"]).set_index("temperature_c")
     rr = pt["rr_max"]
-    grid = [t for t in PAIR_TEMPS if t != 39.4]
+    grid = list(PAIR_GRID_C)
     rho = spearmanr(grid, [rr[t] for t in grid]).statistic
     one = Outcome(
-        f"RR max {_rr_stats(pt, 20.0)} at 20 °C, {_rr_stats(pt, 80.0)} at 80 °C; "
-        f"Spearman {rho:.2f}",
-        {"1.1": bool(rr[20.0] < 1.0), "1.2": bool(rr[80.0] > 1.0),
-         "1.3": bool(rho >= 0.9)},  # a NaN rho (flat RR) fails
+        f"RR max {_rr_stats(pt, COLD_C)} at {COLD_C:g} °C, {_rr_stats(pt, HOT_C)} at "
+        f"{HOT_C:g} °C; Spearman {rho:.2f}",
+        {"1.1": bool(rr[COLD_C] < RATTLE), "1.2": bool(rr[HOT_C] > RATTLE),
+         "1.3": bool(rho >= SPEARMAN_MIN)},  # a NaN rho (flat RR) fails
         {"rr_max": {f"{t:g}": _f(rr[t]) for t in PAIR_TEMPS}, "spearman": _f(rho)})
-    pp20, pp80 = pt["h_drive_pp_um"][20.0], pt["h_drive_pp_um"][80.0]
-    two = Outcome(f"{pp20:.2f} µm (20 °C), {pp80:.1f} µm (80 °C)",
-                  {"2.1": bool(2.0 <= pp20 <= 5.0), "2.2": bool(pp80 > 10.0)},
+    pp20, pp80 = pt["h_drive_pp_um"][COLD_C], pt["h_drive_pp_um"][HOT_C]
+    low, high = FILM_PP_COLD_UM
+    two = Outcome(f"{pp20:.2f} µm ({COLD_C:g} °C), {pp80:.1f} µm ({HOT_C:g} °C)",
+                  {"2.1": bool(low <= pp20 <= high), "2.2": bool(pp80 > FILM_PP_HOT_UM)},
                   {"film_pp_um_20c": _f(pp20), "film_pp_um_80c": _f(pp80)})
     return {"1": one, "2": two}
 
@@ -294,25 +322,26 @@ def _claim3(dirs, reading=DEFAULT_READING, tracking=None):
     d = dirs["pair-temperature"]
     mesh, crank = _pair_lines(d)
     orders = sorted(set(_stored_lines(d, "excitation_order").order))
-    f20, a20 = _spectrum(d, _case_filter("temperature_c", 20.0), "W5.accel")
+    f20, a20 = _spectrum(d, _case_filter("temperature_c", COLD_C), "W5.accel")
     top20 = labelled_peaks(f20, a20, mesh, crank, count=1, fmin=reading.lower_edge_hz)[0]
-    f39, a39 = _spectrum(d, _case_filter("temperature_c", 39.4), "W5.accel")
+    f39, a39 = _spectrum(d, _case_filter("temperature_c", PAPER_C), "W5.accel")
     top39 = labelled_peaks(f39, a39, mesh, crank, count=1)[0]
     top39_order = top39[0] / crank
     is_exc_order = top39[2] == "order" and any(
         abs(top39[0] - k * crank) <= line_tolerance_hz(f39[1] - f39[0]) for k in orders)
     m = _metrics(d).set_index("temperature_c")
-    mode39 = m.film_mode_hz[39.4]
-    band39 = _pair_band(d, _case_filter("temperature_c", 39.4), reading)
-    band80 = _pair_band(d, _case_filter("temperature_c", 80.0), reading)
+    mode39 = m.film_mode_hz[PAPER_C]
+    band39 = _pair_band(d, _case_filter("temperature_c", PAPER_C), reading)
+    band80 = _pair_band(d, _case_filter("temperature_c", HOT_C), reading)
     near_mode = abs(band39 / mode39 - 1.0) <= BAND_TOLERANCE if mode39 > 0 else False
+    low, high = CLAIM3_BAND_HZ
     return {"3": Outcome(
-        f"20 °C: strongest > {reading.lower_edge_hz:g} Hz {top20[0]:.1f} Hz ({top20[2]}); "
-        f"39.4 °C: strongest {top39[0]:.1f} Hz ({top39[2]}, order {top39_order:.2f}), band "
-        f"{_hz(band39)} vs film mode {_hz(mode39)} ({band39 / mode39 - 1.0:+.0%}); 80 °C: "
-        f"band {_hz(band80)}",
+        f"{COLD_C:g} °C: strongest > {reading.lower_edge_hz:g} Hz {top20[0]:.1f} Hz "
+        f"({top20[2]}); {PAPER_C:g} °C: strongest {top39[0]:.1f} Hz ({top39[2]}, order "
+        f"{top39_order:.2f}), band {_hz(band39)} vs film mode {_hz(mode39)} "
+        f"({band39 / mode39 - 1.0:+.0%}); {HOT_C:g} °C: band {_hz(band80)}",
         {"3.1": top20[2] == "mesh", "3.2": bool(is_exc_order),
-         "3.3": bool(150.0 <= band39 <= 600.0), "3.4": bool(near_mode),
+         "3.3": bool(low <= band39 <= high), "3.4": bool(near_mode),
          "3.5": bool(band80 < band39)},
         {"strongest_20c_hz": top20[0], "strongest_20c_label": top20[2],
          "strongest_39c_hz": top39[0], "strongest_39c_label": top39[2],
@@ -322,22 +351,23 @@ def _claim3(dirs, reading=DEFAULT_READING, tracking=None):
 def _claim4(dirs, reading=DEFAULT_READING):
     d = dirs["pair-temperature"]
     mesh, crank = _pair_lines(d)
-    f, a = _spectrum(d, _case_filter("temperature_c", 39.4), "W5.accel")
-    strongest = a[f > 5.0].max()
+    f, a = _spectrum(d, _case_filter("temperature_c", PAPER_C), "W5.accel")
+    strongest = a[f > MIN_LINE_HZ].max()
     mesh_line = a[int(np.argmin(np.abs(f - mesh[0])))]
 
     def present(target, reference):
-        # A line is present when it is a peak within 40 dB of its reference line: every
+        # A line is present when it is a peak within PRESENT_DB of its reference line: every
         # integer order has *some* line in a periodic response, so mere existence is no test.
         i = int(np.argmin(np.abs(f - target)))
-        window = a[max(0, i - 2):i + 3]
+        window = a[max(0, i - PEAK_BINS):i + PEAK_BINS + 1]
         return bool(a[i] >= window.max() and a[i] >= PRESENT_DB_RATIO * reference)
 
-    checks = {f"4.{n}": present(k * crank, strongest) for n, k in enumerate((2, 4, 6, 8), 1)}
+    checks = {f"4.{n}": present(k * crank, strongest) for n, k in enumerate(CLAIM4_ORDERS, 1)}
     checks |= {f"4.{n}": present(mesh[0] + s * crank, mesh_line)
-               for n, s in ((5, -1), (6, 1))}
-    level = {k: a[int(np.argmin(np.abs(f - k * crank)))] / strongest for k in (2, 4, 6, 8)}
-    sides = {s: a[int(np.argmin(np.abs(f - mesh[0] - s * crank)))] / mesh_line for s in (-1, 1)}
+               for n, s in enumerate(CLAIM4_SIDEBANDS, len(CLAIM4_ORDERS) + 1)}
+    level = {k: a[int(np.argmin(np.abs(f - k * crank)))] / strongest for k in CLAIM4_ORDERS}
+    sides = {s: a[int(np.argmin(np.abs(f - mesh[0] - s * crank)))] / mesh_line
+             for s in CLAIM4_SIDEBANDS}
     return {"4": Outcome(
         "orders " + ", ".join(f"{k}: {20 * np.log10(v):.0f} dB" for k, v in level.items())
         + " re the strongest; sidebands " + ", ".join(f"{s:+d}: {20 * np.log10(v):.0f} dB"
@@ -349,10 +379,12 @@ def _claim4(dirs, reading=DEFAULT_READING):
 
 def _claim5(dirs, reading=DEFAULT_READING):
     pb = _metrics(dirs["pair-backlash"]).set_index("backlash_um")["rr_max"]
-    change = abs(pb[150.0] / pb[79.0] - 1.0)
-    return {"5": Outcome(f"RR max {pb[79.0]:.3f} -> {pb[150.0]:.3f} ({change:+.1%})",
-                         {"5.1": bool(change <= 0.2)},
-                         {"rr_max_79um": _f(pb[79.0]), "rr_max_150um": _f(pb[150.0])})}
+    small, large = BACKLASHES_UM
+    change = abs(pb[large] / pb[small] - 1.0)
+    return {"5": Outcome(f"RR max {pb[small]:.3f} -> {pb[large]:.3f} ({change:+.1%})",
+                         {"5.1": bool(change <= RR_CHANGE_MAX)},
+                         {f"rr_max_{small:g}um": _f(pb[small]),
+                          f"rr_max_{large:g}um": _f(pb[large])})}
 
 
 def _claim6(dirs, reading=DEFAULT_READING):
@@ -360,18 +392,28 @@ def _claim6(dirs, reading=DEFAULT_READING):
     mesh, _ = _pair_lines(d)
     m = _metrics(d).set_index("journal_clearance_um")
     ratio, band = {}, {}
-    for c in (10.0, 60.0):
+    for c in CLEARANCES_UM:
         f, a = _spectrum(d, _case_filter("journal_clearance_um", c), "W5.accel")
-        ratio[c] = a[np.argmin(np.abs(f - 3 * mesh[0]))] / a[np.argmin(np.abs(f - mesh[0]))]
+        ratio[c] = (a[np.argmin(np.abs(f - HARMONIC * mesh[0]))]
+                    / a[np.argmin(np.abs(f - mesh[0]))])
         band[c] = _pair_band(d, _case_filter("journal_clearance_um", c), reading)
+    small, large = CLEARANCES_UM
+
+    def each(values):
+        return {f"{c:g}": _f(values[c]) for c in CLEARANCES_UM}
+
     return {"6": Outcome(
-        f"band {_hz(band[10.0])} -> {_hz(band[60.0])} (film mode "
-        f"{_hz(m.film_mode_hz[10.0])} -> {_hz(m.film_mode_hz[60.0])}); 3rd/1st mesh harmonic "
-        f"{ratio[10.0]:.2f} -> {ratio[60.0]:.2f}",
-        {"6.1": bool(band[10.0] > band[60.0]), "6.2": bool(ratio[10.0] > ratio[60.0])},
-        {"band_hz": {"10": _f(band[10.0]), "60": _f(band[60.0])},
-         "film_mode_hz": {"10": _f(m.film_mode_hz[10.0]), "60": _f(m.film_mode_hz[60.0])},
-         "third_over_first": {"10": _f(ratio[10.0]), "60": _f(ratio[60.0])}})}
+        f"band {_hz(band[small])} -> {_hz(band[large])} (film mode "
+        f"{_hz(m.film_mode_hz[small])} -> {_hz(m.film_mode_hz[large])}); "
+        f"{ordinal(HARMONIC)}/1st mesh harmonic {ratio[small]:.2f} -> {ratio[large]:.2f}",
+        {"6.1": bool(band[small] > band[large]), "6.2": bool(ratio[small] > ratio[large])},
+        {"band_hz": each(band), "film_mode_hz": each(m.film_mode_hz),
+         "third_over_first": each(ratio)})}
+
+
+def ordinal(n):
+    """``1st``, ``2nd``, ``3rd``, ``4th`` ... (up to 20th)."""
+    return f"{n}{ {1: 'st', 2: 'nd', 3: 'rd'}.get(n, 'th')}"
 
 
 def _wheel_table(m):
@@ -380,33 +422,35 @@ def _wheel_table(m):
 
 def _claim7(dirs, reading=DEFAULT_READING):
     m39 = _metrics(dirs["transaxle-39.4"]).set_index("wheel")
+    rattles, *calm = CLAIM7_NAMED  # the paper: of these, only the first rattles
     every = "; every wheel RR/SR: " + ", ".join(
         f"{w} {m39.rr_max[w]:.2f}/{m39.sr_max[w]:.2f}" for w in m39.index)
     seven = Outcome(
         "RR max " + ", ".join(f"{w} {_rr_stats(m39, w)}" for w in CLAIM7_NAMED)
         + "; SR max " + ", ".join(f"{w} {m39.sr_max[w]:.2f}" for w in CLAIM7_NAMED)
         + every + f" (the paper speaks of {', '.join(CLAIM7_NAMED)} only)",
-        {"7.1": bool(m39.rr_max["W1"] > 1.0), "7.2": bool(m39.rr_max["W4"] <= 1.0),
-         "7.3": bool(m39.rr_max["W6"] <= 1.0),
-         **{f"7.{n}": bool(m39.sr_max[w] < 1.0) for n, w in enumerate(CLAIM7_NAMED, 4)}},
+        {"7.1": bool(m39.rr_max[rattles] > RATTLE),
+         **{f"7.{n}": bool(m39.rr_max[w] <= RATTLE) for n, w in enumerate(calm, 2)},
+         **{f"7.{n}": bool(m39.sr_max[w] < RATTLE)
+            for n, w in enumerate(CLAIM7_NAMED, len(CLAIM7_NAMED) + 1)}},
         {"wheels": _wheel_table(m39), "paper_names": list(CLAIM7_NAMED)})
     return {"7": seven}
 
 
 def _claim8(dirs, reading=DEFAULT_READING):
     m24 = _metrics(dirs["transaxle-24.2"]).set_index("wheel")
-    sr_above = [w for w in m24.index if m24.sr_max[w] > 1.0]
+    sr_above = [w for w in m24.index if m24.sr_max[w] > RATTLE]
     eight = Outcome(
         f"RR max W1 {_rr_stats(m24, 'W1')}, WR {_rr_stats(m24, 'WR')}; SR max W1 "
-        f"{m24.sr_max['W1']:.2f}, WR {m24.sr_max['WR']:.2f}; SR > 1: "
+        f"{m24.sr_max['W1']:.2f}, WR {m24.sr_max['WR']:.2f}; SR > {RATTLE:g}: "
         f"{', '.join(sr_above) or 'none'}",
-        {"8.1": bool(m24.rr_max["W1"] > 1.0), "8.2": bool(m24.rr_max["WR"] > 1.0),
-         "8.3": sr_above == ["WR"]},
+        {"8.1": bool(m24.rr_max["W1"] > RATTLE), "8.2": bool(m24.rr_max["WR"] > RATTLE),
+         "8.3": sr_above == list(CLAIM8_SR_ABOVE)},
         {"wheels": _wheel_table(m24), "sr_above_1": sr_above})
     return {"8": eight}
 
 
-def mesh_line_rank(freq_hz, amplitude, mesh_hz, crank_hz, search=50):
+def mesh_line_rank(freq_hz, amplitude, mesh_hz, crank_hz, search=RANK_SEARCH):
     """Rank (1 = strongest) of the mesh line among the spectrum's peaks; None beyond ``search``."""
     bin_hz = freq_hz[1] - freq_hz[0]
     top = labelled_peaks(freq_hz, amplitude, [mesh_hz], crank_hz, count=search)
@@ -440,8 +484,8 @@ def claim10_lines(dirs, key):
     mesh = lines[lines.kind == "mesh"].set_index("label").freq_hz
     crank = float(lines.freq_hz[lines.kind == "crank"].iloc[0])
     w4_hz = _own_modes(d).get("W4", math.nan)
-    out = [(f"order {k}", k * crank, f"{p} Hz") for k, p in ((2, 26), (4, 52), (6, 80))]
-    if key == "39.4":
+    out = [(f"order {k}", k * crank, f"{p} Hz") for k, p in CLAIM10_ORDERS]
+    if key == f"{PAPER_C:g}":
         out.append(("W4's mode", w4_hz, "240 Hz"))
         out.append(("1st mesh × 2", 2 * mesh["1st"], "≈ 347-350 Hz"))
         out.append(("5th mesh", mesh["5th"], "466 Hz"))
@@ -455,7 +499,7 @@ def claim10_lines(dirs, key):
 def casing_peaks(directory, sensor):
     """``(freq, peak indices, strongest first)`` of a study's casing spectrum at ``sensor``."""
     f, a = _spectrum(directory, [], f"casing.{sensor}.accel")
-    return f, strongest_peaks(f, a, f.size, fmin=5.0)
+    return f, strongest_peaks(f, a, f.size, fmin=MIN_LINE_HZ)
 
 
 def line_rank(freq_hz, peak_idx, line_hz, tolerance=CLAIM10_TOLERANCE):
@@ -483,24 +527,32 @@ def _claim9(dirs, reading=DEFAULT_READING):
     def top(wheel):
         return ranks.get(wheel) is not None and ranks[wheel] <= CLAIM9_TOP
 
-    rank_text = ", ".join(f"{w} {r if r is not None else '> 50'}" for w, r in ranks.items())
+    low, high = MODE_RANGE_HZ
+
+    rank_text = ", ".join(f"{w} {r if r is not None else f'> {RANK_SEARCH}'}"
+                          for w, r in ranks.items())
     return {"9": Outcome(
         f"mesh-line rank ({CLAIM9_WINDOW_S:g} s window; judged: "
         f"{', '.join(CLAIM9_JUDGED)}, the spectra the paper shows): {rank_text}; W2 "
         f"{modes39['W2']:.0f} Hz, W4 {modes39['W4']:.0f} -> {modes24['W4']:.0f} Hz; lowest "
         f"shaft mode {lateral:.0f} Hz",
         {"9.1": top("W2"), "9.2": top("W4"),
-         "9.3": bool(100 <= modes39["W2"] <= 600 and 100 <= modes39["W4"] <= 600),
+         "9.3": bool(low <= modes39["W2"] <= high and low <= modes39["W4"] <= high),
          "9.4": bool(modes39["W2"] < modes39["W4"]),
-         "9.5": bool(modes39["W4"] < modes24["W4"]), "9.6": bool(lateral > 1000)},
+         "9.5": bool(modes39["W4"] < modes24["W4"]), "9.6": bool(lateral > LATERAL_MIN_HZ)},
         {"mesh_line_rank": ranks, "judged": list(CLAIM9_JUDGED),
          "mode_hz_39c": {"W2": _f(modes39["W2"]), "W4": _f(modes39["W4"])},
          "mode_hz_24c": {"W4": _f(modes24["W4"])}, "lowest_lateral_hz": _f(lateral)})}
 
 
+def khz(hz):
+    """``1 kHz``."""
+    return f"{hz / 1e3:g} kHz"
+
+
 def _claim10(dirs, reading=DEFAULT_READING):
     checks, found, numbers = {}, [], {}
-    for key, figure in (("39.4", "fig. 13"), ("24.2", "fig. 17")):
+    for key, figure in ((f"{PAPER_C:g}", "fig. 13"), (f"{PAPER_24_C:g}", "fig. 17")):
         lines = claim10_lines(dirs, key)
         d = dirs[f"transaxle-{key}"]
         every = {s: casing_peaks(d, s) for s in CLAIM10_SENSORS}
@@ -512,8 +564,9 @@ def _claim10(dirs, reading=DEFAULT_READING):
             numbers[f"{key} {name}"] = {"hz": _f(hz), "rank": rank}
             ranks.append(f"{name} " + "/".join("-" if r is None else str(r)
                                                for r in rank.values()))
-        high = [s for s, (f, idx) in every.items() if not np.any(f[idx[:CLAIM10_TOP]] > 1e3)]
-        checks[f"10.{key} content > 1 kHz"] = not high
+        high = [s for s, (f, idx) in every.items()
+                if not np.any(f[idx[:CLAIM10_TOP]] > HIGH_CONTENT_HZ)]
+        checks[f"10.{key} content > {khz(HIGH_CONTENT_HZ)}"] = not high
         present = sum(ok for k, ok in checks.items() if k.startswith(f"10.{key}"))
         found.append(f"{key} °C ({figure}): {present}/{len(lines) + 1} present at both sensors; "
                      "peak rank at in_bearing/s2_bearing: " + ", ".join(ranks))
@@ -553,44 +606,68 @@ def band_tracking(dirs, readings=None):
     return out
 
 
-# claim -> (paper, criterion); the order of the table.
-CLAIM_TEXT = {
-    "1": ("pair RR vs temperature", "RR < 1 at 20 °C, > 1 at 80 °C, rising",
-          "RR(20) < 1 < RR(80); Spearman over 20:80:10 >= 0.9"),
-    "2": ("pair film peak-to-peak", "≈ 3 µm at 20 °C, > 10 µm at 80 °C",
-          "2-5 µm at 20 °C; > 10 µm at 80 °C"),
-    "3": ("pair spectra vs temperature",
-          "20 °C: mesh line dominates above 150 Hz; 39.4 °C: orders dominate and a band "
-          "appears (≈ 261 Hz); 80 °C: the band moves lower",
-          "20 °C: strongest > 150 Hz is a mesh line; 39.4 °C: strongest is an excitation "
-          "order, band centre in 150-600 Hz and within ±30 % of the film mode; "
-          "band(80) < band(39.4)"),
-    "4": ("pair orders and sidebands", "orders 2, 4, 6, 8 (26.7-106.7 Hz); mesh ± 13.33 Hz",
-          "each a peak within 40 dB of the strongest line (orders) or of the mesh line "
-          "(sidebands), at 39.4 °C"),
-    "5": ("pair backlash 79 -> 150 µm", "little influence on RR", "|ΔRR max| <= 20 %"),
-    "6": ("pair journal clearance 10 -> 60 µm",
-          "band ≈ 1565 -> 249 Hz; 3rd mesh harmonic relatively stronger at 10 µm",
-          "band(10) > band(60) and 3rd/1st(10) > 3rd/1st(60)"),
-    "7": ("transaxle 39.4 °C", "of W1, W4, W6 only W1 crosses RR = 1; all SR < 1",
-          "RR(W1) > 1 >= RR(W4), RR(W6); SR < 1 for all three (every wheel reported; the "
-          "paper names these three)"),
-    "8": ("transaxle 24.2 °C", "W1 and WR cross RR = 1; only WR has SR > 1",
-          "RR(W1), RR(WR) > 1; the wheels with SR > 1 are exactly [WR]"),
-    "9": ("transaxle spectra and modes",
-          "mesh line in the spectra of W2, W4 (figs. 14-16); W2, W4 modes 198, 266 Hz "
-          "(39.4 °C); W4 266 -> 352 Hz at 24.2 °C; shaft modes > 1 kHz",
-          f"W2's and W4's mesh line among their {CLAIM9_TOP} strongest peaks "
-          f"({CLAIM9_WINDOW_S:g} s window; every other wheel's rank reported); "
-          "W2, W4 in 100-600 Hz, W2 < W4, W4 rises; lowest lateral > 1 kHz"),
-    "10": ("transaxle casing spectra (assumed casing)",
-           "39.4 °C (fig. 13): orders 26, 52, 80 Hz, W4's line (240 Hz; ours: its film "
-           "mode), 1st mesh × 2 (≈ 347 Hz), mesh lines 466, 506 Hz, content > 1 kHz; "
-           "24.2 °C (fig. 17): orders, W4's line (350 Hz), 1st mesh × 4 (684 Hz), content > 1 kHz",
-           f"each line among the {CLAIM10_TOP} strongest peaks of both sensors' casing "
-           f"spectra (in_bearing, s2_bearing) within {CLAIM10_TOLERANCE:.0%}; a peak "
-           "> 1 kHz among them"),
-}
+def percent(fraction):
+    """``30 %``."""
+    return f"{fraction * 100:g} %"
+
+
+def _claim_text():
+    """``{claim: (title, paper, criterion)}``: the paper's words, and ours from our numbers."""
+    cold, hot, paper, paper24 = (f"{t:g}" for t in (COLD_C, HOT_C, PAPER_C, PAPER_24_C))
+    rr = f"{RATTLE:g}"
+    edge = f"{DEFAULT_READING.lower_edge_hz:g}"
+    rattles, *calm = CLAIM7_NAMED
+    nth = ordinal(HARMONIC)
+    small, large = (f"{c:g}" for c in CLEARANCES_UM)
+    return {
+        "1": ("pair RR vs temperature", "RR < 1 at 20 °C, > 1 at 80 °C, rising",
+              f"RR({cold}) < {rr} < RR({hot}); Spearman over {cold}:{hot}:{STEP_C:g} >= "
+              f"{SPEARMAN_MIN:g}"),
+        "2": ("pair film peak-to-peak", "≈ 3 µm at 20 °C, > 10 µm at 80 °C",
+              f"{FILM_PP_COLD_UM[0]:g}-{FILM_PP_COLD_UM[1]:g} µm at {cold} °C; > "
+              f"{FILM_PP_HOT_UM:g} µm at {hot} °C"),
+        "3": ("pair spectra vs temperature",
+              "20 °C: mesh line dominates above 150 Hz; 39.4 °C: orders dominate and a band "
+              "appears (≈ 261 Hz); 80 °C: the band moves lower",
+              f"{cold} °C: strongest > {edge} Hz is a mesh line; {paper} °C: strongest is an "
+              f"excitation order, band centre in {CLAIM3_BAND_HZ[0]:g}-{CLAIM3_BAND_HZ[1]:g} Hz "
+              f"and within ±{percent(BAND_TOLERANCE)} of the film mode; band({hot}) < "
+              f"band({paper})"),
+        "4": ("pair orders and sidebands", "orders 2, 4, 6, 8 (26.7-106.7 Hz); mesh ± 13.33 Hz",
+              f"each a peak within {PRESENT_DB:g} dB of the strongest line (orders) or of the "
+              f"mesh line (sidebands), at {paper} °C"),
+        "5": (f"pair backlash {BACKLASHES_UM[0]:g} -> {BACKLASHES_UM[1]:g} µm",
+              "little influence on RR", f"|ΔRR max| <= {percent(RR_CHANGE_MAX)}"),
+        "6": (f"pair journal clearance {small} -> {large} µm",
+              "band ≈ 1565 -> 249 Hz; 3rd mesh harmonic relatively stronger at 10 µm",
+              f"band({small}) > band({large}) and {nth}/1st({small}) > "
+              f"{nth}/1st({large})"),
+        "7": (f"transaxle {paper} °C", "of W1, W4, W6 only W1 crosses RR = 1; all SR < 1",
+              f"RR({rattles}) > {rr} >= {', '.join(f'RR({w})' for w in calm)}; SR < {rr} for "
+              "all three (every wheel reported; the paper names these three)"),
+        "8": (f"transaxle {paper24} °C", "W1 and WR cross RR = 1; only WR has SR > 1",
+              f"RR(W1), RR(WR) > {rr}; the wheels with SR > {rr} are exactly "
+              f"[{', '.join(CLAIM8_SR_ABOVE)}]"),
+        "9": ("transaxle spectra and modes",
+              "mesh line in the spectra of W2, W4 (figs. 14-16); W2, W4 modes 198, 266 Hz "
+              "(39.4 °C); W4 266 -> 352 Hz at 24.2 °C; shaft modes > 1 kHz",
+              f"W2's and W4's mesh line among their {CLAIM9_TOP} strongest peaks "
+              f"({CLAIM9_WINDOW_S:g} s window; every other wheel's rank reported); "
+              f"W2, W4 in {MODE_RANGE_HZ[0]:g}-{MODE_RANGE_HZ[1]:g} Hz, W2 < W4, W4 rises; "
+              f"lowest lateral > {khz(LATERAL_MIN_HZ)}"),
+        "10": ("transaxle casing spectra (assumed casing)",
+               "39.4 °C (fig. 13): orders 26, 52, 80 Hz, W4's line (240 Hz; ours: its film "
+               "mode), 1st mesh × 2 (≈ 347 Hz), mesh lines 466, 506 Hz, content > 1 kHz; "
+               "24.2 °C (fig. 17): orders, W4's line (350 Hz), 1st mesh × 4 (684 Hz), content "
+               "> 1 kHz",
+               f"each line among the {CLAIM10_TOP} strongest peaks of both sensors' casing "
+               f"spectra ({', '.join(CLAIM10_SENSORS)}) within {CLAIM10_TOLERANCE:.0%}; a "
+               f"peak > {khz(HIGH_CONTENT_HZ)} among them"),
+    }
+
+
+# claim -> (title, paper, criterion); the order of the table.
+CLAIM_TEXT = _claim_text()
 
 
 def _claims_3_4(dirs, reading=DEFAULT_READING):

@@ -2,7 +2,9 @@
 their home module; everyone else imports them. Only code is read (number tokens), not
 docstrings or comments, which may quote the value for the reader."""
 
+import ast
 import io
+import re
 import tokenize
 from pathlib import Path
 
@@ -15,9 +17,7 @@ SOURCES = sorted([*(ROOT / "rattle_sweep").rglob("*.py"), *(ROOT / "kernels").rg
 # the test fails on any new copy)
 FACTS = {
     "the paper's reference temperatures": (("39.4", "24.2"), "rattle_sweep/reference.py",
-                                           {"rattle_sweep/validation.py",
-                                            "rattle_sweep/verdicts.py",
-                                            "rattle_sweep/criteria.py"}),
+                                           set()),
     "the bearing exponent": (("1.11",), "kernels/bearings.py", set()),
     "the analysis band": (("6000.0", "6000", "6e3", "6_000", "6_000.0"), "rattle_sweep/spectra.py",
                           set()),
@@ -49,3 +49,82 @@ def test_the_scan_sees_a_copy():
     toks = [t.string for t in tokenize.generate_tokens(io.StringIO(src).readline)
             if t.type == tokenize.NUMBER]
     assert toks == ["39.4"]
+
+
+# The claims' thresholds (issue 24 item 2): each is a named number of rattle_sweep/validation.py,
+# which its judge compares against and the claim's texts are formatted from.
+VALIDATION = ROOT / "rattle_sweep" / "validation.py"
+CRITERIA = ROOT / "rattle_sweep" / "criteria.py"
+# A number standing alone in a text (not "W1", "1st", "§13", "s2_bearing").
+BARE_NUMBER = re.compile(r"(?<![\w.§/])\d+(?:\.\d+)?(?![\w.])")
+
+
+def literal_parts(node):
+    """The literal text of a string or an f-string (its formatted fields left out)."""
+    if isinstance(node, ast.Constant) and isinstance(node.value, str):
+        return [node.value]
+    if isinstance(node, ast.JoinedStr):
+        return [v.value for v in node.values if isinstance(v, ast.Constant)]
+    if isinstance(node, ast.BinOp):  # "a" + "b"
+        return literal_parts(node.left) + literal_parts(node.right)
+    return []
+
+
+def bare_numbers(nodes):
+    return [(n.lineno, m) for n in nodes for text in literal_parts(n)
+            for m in BARE_NUMBER.findall(text)]
+
+
+def claim_texts(tree):
+    """The title and criterion of each claim in the table keyed "1" ... "10" (not the paper's)."""
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Dict) and [getattr(k, "value", None) for k in node.keys] == [
+                str(n) for n in range(1, 11)]:
+            return [e for v in node.values for e in (v.elts[0], v.elts[2])]
+    raise AssertionError("no table of claims 1-10 in validation.py")
+
+
+def sub_names(tree):
+    """The names of criteria.SUBS: element 0 of each (name, kind, why) entry."""
+    kinds = {"TEST", "CONSISTENCY", "CONSTRUCTION"}
+    return [node.elts[0] for node in ast.walk(tree) if isinstance(node, ast.Tuple)
+            and len(node.elts) == 3 and getattr(node.elts[1], "id", None) in kinds
+            and literal_parts(node.elts[0])]
+
+
+def test_a_claims_text_is_formatted_from_its_numbers():
+    texts = claim_texts(ast.parse(VALIDATION.read_text(encoding="utf-8")))
+    names = sub_names(ast.parse(CRITERIA.read_text(encoding="utf-8")))
+    assert len(texts) == 20 and len(names) >= 25  # every claim, every sub-criterion
+    assert not bare_numbers(texts), f"validation.py claim texts: {bare_numbers(texts)}"
+    assert not bare_numbers(names), f"criteria.py names: {bare_numbers(names)}"
+
+
+def test_a_judge_compares_against_named_thresholds():
+    # Every comparison of a judge with a number goes through a named threshold (0: a sign).
+    found = []
+    for node in ast.walk(ast.parse(VALIDATION.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.Compare):
+            for side in (node.left, *node.comparators):
+                if isinstance(side, ast.UnaryOp):
+                    side = side.operand
+                if (isinstance(side, ast.Constant) and type(side.value) in (int, float)
+                        and side.value != 0):
+                    found.append(f"validation.py:{node.lineno} {ast.unparse(node)}")
+    assert not found, found
+
+
+def test_the_claim_scans_see_a_copy():
+    # The scanners themselves: a written-out number is caught, a formatted one is not.
+    def text(src):
+        return [ast.parse(src).body[0].value]
+
+    assert bare_numbers(text('"RR(W1) > 1; 3rd/1st in s2_bearing, §13"')) == [(1, "1")]
+    assert bare_numbers(text('f"{x:g}-{y:g} µm, ±{z} %, RR({w})"')) == []
+    assert bare_numbers(text('"band(80) < " + f"band({t:g}) < band(39.4)"')) == [
+        (1, "80"), (1, "39.4")]
+    entry = ast.parse('("RR(20 °C) < 1", TEST, "why 3")')
+    assert bare_numbers(sub_names(entry)) == [(1, "20"), (1, "1")]
+    rows = ", ".join(f'"{n}": ("t", "p {n}", "c")' for n in range(2, 11))
+    table = ast.parse(f'C = {{"1": ("t 5", "paper 3", f"c {{x}} 7"), {rows}}}')
+    assert bare_numbers(claim_texts(table)) == [(1, "5"), (1, "7")]  # not the paper's words
