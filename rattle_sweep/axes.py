@@ -13,7 +13,7 @@ AXES = {
 KEYWORDS = {kw: axis for axis, (kw, *_) in AXES.items()}
 
 
-def axis_keyword(name, option="axis"):
+def axis_keyword(name: str, option: str = "axis") -> str:
     """The case keyword of an axis name (InputError naming ``option`` if none).
 
     A named axis (``temperature``), its keyword (``temperature_c``) or a dotted

@@ -17,9 +17,13 @@ setting and the accepted range, before anything is allocated or written:
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from .errors import InputError
 from .kernels import layout
+
+if TYPE_CHECKING:
+    from .model import Case
 
 MIN_STEPS_PER_PERIOD = 40  # of the fastest mesh or excitation line: a table row per 9°
 MAX_WINDOW_S = 600.0
@@ -37,7 +41,7 @@ class Budget:
     max_steps: float = 1e9  # about 20 min of the transaxle's kernel
     max_memory_gib: float = 4.0
 
-    def check(self):
+    def check(self) -> "Budget":
         """Raise InputError naming a bad limit."""
         for name, value, low in (("max_steps", self.max_steps, 1e3),
                                  ("max_memory_gib", self.max_memory_gib, 0.01)):
@@ -47,7 +51,7 @@ class Budget:
         return self
 
 
-def fastest_line_hz(case):
+def fastest_line_hz(case: "Case") -> tuple[float, str]:
     """``(frequency [Hz], what)`` of the fastest mesh or excitation line of a case."""
     from .model import kinematic_ratios
 
@@ -60,7 +64,7 @@ def fastest_line_hz(case):
     return max(lines)
 
 
-def estimate(case):
+def estimate(case: "Case") -> tuple[int, float]:
     """``(steps, memory GiB)`` of a case, before it runs."""
     from .model import steps_for
 
@@ -75,7 +79,7 @@ def estimate(case):
     return n_settle + n_window, gib
 
 
-def check_case(case, budget=None):
+def check_case(case: "Case", budget: Budget | None = None) -> tuple[int, float]:
     """Raise InputError if the case cannot be resolved or costs more than ``budget``."""
     from .model import steps_for
 

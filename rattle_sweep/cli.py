@@ -378,7 +378,7 @@ def choose_map(results: "SweepResults", text: str | None) -> tuple[str, str] | N
     if len(keys) != 2 or keys[0] == keys[1] or not set(keys) <= set(results.axes):
         raise InputError(("map", f"got {text!r}; expected two different swept axes of this "
                           f"sweep: {', '.join(results.axes) or 'none'}"))
-    return tuple(keys)
+    return keys[0], keys[1]
 
 
 @gearbox_app.command("list")

@@ -7,6 +7,7 @@ The serial path, the joblib workers and the Dask workers all call
 import math
 import time
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 
@@ -50,16 +51,16 @@ class CaseResult:
     audio: object = None  # with --audio: the pressure (n, nc) [Pa] the parent writes as WAV
 
     @property
-    def status(self):
+    def status(self) -> str:
         """The case's status name (:mod:`rattle_sweep.status`)."""
         return self.case["status"]
 
-    def dataset(self, name):
+    def dataset(self, name: str) -> dict[str, Any] | None:
         """Columns of dataset ``name`` (``metrics``, ``shafts``, ...), or None."""
         return getattr(self, name)
 
 
-def case_row(case: Case, raw):
+def case_row(case: Case, raw: Raw) -> dict[str, Any]:
     """The ``cases`` row: status, where and when it failed, swept values with units."""
     gb = case.gearbox
     clearances = {j.clearance for j in gb.journals.values()}
@@ -90,7 +91,7 @@ def case_row(case: Case, raw):
     }
 
 
-def compute(case: Case, with_timeseries=False, audio=False):
+def compute(case: Case, with_timeseries: bool = False, audio: bool = False) -> CaseResult:
     """Run and analyse one case; any failure is a status, never an exception.
 
     A numerical failure has its own status; anything else raised while computing
@@ -112,14 +113,16 @@ def compute(case: Case, with_timeseries=False, audio=False):
                              time.perf_counter() - start)
 
 
-def failed_result(case, status, message, wall_s=0.0):
+def failed_result(case: Case, status: str, message: str, wall_s: float = 0.0) -> CaseResult:
     """The result of a case that produced nothing but its ``cases`` row."""
-    raw = Raw(status, message, math.nan, "", None, None, None, None, None, 0.0, 0, 0, 0.0,
-              wall_s)
+    # No arrays in a failed case: solve.Raw's fields are None here (its annotations say
+    # arrays; solve.py is the kernel side's).
+    raw = Raw(status, message, math.nan, "", None, None, None, None, None,  # type: ignore[arg-type]
+              0.0, 0, 0, 0.0, wall_s)
     return CaseResult(case.case_id, case_row(case, raw))
 
 
-def _compute(case, with_timeseries, audio=False):
+def _compute(case: Case, with_timeseries: bool, audio: bool = False) -> CaseResult:
     raw = run(case)
     row = case_row(case, raw)
     if raw.status not in ANALYSED:
@@ -142,7 +145,7 @@ def _compute(case, with_timeseries, audio=False):
                       modes_columns(modes), expected_lines(case), raw, sound, pressure)
 
 
-def strip_raw(result):
+def strip_raw(result: CaseResult) -> CaseResult:
     """Drop the raw arrays (kept only for in-process use) before sending results back."""
     return replace(result, raw=None)
 

@@ -16,6 +16,7 @@ bounds (:func:`bounds_problems` checks it), merged into every study's gearbox.
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from . import validation as v
 
@@ -39,7 +40,7 @@ class Sub:
     why: str
 
 
-def _subs(claim, *entries):
+def _subs(claim: str, *entries: tuple[str, str, str]) -> list[Sub]:
     return [Sub(f"{claim}.{i}", name, kind, why) for i, (name, kind, why) in
             enumerate(entries, 1)]
 
@@ -163,7 +164,8 @@ def counter_case_dir() -> Path:
     return Path(__file__).resolve().parent.parent / "tests" / "counter_cases"
 
 
-def bounds_problems(overrides: dict, table=TABLE, bound: float = BOUND) -> list:
+def bounds_problems(overrides: dict[str, Any], table: dict[str, tuple[float, float, float]] = TABLE,
+                   bound: float = BOUND) -> list[tuple[str, str]]:
     """``(field, why)`` for every override outside the calibration bounds (empty: inside)."""
     problems = []
     allowed = {"bodies": {"inertia_kg_m2": 0}, "journals": {"radius_mm": 1, "length_mm": 2}}

@@ -299,10 +299,10 @@ def _search(spec: SweepSpec, key: str, low: float, high: float, tol: float, coar
     totals = {"computed": 0, "skipped": 0}
     statuses = {}
 
-    def points():
+    def points() -> list[dict[str, float]]:
         return [{**fixed, key: v} for v in cases]
 
-    def evaluate(values):
+    def evaluate(values: Sequence[float]) -> dict[float, dict[str, float]]:
         for v in values:
             if v not in cases:
                 cases[v] = resolve_point(spec, {**fixed, key: v})

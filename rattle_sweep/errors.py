@@ -1,5 +1,9 @@
 """The one exception type for bad input: it names the field and what is accepted."""
 
+from collections.abc import Iterable
+
+Problem = tuple[str, str]  # (field, message)
+
 
 class InputError(ValueError):
     """Bad user input. ``str(err)`` is one line per problem, each naming its field.
@@ -10,14 +14,14 @@ class InputError(ValueError):
         ``field`` is a dotted path such as ``meshes.3rd.backlash_um``.
     """
 
-    def __init__(self, problems):
+    def __init__(self, problems: Problem | Iterable[Problem]) -> None:
         if isinstance(problems, tuple) and len(problems) == 2 and isinstance(problems[0], str):
             problems = [problems]
-        self.problems = list(problems)
+        self.problems: list[Problem] = list(problems)
         super().__init__("\n".join(f"{field}: {msg}" for field, msg in self.problems))
 
 
-def require(problems, ok, field, msg):
+def require(problems: list[Problem], ok: bool, field: str, msg: str) -> bool:
     """Append ``(field, msg)`` to ``problems`` unless ``ok``; return ``ok``."""
     if not ok:
         problems.append((field, msg))

@@ -46,7 +46,7 @@ class Margin:
         hi = f"{self.high:.2f}×" + ("+" if self.high_open else "")
         return f"{lo}–{hi}"
 
-    def as_list(self):
+    def as_list(self) -> list[float | None] | None:
         """``[low, high]`` for JSON (``None`` when it fails at 1.0×)."""
         return None if self.low is None else [self.low, self.high]
 

@@ -9,7 +9,10 @@ holds). ``pack`` builds the kernel's :class:`~rattle_sweep.kernels.newmark.Param
 import hashlib
 import json
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -23,6 +26,10 @@ from .kernels.newmark import Params
 from .lubricant import LUBRICANT_FIELDS
 from .reference import DEFAULT_TEMPERATURE_C
 from .schema import check_value
+
+if TYPE_CHECKING:
+    from .budget import Budget
+    from .gearbox.records import Mesh
 
 # Bump when the physics or a stored output changes: it is part of every case id, so a rerun
 # never mixes older results in. 2: load-based impacts and the flank loads (MODEL.md v4 §13),
@@ -50,14 +57,14 @@ class Solver:
     # dt / 2^MAX_HALVINGS (docs/numerics.md, "Step control").
     step_error_tol: float = 0.0
 
-    def replaced(self, **settings):
+    def replaced(self, **settings: float | int | None) -> "Solver":
         """A copy with the given settings; ``None`` leaves a setting as it is."""
         given = {k: v for k, v in settings.items() if v is not None}
         return Solver(**{**self.__dict__, **given})
 
-    def check(self):
+    def check(self) -> "Solver":
         """Raise InputError naming every out-of-range setting."""
-        problems = []
+        problems: list[tuple[str, str]] = []
         checks = (
             ("dt_us", MIN_DT_US <= self.dt_us <= MAX_DT_US, f"expected a step in "
              f"[{MIN_DT_US:g}, {MAX_DT_US:g}] µs (the integrator's validity bound, "
@@ -82,7 +89,7 @@ class Solver:
         return self
 
 
-def steps_for(solver, idle_rpm):
+def steps_for(solver: Solver, idle_rpm: float) -> tuple[float, int, int, int]:
     """``(dt, n_settle, n_window, block)`` in steps (the window: whole revolutions)."""
     dt = solver.dt_us * 1e-6
     # Samples every STORE_INTERVAL_S whatever the step, so runs at different dt
@@ -106,12 +113,12 @@ class Case:
     viscosity_pa_s: float
     idle_rpm: float
     solver: Solver
-    parameters: dict  # canonical description, hashed into case_id
-    swept: dict  # the overridden values, with units in the names
+    parameters: dict[str, Any]  # canonical description, hashed into case_id
+    swept: dict[str, float]  # the overridden values, with units in the names
     series: HarmonicSeries = field(repr=False, compare=False)  # the input motion, built once
 
     @property
-    def case_id(self):
+    def case_id(self) -> str:
         """Content hash of the parameters, the model and the code version (16 hex digits).
 
         The code version is in it too, so that a release that changes metrics or
@@ -130,21 +137,26 @@ OVERRIDE_FIELDS = {"journal_clearance_um": JOURNAL_FIELDS["clearance_um"],
                    "viscosity_pa_s": LUBRICANT_FIELDS["viscosity_pa_s"]}
 
 
-def _check_number(name, value):
+def _check_number(name: str, value: object) -> Any:
     """A checked override (None when not given); InputError naming it if bad."""
     if value is None:
         return None
-    problems = []
+    problems: list[tuple[str, str]] = []
     checked = check_value(OVERRIDE_FIELDS[name], value, name, problems)
     if problems:
         raise InputError(problems)
     return checked
 
 
-def resolve_case(gearbox="pair", *, temperature_c=None, viscosity_pa_s=None,
-                 journal_clearance_um=None, backlash_um=None, idle_rpm=None, journal=None,
-                 mesh=None, solver=None, gearbox_overrides=None, gearbox_name=None,
-                 field_values=None, budget=None):
+def resolve_case(gearbox: str | Path | dict[str, Any] = "pair", *,
+                 temperature_c: float | None = None, viscosity_pa_s: float | None = None,
+                 journal_clearance_um: float | None = None, backlash_um: float | None = None,
+                 idle_rpm: float | None = None, journal: str | None = None,
+                 mesh: str | None = None, solver: Solver | None = None,
+                 gearbox_overrides: Mapping[str, Any] | None = None,
+                 gearbox_name: str | None = None,
+                 field_values: Mapping[str, float] | None = None,
+                 budget: "Budget | None" = None) -> Case:
     """Resolve a gearbox (name, path or table) and overrides into a :class:`Case`.
 
     ``journal`` / ``mesh`` restrict the clearance / backlash override to one
@@ -161,7 +173,7 @@ def resolve_case(gearbox="pair", *, temperature_c=None, viscosity_pa_s=None,
     else:
         table, base_dir = read_gearbox_table(str(gearbox))
     table = deep_merge(table, gearbox_overrides or {})
-    swept = {}
+    swept: dict[str, float] = {}
     for option, name, section in (("journal", journal, "journals"), ("mesh", mesh, "meshes")):
         known = sorted(table.get(section, {}))
         if name is not None and name not in known:
@@ -230,12 +242,12 @@ def resolve_case(gearbox="pair", *, temperature_c=None, viscosity_pa_s=None,
     return case
 
 
-def _file_hash(path):
+def _file_hash(path: str | Path) -> str:
     with open(path, "rb") as fh:
         return hashlib.sha256(fh.read()).hexdigest()
 
 
-def kinematic_ratios(gb):
+def kinematic_ratios(gb: Gearbox) -> tuple[dict[str, float], dict[str, float]]:
     """``κ_i`` with ``φ_i,kin = κ_i φ_in``, and each body's rotation sense (+1 = CCW)."""
     kappa = {INPUT: 1.0}
     sense = {INPUT: 1.0}
@@ -246,7 +258,8 @@ def kinematic_ratios(gb):
     return kappa, sense
 
 
-def loa_vectors(gb, mesh, sense):
+def loa_vectors(gb: Gearbox, mesh: "Mesh",
+                sense: dict[str, float]) -> tuple[np.ndarray, np.ndarray]:
     """Drive and coast LOA unit vectors (force on the driven wheel), MODEL.md §6."""
     g = mesh.geometry
     e_c = gb.wheel_shaft_centre(mesh.driven) - gb.wheel_shaft_centre(mesh.driver)
@@ -257,14 +270,14 @@ def loa_vectors(gb, mesh, sense):
     return sa * e_c + s * ca * e_perp, sa * e_c - s * ca * e_perp
 
 
-def lateral_dofs(gb):
+def lateral_dofs(gb: Gearbox) -> tuple[dict[str, int], list[Any]]:
     """Map lateral shaft name -> first DOF index (after the wheel DOFs)."""
     nw = len(gb.wheels)
     lateral = [s for s in gb.shafts if s.lateral]
     return {s.name: nw + 2 * k for k, s in enumerate(lateral)}, lateral
 
 
-def pack(case):
+def pack(case: Case) -> Params:
     """Build the kernel :class:`Params` of a case (all SI float64)."""
     gb = case.gearbox
     series = case.series
@@ -272,7 +285,7 @@ def pack(case):
     kappa, sense = kinematic_ratios(gb)
     dofs, lateral = lateral_dofs(gb)
 
-    def dof_of(body):
+    def dof_of(body: str) -> int:
         if body == INPUT:
             return -1
         return dofs.get(gb.wheel(body).shaft, -1)

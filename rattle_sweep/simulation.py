@@ -1,6 +1,8 @@
 """``simulate()``: one case in one call, results as pandas DataFrames."""
 
 from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
 
 import pandas as pd
 
@@ -38,23 +40,23 @@ class Result:
     output: object
 
     @property
-    def ok(self):
+    def ok(self) -> bool:
         """True when the case finished with status ``ok``."""
         return self.cases["status"].iloc[0] == "ok"
 
     @property
-    def status(self):
+    def status(self) -> str:
         """The case's status string."""
         return self.cases["status"].iloc[0]
 
-    def write(self, out_dir):
+    def write(self, out_dir: str | Path) -> Path:
         """Write the case's datasets into ``out_dir``."""
         out = prepare_dir(out_dir)
         write_case(out, with_wavs(out, self.output), self.case.parameters)
         return out
 
 
-def _frame(cols, case_id):
+def _frame(cols: dict[str, Any] | None, case_id: str) -> pd.DataFrame:
     if cols is None:
         return pd.DataFrame()
     frame = pd.DataFrame(cols)
@@ -62,8 +64,10 @@ def _frame(cols, case_id):
     return frame
 
 
-def simulate(gearbox="pair", *, timeseries=True, duration_s=None, settle_s=None, dt_us=None,
-             solver=None, audio=False, **overrides):
+def simulate(gearbox: "str | Path | dict[str, Any] | Case" = "pair", *, timeseries: bool = True,
+             duration_s: float | None = None, settle_s: float | None = None,
+             dt_us: float | None = None, solver: Solver | None = None, audio: bool = False,
+             **overrides: Any) -> "Result":
     """Simulate one case.
 
     Parameters

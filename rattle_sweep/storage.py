@@ -22,8 +22,10 @@ code version.
 import json
 import os
 import warnings
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pyarrow as pa
@@ -34,6 +36,14 @@ from .errors import InputError, StorageError
 from .model import MODEL_VERSION
 from .status import ANALYSED
 from .tempfiles import temp_beside
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+    from .compute import CaseResult
+
+PathLike = str | os.PathLike[str]
+Filters = Sequence[tuple[str, str, Any]]  # pyarrow's (column, op, value) triples
 
 try:
     import fcntl
@@ -53,7 +63,7 @@ META_KEY = b"rattle_sweep"
 LOCK_NAME = ".lock"
 
 
-def _table(columns, case_id, parameters):
+def _table(columns: dict[str, Any], case_id: str, parameters: dict[str, Any]) -> pa.Table:
     n = len(next(iter(columns.values()))) if columns else 0
     data = {"case_id": pa.array([case_id] * n, pa.string())}
     for key, values in columns.items():
@@ -69,14 +79,14 @@ def _table(columns, case_id, parameters):
     return pa.table(data).replace_schema_metadata(meta)
 
 
-def _public(path):
+def _public(path: PathLike) -> None:
     """Give a temp file the mode a plain ``open()`` would (it is made 0600)."""
     umask = os.umask(0)
     os.umask(umask)
     os.chmod(path, 0o666 & ~umask)
 
 
-def atomic_file(path, write, durable=False):
+def atomic_file(path: PathLike, write: Callable[..., object], durable: bool = False) -> Path:
     """Create ``path`` whole or not at all: the one atomic writer of the package.
 
     ``write(tmp)`` fills a hidden temp file beside ``path`` (``.<stem>.<random>.tmp``),
@@ -94,12 +104,12 @@ def atomic_file(path, write, durable=False):
     return path
 
 
-def atomic_write(table, path):
+def atomic_write(table: pa.Table, path: PathLike) -> Path:
     """Write a Parquet ``table`` to ``path`` atomically and durably."""
     return atomic_file(path, lambda tmp: pq.write_table(table, tmp), durable=True)
 
 
-def _fsync(path):
+def _fsync(path: PathLike) -> None:
     fd = os.open(path, os.O_RDONLY)
     try:
         os.fsync(fd)
@@ -107,12 +117,12 @@ def _fsync(path):
         os.close(fd)
 
 
-def atomic_text(text, path):
+def atomic_text(text: str, path: PathLike) -> Path:
     """Write a text file atomically."""
     return atomic_file(path, lambda tmp: Path(tmp).write_text(text))
 
 
-def _no_file_on_path(out_dir):
+def _no_file_on_path(out_dir: PathLike) -> Path:
     """``Path(out_dir)``; InputError if it or one of its parents is a file."""
     out = Path(out_dir)
     for parent in [out, *out.parents]:
@@ -121,7 +131,7 @@ def _no_file_on_path(out_dir):
     return out
 
 
-def check_out_dir(out_dir):
+def check_out_dir(out_dir: PathLike) -> Path:
     """InputError unless results could be written into ``out_dir``; creates nothing.
 
     No component of the path may be a file, its nearest existing folder must be
@@ -135,7 +145,7 @@ def check_out_dir(out_dir):
     return out
 
 
-def check_folder(path, what):
+def check_folder(path: PathLike, what: str) -> Path:
     """InputError if ``path`` (a folder results go into) exists as something else."""
     path = Path(path)
     if path.exists() and not path.is_dir():
@@ -144,7 +154,7 @@ def check_folder(path, what):
     return path
 
 
-def prepare_dir(out_dir):
+def prepare_dir(out_dir: PathLike) -> Path:
     """Create the dataset folders; a clear error if a path component is a file."""
     out = _no_file_on_path(out_dir)
     try:
@@ -155,14 +165,14 @@ def prepare_dir(out_dir):
     return out
 
 
-def _in_use(out_dir, fd):
+def _in_use(out_dir: PathLike, fd: int) -> InputError:
     owner = os.read(fd, 32).decode(errors="replace").strip()
     return InputError(("out", f"{out_dir} is in use by another sweep (pid {owner or 'unknown'}); "
                        "wait for it or choose another --out"))
 
 
 @contextmanager
-def locked(out_dir):
+def locked(out_dir: PathLike) -> Iterator[Path]:
     """Hold ``out_dir/.lock`` (an exclusive ``flock``) for one sweep; InputError if taken.
 
     The lock file holds the owner's pid and is removed on release. The kernel
@@ -205,7 +215,7 @@ def locked(out_dir):
         os.close(fd)
 
 
-def check_unlocked(out_dir):
+def check_unlocked(out_dir: PathLike) -> None:
     """Raise the InputError of :func:`locked` if a sweep holds ``out_dir`` now.
 
     Creates nothing: an early, friendly check; :func:`locked` still decides.
@@ -227,7 +237,7 @@ def check_unlocked(out_dir):
         os.close(fd)
 
 
-def write_case(out_dir, result, parameters):
+def write_case(out_dir: PathLike, result: "CaseResult", parameters: dict[str, Any]) -> None:
     """Write one computed case (a :class:`rattle_sweep.compute.CaseResult`)."""
     out = Path(out_dir)
     case_id = result.case_id
@@ -250,7 +260,8 @@ def write_case(out_dir, result, parameters):
                             f"{err.strerror or type(err).__name__}")) from None
 
 
-def finished_cases(out_dir, timeseries=False, audio=False):
+def finished_cases(out_dir: PathLike, timeseries: bool = False,
+                   audio: bool = False) -> dict[str, str]:
     """``{case_id: status}`` of every complete case.
 
     Complete: its ``cases/`` file parses and, for a case that produced results,
@@ -259,7 +270,7 @@ def finished_cases(out_dir, timeseries=False, audio=False):
     """
     out = Path(out_dir)
     folder = out / "cases"
-    done = {}
+    done: dict[str, str] = {}
     if not folder.is_dir():
         return done
     needs = (RESULT_DATASETS + (("timeseries",) if timeseries else ())
@@ -280,7 +291,9 @@ class CorruptFileWarning(UserWarning):
     """A result file that does not parse was left out of what :func:`load` returns."""
 
 
-def _dataset_frame(folder, columns=None, filters=None, case_ids=None, pattern="*.parquet"):
+def _dataset_frame(folder: PathLike, columns: Sequence[str] | None = None,
+                   filters: Filters | None = None, case_ids: Iterable[str] | None = None,
+                   pattern: str = "*.parquet") -> "pd.DataFrame | None":
     import pyarrow.compute as pc
 
     files = sorted(str(p) for p in Path(folder).glob(pattern) if p.is_file())
@@ -305,7 +318,7 @@ def _dataset_frame(folder, columns=None, filters=None, case_ids=None, pattern="*
         return _read(good, columns, expr) if good else None
 
 
-def _read(files, columns, expr):
+def _read(files: list[str], columns: Sequence[str] | None, expr: Any) -> "pd.DataFrame":
     import pyarrow.dataset as ds
 
     schema = None
@@ -320,7 +333,7 @@ def _read(files, columns, expr):
     return dataset.to_table(columns=names, filter=expr).to_pandas()
 
 
-def _columns_of(folder):
+def _columns_of(folder: PathLike) -> set[str]:
     """Column names of a dataset folder (its first file's schema), or an empty set."""
     first = next(iter(sorted(Path(folder).glob("*.parquet"))), None)
     if first is None:
@@ -331,7 +344,8 @@ def _columns_of(folder):
         return set()
 
 
-def load(out_dir, dataset="metrics", columns=None, filters=None):
+def load(out_dir: PathLike, dataset: str = "metrics", columns: Sequence[str] | None = None,
+         filters: Filters | None = None) -> "pd.DataFrame":
     """Read a result dataset as a DataFrame, joined to its ``cases`` rows.
 
     Parameters
@@ -383,7 +397,9 @@ def load(out_dir, dataset="metrics", columns=None, filters=None):
     else:
         case_filters, other = [], []
     if case_filters:
-        cases = _dataset_frame(out / "cases", filters=case_filters)
+        filtered = _dataset_frame(out / "cases", filters=case_filters)
+        assert filtered is not None  # the same files as above
+        cases = filtered
     if dataset == "cases":
         return cases if columns is None else cases[[c for c in ["case_id", *columns]
                                                     if c in cases.columns]]
@@ -398,7 +414,7 @@ def load(out_dir, dataset="metrics", columns=None, filters=None):
     return keep.merge(data, on="case_id", how="inner", suffixes=("", "_data"))
 
 
-def read_metadata(path):
+def read_metadata(path: PathLike) -> dict[str, Any]:
     """The parameters and versions stored in a result file's schema metadata."""
     meta = pq.read_schema(path).metadata or {}
     return json.loads(meta[META_KEY])

@@ -41,6 +41,7 @@ study file holds instead of ``[axes]`` one of:
 """
 
 from pathlib import Path
+from typing import Any
 
 from .axes import axis_keyword
 from .errors import InputError
@@ -69,14 +70,14 @@ SOLVER_FIELDS = {
 OUTPUT_FIELDS = {"timeseries": Field(bool, False), "audio": Field(bool, False)}
 
 
-def builtin_study(name):
+def builtin_study(name: str) -> Path:
     """Path of the built-in study ``name`` (``fig16``), shipped as package data."""
     from importlib import resources
 
     return Path(str(resources.files("rattle_sweep.studies").joinpath(f"{name}.toml")))
 
 
-def builtin_study_names():
+def builtin_study_names() -> list[str]:
     """Names of the built-in studies."""
     from importlib import resources
 
@@ -84,7 +85,7 @@ def builtin_study_names():
                   if p.name.endswith(".toml"))
 
 
-def read_study(path):
+def read_study(path: str | Path) -> SweepSpec:
     """Parse and check a study file (a path, or a built-in study's name) into a SweepSpec."""
     path = Path(path)
     if not path.is_file() and str(path) in builtin_study_names():
@@ -150,7 +151,9 @@ def read_study(path):
                      gearbox_overrides=overrides or {}, points=points, design=design)
 
 
-def _design(table, problems):
+def _design(table: dict[str, Any],
+            problems: list[tuple[str, str]]) -> tuple[dict[str, Any],
+                                                      list[dict[str, float]] | None]:
     """The ``[sample]`` or ``[onset]`` table, checked, and the ``[fixed]`` point."""
     fixed = {}
     for key, value in flatten(table.get("fixed", {})).items():

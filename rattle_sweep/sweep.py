@@ -22,9 +22,11 @@ import sys
 import time
 import uuid
 import warnings
+from collections.abc import Generator, Iterator
 from contextlib import closing
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -39,6 +41,11 @@ from .sound import with_wavs
 from .storage import atomic_text, check_unlocked, finished_cases, locked, prepare_dir, write_case
 from .worker import Outputs, _worker_version, run_one
 
+if TYPE_CHECKING:
+    from .compute import CaseResult
+    from .model import Case
+    from .request import Progress
+
 CONFIRM_ABOVE = 1000
 MAX_CASES = 100_000  # of any sweep or study, --yes or not: checked before any case is planned
 RETRIES = 2  # reruns, alone, of a case whose joblib worker process died
@@ -50,20 +57,20 @@ class SweepSpec:
 
     name: str
     gearbox: str
-    axes: dict  # case keyword -> list of values
+    axes: dict[str, list[Any]]  # case keyword -> list of values
     solver: Solver = field(default_factory=Solver)
     timeseries: bool = False
     audio: bool = False  # --audio: the sound at a listener, WAV files, metrics (sound.py)
     journal: str | None = None
     mesh: str | None = None
-    gearbox_overrides: dict = field(default_factory=dict)
+    gearbox_overrides: dict[str, Any] = field(default_factory=dict)
     # Explicit points (a Monte Carlo sample, an onset search) instead of the
     # cartesian product of ``axes``; ``design`` records which, for sweep.toml.
-    points: list | None = None
-    design: dict = field(default_factory=dict)
+    points: list[dict[str, Any]] | None = None
+    design: dict[str, Any] = field(default_factory=dict)
     budget: Budget = field(default_factory=Budget)  # per case; not part of the case ids
 
-    def combinations(self):
+    def combinations(self) -> Iterator[dict[str, Any]]:
         """Every point of the sweep (the cartesian product, or ``points``), as dicts."""
         if self.points is not None:
             yield from (dict(p) for p in self.points)
@@ -72,7 +79,7 @@ class SweepSpec:
         for values in itertools.product(*(self.axes[k] for k in keys)):
             yield dict(zip(keys, values))
 
-    def count(self):
+    def count(self) -> int:
         """Number of cases."""
         if self.points is not None:
             return len(self.points)
@@ -81,9 +88,9 @@ class SweepSpec:
             n *= len(values)
         return n
 
-    def as_table(self):
+    def as_table(self) -> dict[str, Any]:
         """The resolved sweep definition, for ``sweep.toml``."""
-        table = {"name": self.name, "gearbox": self.gearbox,
+        table: dict[str, Any] = {"name": self.name, "gearbox": self.gearbox,
                  "axes": {k: list(v) for k, v in self.axes.items()},
                  "solver": dict(self.solver.__dict__), "outputs": {"timeseries": self.timeseries}}
         if self.audio:  # only when asked: sweep.toml files without it stay as they were
@@ -103,7 +110,7 @@ class SweepSpec:
         return table
 
 
-def resolve_point(spec, point):
+def resolve_point(spec: SweepSpec, point: dict[str, Any]) -> "Case":
     """The Case of one point of ``spec``: named axes as keywords, dotted paths as fields."""
     named = {k: v for k, v in point.items() if not is_path(k)}
     paths = {k: v for k, v in point.items() if is_path(k)}
@@ -112,12 +119,12 @@ def resolve_point(spec, point):
                         budget=spec.budget, **named)
 
 
-def plan(spec: SweepSpec):
+def plan(spec: SweepSpec) -> list["Case"]:
     """Resolve every case (validates all input before anything runs)."""
     return [resolve_point(spec, point) for point in spec.combinations()]
 
 
-def kernels_cached():
+def kernels_cached() -> bool:
     """Whether the on-disk Numba cache holds every kernel :func:`warm_up` compiles.
 
     Then the workers load machine code and the parent has nothing to warm up:
@@ -131,7 +138,7 @@ def kernels_cached():
                                       decimate.gather_channels, decimate.decimate_outputs))
 
 
-def warm_up(case):
+def warm_up(case: "Case") -> None:
     """Compile every kernel once, in the parent, before the workers start.
 
     For a cold cache only (:func:`kernels_cached`): otherwise every worker would
@@ -165,26 +172,26 @@ class Outcome:
     """What a sweep did: how many cases were computed, skipped and failed."""
 
     out_dir: Path
-    case_ids: list
+    case_ids: list[str]
     computed: int
     skipped: int
-    statuses: dict  # case_id -> status over every planned case
+    statuses: dict[str, str]  # case_id -> status over every planned case
     interrupted: bool = False
     signal_name: str = ""  # what interrupted it: SIGINT, SIGTERM
     planning: bool = False  # interrupted before any case ran (nothing was written)
 
     @property
-    def failed(self):
+    def failed(self) -> list[str]:
         """Case ids that ran and did not end ``ok`` (a case never run is not one)."""
         return [c for c in self.case_ids if self.statuses.get(c, "ok") != "ok"]
 
     @property
-    def not_run(self):
+    def not_run(self) -> list[str]:
         """Case ids without a status: an interrupted sweep never reached them."""
         return [c for c in dict.fromkeys(self.case_ids) if c not in self.statuses]
 
 
-def _dask_client(scheduler, dask_local):
+def _dask_client(scheduler: str | None, dask_local: int | None) -> Any:
     try:
         from dask.distributed import Client, LocalCluster
     except ImportError:
@@ -210,7 +217,8 @@ def _dask_client(scheduler, dask_local):
     return client
 
 
-def prepare(spec, jobs=None, yes=False, out_dir=None):
+def prepare(spec: SweepSpec, jobs: int | None = None, yes: bool = False,
+            out_dir: Path | str | None = None) -> list["Case"]:
     """Check the sweep's settings and resolve every case; InputError before any file.
 
     The limits (jobs, the number of cases, overlapping axes) are checked before
@@ -233,7 +241,7 @@ def prepare(spec, jobs=None, yes=False, out_dir=None):
     return cases
 
 
-def interrupted_planning(err, out_dir):
+def interrupted_planning(err: BaseException, out_dir: Path | str | None) -> Outcome:
     """The Outcome of a Ctrl-C or SIGTERM that landed before any case ran."""
     return Outcome(Path(out_dir) if out_dir is not None else Path("."), [], 0, 0, {},
                    interrupted=True, planning=True,
@@ -247,7 +255,8 @@ NAMED_FIELDS = {"journal_clearance_um": ("journals", "clearance_um"),
                 "viscosity_pa_s": ("lubricant", "viscosity_pa_s")}
 
 
-def _fields_set(table, key, spec):
+def _fields_set(table: dict[str, Any], key: str,
+                spec: SweepSpec) -> list[tuple[str, str | None, str]]:
     """The concrete ``(section, entry, key)`` fields an axis or path ``key`` sets."""
     from .fields import expand
 
@@ -262,7 +271,7 @@ def _fields_set(table, key, spec):
     return [(section, e, name) for e in (table.get(section) or {}) if only in (None, e)]
 
 
-def check_overlaps(spec):
+def check_overlaps(spec: SweepSpec) -> None:
     """InputError naming both if two axes, fixed values or parameters set one field.
 
     ``journals.*.clearance_um`` and ``journals.W5.clearance_um`` both set W5's
@@ -277,7 +286,7 @@ def check_overlaps(spec):
     from .design import base_table
 
     table = base_table(spec)
-    owner = {}
+    owner: dict[tuple[str, str | None, str], str] = {}
     for key in keys:
         try:
             fields = _fields_set(table, key, spec)
@@ -291,8 +300,11 @@ def check_overlaps(spec):
                                   "field set once (by one axis, --set or --param)"))
 
 
-def execute(spec, out_dir, jobs=None, fresh=False, retry_failed=False, scheduler=None,
-            dask_local=None, yes=False, progress=None, cases=None, held=False):
+def execute(spec: SweepSpec, out_dir: Path | str, jobs: int | None = None, fresh: bool = False,
+            retry_failed: bool = False, scheduler: str | None = None,
+            dask_local: int | None = None, yes: bool = False,
+            progress: "Progress | None" = None, cases: list["Case"] | None = None,
+            held: bool = False) -> Outcome:
     """Run a sweep into ``out_dir``; every finished case is written as it arrives.
 
     ``cases`` are the output of :func:`prepare` (computed here if not given).
@@ -315,7 +327,9 @@ def execute(spec, out_dir, jobs=None, fresh=False, retry_failed=False, scheduler
                 cluster.close()
 
 
-def _execute(spec, cases, out_dir, jobs, fresh, retry_failed, client, progress, held=False):
+def _execute(spec: SweepSpec, cases: list["Case"], out_dir: Path | str, jobs: int | None,
+             fresh: bool, retry_failed: bool, client: Any, progress: "Progress | None",
+             held: bool = False) -> Outcome:
     out = prepare_dir(out_dir)
     if held:
         return _execute_locked(spec, cases, out, jobs, fresh, retry_failed, client, progress)
@@ -323,7 +337,9 @@ def _execute(spec, cases, out_dir, jobs, fresh, retry_failed, client, progress, 
         return _execute_locked(spec, cases, out, jobs, fresh, retry_failed, client, progress)
 
 
-def _execute_locked(spec, cases, out, jobs, fresh, retry_failed, client, progress):
+def _execute_locked(spec: SweepSpec, cases: list["Case"], out: Path, jobs: int | None,
+                    fresh: bool, retry_failed: bool, client: Any,
+                    progress: "Progress | None") -> Outcome:
     import tomli_w
 
     if spec.design:
@@ -373,14 +389,14 @@ def _execute_locked(spec, cases, out, jobs, fresh, retry_failed, client, progres
     return outcome
 
 
-def design_key(spec):
+def design_key(spec: SweepSpec) -> dict[str, Any]:
     """What makes a design study one design: its settings, the gearbox, solver, fixed values."""
     table = spec.as_table()
     return {"design": table.get("design", {}), "gearbox": table["gearbox"],
             "solver": table["solver"], "gearbox_overrides": table.get("gearbox_overrides", {})}
 
 
-def check_same_design(out, spec):
+def check_same_design(out: Path | str, spec: SweepSpec) -> None:
     """InputError naming what differs if ``out`` holds another design study's cases."""
     import tomllib
 
@@ -403,7 +419,8 @@ def check_same_design(out, spec):
                           "named by the design) or remove it"))
 
 
-def _results(cases, with_ts, jobs, client):
+def _results(cases: list["Case"], with_ts: Outputs, jobs: int | None,
+             client: Any) -> Generator["CaseResult", None, None]:
     """Yield results as cases finish: loky processes (one for ``jobs=1``), or Dask.
 
     A single case runs in this process (it has nothing to share a crash with).
@@ -426,7 +443,7 @@ def _results(cases, with_ts, jobs, client):
 
     todo = {c.case_id: c for c in cases}
     while todo:
-        sent = []
+        sent: list[str] = []
         try:
             with closing(_batch(list(todo.values()), with_ts, n_jobs, sent)) as batch:
                 for result in batch:
@@ -442,7 +459,7 @@ def _results(cases, with_ts, jobs, client):
             yield _alone(todo.pop(cid), with_ts, n_jobs)
 
 
-def release_workers():
+def release_workers() -> None:
     """Stop this process's idle loky workers now, without waiting for them to exit.
 
     For the end of a command: a worker's own exit takes ~0.5 s (it frees its
@@ -456,7 +473,8 @@ def release_workers():
         executor.shutdown(wait=False, kill_workers=True)
 
 
-def _batch(cases, with_ts, n_jobs, sent):
+def _batch(cases: list["Case"], with_ts: Outputs, n_jobs: int,
+           sent: list[str]) -> Generator["CaseResult", None, None]:
     """Run ``cases`` on loky processes, results as they finish; ``sent`` gets each id sent."""
     from joblib import Parallel, delayed
 
@@ -464,7 +482,7 @@ def _batch(cases, with_ts, n_jobs, sent):
         yield from _serial_batch(cases, with_ts, sent)
         return
 
-    def tasks():
+    def tasks() -> Iterator[Any]:
         for c in cases:
             sent.append(c.case_id)
             yield delayed(run_one)(c, with_ts, os.getpid())  # the worker watches us
@@ -476,7 +494,8 @@ def _batch(cases, with_ts, n_jobs, sent):
                         pre_dispatch="n_jobs", return_as="generator_unordered")(tasks())
 
 
-def _serial_batch(cases, with_ts, sent):
+def _serial_batch(cases: list["Case"], with_ts: Outputs,
+                  sent: list[str]) -> Iterator["CaseResult"]:
     """``--jobs 1``: one case at a time in one loky worker, so a crash costs one case.
 
     (joblib runs ``n_jobs=1`` in this process, where a crash would end the sweep.)
@@ -495,7 +514,7 @@ def _serial_batch(cases, with_ts, sent):
             executor.shutdown(wait=False, kill_workers=True)
 
 
-def _alone(case, with_ts, n_jobs):
+def _alone(case: "Case", with_ts: Outputs, n_jobs: int) -> "CaseResult":
     """Rerun a suspect of a worker death by itself, up to :data:`RETRIES` times.
 
     Returns its result, or a ``worker_died`` row if its worker died every time.
@@ -514,7 +533,7 @@ def _alone(case, with_ts, n_jobs):
                          time.perf_counter() - start)
 
 
-def _dask_results(cases, with_ts, client):
+def _dask_results(cases: list["Case"], with_ts: Outputs, client: Any) -> Iterator["CaseResult"]:
     """Yield results from a Dask cluster, one future per case, as they finish.
 
     Dask reschedules a case whose worker died and gives up on it after

@@ -8,9 +8,13 @@ import os
 import signal
 import threading
 import time
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 from .compute import compute, strip_raw
+
+if TYPE_CHECKING:
+    from .compute import CaseResult
+    from .model import Case
 
 TEST_KILL_ENV = "RATTLE_SWEEP_TEST_KILL_CASE"
 
@@ -22,7 +26,8 @@ class Outputs(NamedTuple):
     audio: bool = False  # the sound at a listener and its metrics (sound.py)
 
 
-def run_one(case, with_timeseries, parent_pid=None):
+def run_one(case: "Case", with_timeseries: "bool | Outputs",
+            parent_pid: int | None = None) -> "CaseResult":
     """Worker entry point: one case to plain columns (an unexpected error is a row).
 
     ``with_timeseries``: a bool, or :class:`Outputs`.
@@ -38,7 +43,7 @@ def run_one(case, with_timeseries, parent_pid=None):
     return strip_raw(compute(case, outputs.timeseries, outputs.audio))
 
 
-def _watch_parent(parent_pid):
+def _watch_parent(parent_pid: int | None) -> None:
     """Start, once per process, a thread that exits the process when its parent dies.
 
     Only in a direct child of ``parent_pid`` (a loky worker); a Dask worker's
@@ -49,7 +54,7 @@ def _watch_parent(parent_pid):
         return
     _WATCHING = True
 
-    def watch():
+    def watch() -> None:
         while os.getppid() == parent_pid:  # reparented to init or a subreaper when it dies
             time.sleep(WATCH_S)
         os._exit(EXIT_ORPHANED)
@@ -62,7 +67,7 @@ EXIT_ORPHANED = 70  # EX_SOFTWARE: the parent sweep is gone
 _WATCHING = False
 
 
-def _test_kill_hook(case_id):
+def _test_kill_hook(case_id: str) -> None:
     """Fault injection for the test suite: SIGKILL the process that starts a case.
 
     ``RATTLE_SWEEP_TEST_KILL_CASE=ID[,ID...]`` names the case ids whose process
@@ -73,7 +78,7 @@ def _test_kill_hook(case_id):
         os.kill(os.getpid(), signal.SIGKILL)
 
 
-def _worker_version():
+def _worker_version() -> str:
     import rattle_sweep
 
     return rattle_sweep.__version__

@@ -7,12 +7,18 @@ downstream (packing, metrics, reports) reads these.
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ..geometry import MeshGeometry
 from ..lubricant import Lubricant
 from .schema import HARRIS_CONSTANT, MM_TO_SI
+
+if TYPE_CHECKING:  # they import this package
+    from ..casing import Casing
+    from ..excitation import Excitation
+    from ..sound import Listener
 
 INPUT = "input"
 
@@ -28,12 +34,12 @@ class Shaft:
     mass: float  # [kg], 0 for a fixed shaft
 
     @property
-    def centre(self):
+    def centre(self) -> np.ndarray:
         """Axis position in the global frame [m], shape (2,)."""
         return self.centre_distance * np.array([math.cos(self.angle), math.sin(self.angle)])
 
     @property
-    def frame(self):
+    def frame(self) -> np.ndarray:
         """Rows ``x, y`` of the shaft frame: ``x`` from the input axis to this axis."""
         c, s = math.cos(self.angle), math.sin(self.angle)
         return np.array([[c, s], [-s, c]])
@@ -83,13 +89,13 @@ class Bearing:
     damping: float  # [N s/m]
 
     @property
-    def stiffness_mm(self):
+    def stiffness_mm(self) -> float:
         """``K = 8932.6 l^{8/9} m cos γ`` [N/mm^1.11], ``l`` in mm (Harris)."""
         return (HARRIS_CONSTANT * self.roller_length_mm ** (8.0 / 9.0) * self.rollers
                 * math.cos(self.contact_angle))
 
     @property
-    def stiffness(self):
+    def stiffness(self) -> float:
         """``K`` in SI [N/m^1.11]."""
         return self.stiffness_mm * MM_TO_SI
 
@@ -105,7 +111,7 @@ class ModelOptions:
     pressure_viscosity_per_pa: float  # α [1/Pa], for the iso-viscous monitor
 
     @classmethod
-    def from_table(cls, checked):
+    def from_table(cls, checked: dict[str, Any]) -> "ModelOptions":
         """From a table checked against ``MODEL_FIELDS``."""
         return cls(checked["far_flank"], checked["friction"],
                    bool(checked["driver_friction_reaction"]), float(checked["roughness_um"]),
@@ -127,7 +133,7 @@ class Driveline:
     friction_speed: float  # ω_ε [rad/s]
 
     @classmethod
-    def from_table(cls, checked):
+    def from_table(cls, checked: dict[str, Any]) -> "Driveline":
         """From a table checked against ``DRIVELINE_FIELDS`` (user units)."""
         per_deg = 180.0 / math.pi
         return cls(checked["input_inertia_kg_m2"],
@@ -139,13 +145,13 @@ class Driveline:
                    checked["friction_speed_rad_s"])
 
     @property
-    def params(self):
+    def params(self) -> np.ndarray:
         """The kernel's ``Params.driveline`` array (``layout.DRIVELINE_PARAMS`` order)."""
         return np.array([self.input_inertia, self.k1, self.theta1, self.k2, self.hysteresis1,
                          self.hysteresis2, self.damping, self.drag, self.friction_speed])
 
     @property
-    def pre_damper_hz(self):
+    def pre_damper_hz(self) -> float:
         """Pre-damper resonance ``√(k_1/I_in)/2π`` [Hz] (input shaft on the flywheel)."""
         return math.sqrt(self.k1 / self.input_inertia) / (2.0 * math.pi)
 
@@ -156,34 +162,35 @@ class Gearbox:
 
     name: str
     description: str
-    wheels: tuple
-    shafts: tuple
-    meshes: tuple
-    journals: dict
-    bearings: tuple
+    wheels: tuple[Wheel, ...]
+    shafts: tuple[Shaft, ...]
+    meshes: tuple[Mesh, ...]
+    journals: dict[str, Journal]  # by wheel
+    bearings: tuple[Bearing, ...]
     lubricant: Lubricant
-    excitation: object  # excitation.Excitation (imported lazily: it needs this package)
+    excitation: "Excitation"  # imported lazily: it needs this package
     model: ModelOptions
-    source: dict = field(repr=False, compare=False)  # the raw table, as read
-    resolved: dict = field(repr=False, compare=False)  # canonical table, hashed into case ids
+    source: dict[str, Any] = field(repr=False, compare=False)  # the raw table, as read
+    # canonical table, hashed into case ids
+    resolved: dict[str, Any] = field(repr=False, compare=False)
     base_dir: Path | None = field(default=None, compare=False)
     driveline: "Driveline | None" = None  # None: the paper's prescribed input shaft
-    casing: object = field(default=None, compare=False)  # casing.Casing or None (§12)
-    listener: object = field(default=None, compare=False)  # sound.Listener or None (§14)
+    casing: "Casing | None" = field(default=None, compare=False)  # §12
+    listener: "Listener | None" = field(default=None, compare=False)  # §14
 
-    def shaft(self, name):
+    def shaft(self, name: str) -> Shaft:
         """The shaft called ``name``."""
         return next(s for s in self.shafts if s.name == name)
 
-    def wheel(self, name):
+    def wheel(self, name: str) -> Wheel:
         """The wheel called ``name``."""
         return next(w for w in self.wheels if w.name == name)
 
-    def mesh_driving(self, wheel):
+    def mesh_driving(self, wheel: str) -> Mesh:
         """The one mesh that drives ``wheel``."""
         return next(m for m in self.meshes if m.driven == wheel)
 
-    def wheel_shaft_centre(self, body):
+    def wheel_shaft_centre(self, body: str) -> np.ndarray:
         """Axis position of a body [m]: the origin for the input."""
         return np.zeros(2) if body == INPUT else self.shaft(self.wheel(body).shaft).centre
 
