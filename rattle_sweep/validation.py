@@ -15,8 +15,10 @@ under other settings without re-running anything (MODEL.md §13).
 
 import functools
 import math
+from collections.abc import Callable, Collection, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -32,6 +34,15 @@ from .peaks import (
 from .reference import PAPER_TEMPERATURES_C
 from .request import CaseSpec, Grid, RunOptions, run_study
 from .study import builtin_study, read_study
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+    from .model import Solver
+    from .request import Progress
+
+Dirs = Mapping[str, Path]  # study name -> its result folder
+Filter = list[tuple[str, str, Any]]  # storage.load's filters
 
 # Each claim's numbers, written once: its study points and the thresholds its judge
 # compares against. The criterion texts (CLAIM_TEXT, criteria.SUBS' names) are formatted
@@ -87,14 +98,15 @@ class Reading:
     prominence_db: float = 10.0  # a band stands this far above the envelope's median
     lower_edge_hz: float = RESONANCE_BAND_HZ[0]  # band search and claim 3's "above 150 Hz"
 
-    def band(self, freq_hz, amplitude, mesh_hz, crank_hz, sidebands):
+    def band(self, freq_hz: np.ndarray, amplitude: np.ndarray, mesh_hz: Sequence[float],
+             crank_hz: float, sidebands: Sequence[int]) -> float:
         """The resonance band's centre [Hz] under this reading (nan: no band)."""
         return resonance_band(freq_hz, amplitude, mesh_hz, crank_hz, sidebands,
                               band=(self.lower_edge_hz, RESONANCE_BAND_HZ[1]),
                               octaves=self.octaves,
                               min_prominence=10 ** (self.prominence_db / 20.0))[0]
 
-    def text(self):
+    def text(self) -> str:
         """E.g. ``1/6 octave, 10 dB, 150 Hz``."""
         return (f"1/{1 / self.octaves:.0f} octave, {self.prominence_db:g} dB, "
                 f"{self.lower_edge_hz:g} Hz")
@@ -116,21 +128,26 @@ class Outcome:
     """One claim under one setting: what we got, each sub-criterion, and the numbers."""
 
     ours: str
-    checks: dict  # sub-criterion id -> bool
-    numbers: dict = field(default_factory=dict)  # name -> value, for --json
+    checks: dict[str, bool]  # sub-criterion id -> bool
+    numbers: dict[str, Any] = field(default_factory=dict)  # name -> value, for --json
 
     @property
-    def holds(self):
+    def holds(self) -> bool:
         """Every sub-criterion holds."""
         return all(self.checks.values())
 
     @property
-    def failed(self):
+    def failed(self) -> list[str]:
         """The ids of the sub-criteria that do not hold."""
         return [name for name, ok in self.checks.items() if not ok]
 
 
-def _requests(solver, claim9_window_s=CLAIM9_WINDOW_S):
+Judge = Callable[[Dirs, Reading], dict[str, Outcome]]  # a group of claims' judge
+Tracking = dict[str, tuple[bool, str, dict[str, Any]]]  # band_tracking: reading -> result
+
+
+def _requests(solver: "Solver | None",
+              claim9_window_s: float = CLAIM9_WINDOW_S) -> dict[str, tuple[CaseSpec, Grid]]:
     """Every validation study at the calibrated amplitudes, ``{name: (CaseSpec, Grid)}``.
 
     Each is a request of :mod:`rattle_sweep.request` named by its study: what a
@@ -142,7 +159,9 @@ def _requests(solver, claim9_window_s=CLAIM9_WINDOW_S):
     fig16 = read_study(builtin_study("fig16"))
     long = solver.replaced(duration_s=max(solver.duration_s, claim9_window_s))
 
-    def study(name, gearbox, axes, fixed=None, at=solver, overrides=None):
+    def study(name: str, gearbox: str, axes: dict[str, list[float]],
+              fixed: dict[str, float] | None = None, at: "Solver" = solver,
+              overrides: dict[str, Any] | None = None) -> tuple[CaseSpec, Grid]:
         return (CaseSpec(gearbox, fixed=fixed or {}, solver=at,
                          gearbox_overrides=overrides or {}, name=name), Grid(axes))
 
@@ -165,19 +184,20 @@ def _requests(solver, claim9_window_s=CLAIM9_WINDOW_S):
     }
 
 
-def _merge(base, extra):
+def _merge(base: Mapping[str, Any], extra: Mapping[str, Any]) -> dict[str, Any]:
     from .gearbox import deep_merge
 
     return deep_merge(base, extra)
 
 
-def study_names():
+def study_names() -> list[str]:
     """Names of the validation studies."""
     return list(_requests(None))
 
 
-def study_requests(names, solver=None, overrides=None, scale=NOMINAL,
-                   claim9_window_s=CLAIM9_WINDOW_S):
+def study_requests(names: Collection[str], solver: "Solver | None" = None,
+                   overrides: Mapping[str, Any] | None = None, scale: float = NOMINAL,
+                   claim9_window_s: float = CLAIM9_WINDOW_S) -> dict[str, tuple[CaseSpec, Grid]]:
     """The requests of the studies ``names``: ``{name: (CaseSpec, Grid)}``.
 
     ``overrides`` are merged into every study's gearbox (a counter-case, a
@@ -200,8 +220,10 @@ def study_requests(names, solver=None, overrides=None, scale=NOMINAL,
     return out
 
 
-def run_studies(out_dir, names, solver=None, jobs=None, progress=None, overrides=None,
-                scale=NOMINAL, claim9_window_s=CLAIM9_WINDOW_S):
+def run_studies(out_dir: str | Path, names: Collection[str], solver: "Solver | None" = None,
+                jobs: int | None = None, progress: "Progress | None" = None,
+                overrides: Mapping[str, Any] | None = None, scale: float = NOMINAL,
+                claim9_window_s: float = CLAIM9_WINDOW_S) -> dict[str, Path]:
     """Run (or reuse) the studies ``names`` in ``out_dir``; returns ``{name: directory}``.
 
     Each study is one :func:`rattle_sweep.request.run_study` of its request
@@ -218,15 +240,17 @@ def run_studies(out_dir, names, solver=None, jobs=None, progress=None, overrides
     return dirs
 
 
-def run_cases(out_dir, solver=None, jobs=None, progress=None, only=None,
-              gearbox_overrides=None, scales=(NOMINAL,)):
+def run_cases(out_dir: str | Path, solver: "Solver | None" = None, jobs: int | None = None,
+              progress: "Progress | None" = None, only: Collection[str] | None = None,
+              gearbox_overrides: Mapping[str, Any] | None = None,
+              scales: Iterable[float] = (NOMINAL,)) -> dict[float, dict[str, Path]]:
     """:func:`run_studies` at each of ``scales``: ``{scale: {name: directory}}``."""
     names = study_names() if only is None else [n for n in study_names() if n in only]
     return {s: run_studies(Path(out_dir) / f"scale-{s:g}", names, solver, jobs, progress,
                            gearbox_overrides, s) for s in scales}
 
 
-def _load(directory, dataset, filters=()):
+def _load(directory: str | Path, dataset: str, filters: Filter | tuple[()] = ()) -> "pd.DataFrame":
     """A dataset of this run's cases only: the ids ``sweep.toml`` lists.
 
     A study folder may also hold cases of earlier runs (another window, another
@@ -240,24 +264,25 @@ def _load(directory, dataset, filters=()):
 
 
 @functools.lru_cache(maxsize=64)
-def _run_ids(toml, mtime_ns):
+def _run_ids(toml: Path, mtime_ns: int) -> tuple[str, ...]:
     """The case ids a ``sweep.toml`` lists, read once per version of the file."""
     from .readers import read_toml
 
     return tuple(read_toml(toml, "validate").get("case_ids", []))
 
 
-def _metrics(directory):
+def _metrics(directory: str | Path) -> "pd.DataFrame":
     return _load(directory, "metrics")
 
 
-def _spectrum(directory, case_filter, channel):
+def _spectrum(directory: str | Path, case_filter: Filter,
+              channel: str) -> tuple[np.ndarray, np.ndarray]:
     s = _load(directory, "spectra", filters=[("channel", "==", channel)] + case_filter)
     s = s.sort_values("freq_hz")
     return s.freq_hz.to_numpy(), s.amplitude.to_numpy()
 
 
-def _pair_lines(directory):
+def _pair_lines(directory: str | Path) -> tuple[list[float], float]:
     """W5's mesh fundamental(s) and the crank frequency [Hz], from the stored ``lines``."""
     lines = _load(directory, "lines", filters=[("wheel", "==", "W5")])
     first = lines[lines.case_id == lines.case_id.iloc[0]]
@@ -265,25 +290,25 @@ def _pair_lines(directory):
     return list(meshes), float(first.freq_hz[first.kind == "crank"].iloc[0])
 
 
-def _stored_lines(directory, kind):
+def _stored_lines(directory: str | Path, kind: str) -> "pd.DataFrame":
     return _load(directory, "lines", filters=[("kind", "==", kind)])
 
 
-def _case_filter(column, value):
+def _case_filter(column: str, value: float) -> Filter:
     return [(column, "==", value)]
 
 
-def _hz(value):
+def _hz(value: float) -> str:
     return "none" if math.isnan(value) else f"{value:.0f} Hz"
 
 
-def _rr_stats(m, key):
+def _rr_stats(m: "pd.DataFrame", key: object) -> str:
     """``RR max / p99 / fraction > 1`` of one metrics row, for the ours column."""
     return (f"{m.rr_max[key]:.2f} (p99 {m.rr_p99[key]:.2f}, "
             f"{m.rr_frac_above_1[key]:.1%} > 1)")
 
 
-def _pair_band(directory, case_filter, reading):
+def _pair_band(directory: str | Path, case_filter: Filter, reading: Reading) -> float:
     """W5's resonance band under ``reading``, recomputed from the stored spectrum [Hz]."""
     mesh, crank = _pair_lines(directory)
     orders = sorted(set(_stored_lines(directory, "excitation_order").order))
@@ -291,13 +316,13 @@ def _pair_band(directory, case_filter, reading):
     return reading.band(f, a, mesh, crank, band_sideband_orders(orders))
 
 
-def _f(value):
+def _f(value: Any) -> float | None:
     """A number for JSON (nan as None)."""
     value = float(value)
     return None if math.isnan(value) else value
 
 
-def _claims_1_2(dirs, reading=DEFAULT_READING):
+def _claims_1_2(dirs: Dirs, reading: Reading = DEFAULT_READING) -> dict[str, Outcome]:
     from scipy.stats import spearmanr
 
     pt = _metrics(dirs["pair-temperature"]).set_index("temperature_c")
@@ -318,7 +343,8 @@ def _claims_1_2(dirs, reading=DEFAULT_READING):
     return {"1": one, "2": two}
 
 
-def _claim3(dirs, reading=DEFAULT_READING, tracking=None):
+def _claim3(dirs: Dirs, reading: Reading = DEFAULT_READING,
+            tracking: object = None) -> dict[str, Outcome]:
     d = dirs["pair-temperature"]
     mesh, crank = _pair_lines(d)
     orders = sorted(set(_stored_lines(d, "excitation_order").order))
@@ -348,14 +374,14 @@ def _claim3(dirs, reading=DEFAULT_READING, tracking=None):
          "band_39c_hz": _f(band39), "film_mode_39c_hz": _f(mode39), "band_80c_hz": _f(band80)})}
 
 
-def _claim4(dirs, reading=DEFAULT_READING):
+def _claim4(dirs: Dirs, reading: Reading = DEFAULT_READING) -> dict[str, Outcome]:
     d = dirs["pair-temperature"]
     mesh, crank = _pair_lines(d)
     f, a = _spectrum(d, _case_filter("temperature_c", PAPER_C), "W5.accel")
     strongest = a[f > MIN_LINE_HZ].max()
     mesh_line = a[int(np.argmin(np.abs(f - mesh[0])))]
 
-    def present(target, reference):
+    def present(target: float, reference: float) -> bool:
         # A line is present when it is a peak within PRESENT_DB of its reference line: every
         # integer order has *some* line in a periodic response, so mere existence is no test.
         i = int(np.argmin(np.abs(f - target)))
@@ -377,7 +403,7 @@ def _claim4(dirs, reading=DEFAULT_READING):
          "sideband_db": {f"{s:+d}": _f(20 * np.log10(v)) for s, v in sides.items()}})}
 
 
-def _claim5(dirs, reading=DEFAULT_READING):
+def _claim5(dirs: Dirs, reading: Reading = DEFAULT_READING) -> dict[str, Outcome]:
     pb = _metrics(dirs["pair-backlash"]).set_index("backlash_um")["rr_max"]
     small, large = BACKLASHES_UM
     change = abs(pb[large] / pb[small] - 1.0)
@@ -387,11 +413,12 @@ def _claim5(dirs, reading=DEFAULT_READING):
                           f"rr_max_{large:g}um": _f(pb[large])})}
 
 
-def _claim6(dirs, reading=DEFAULT_READING):
+def _claim6(dirs: Dirs, reading: Reading = DEFAULT_READING) -> dict[str, Outcome]:
     d = dirs["pair-clearance"]
     mesh, _ = _pair_lines(d)
     m = _metrics(d).set_index("journal_clearance_um")
-    ratio, band = {}, {}
+    ratio: dict[float, float] = {}
+    band: dict[float, float] = {}
     for c in CLEARANCES_UM:
         f, a = _spectrum(d, _case_filter("journal_clearance_um", c), "W5.accel")
         ratio[c] = (a[np.argmin(np.abs(f - HARMONIC * mesh[0]))]
@@ -399,7 +426,7 @@ def _claim6(dirs, reading=DEFAULT_READING):
         band[c] = _pair_band(d, _case_filter("journal_clearance_um", c), reading)
     small, large = CLEARANCES_UM
 
-    def each(values):
+    def each(values: Mapping[float, float]) -> dict[str, float | None]:
         return {f"{c:g}": _f(values[c]) for c in CLEARANCES_UM}
 
     return {"6": Outcome(
@@ -411,16 +438,16 @@ def _claim6(dirs, reading=DEFAULT_READING):
          "third_over_first": each(ratio)})}
 
 
-def ordinal(n):
+def ordinal(n: int) -> str:
     """``1st``, ``2nd``, ``3rd``, ``4th`` ... (up to 20th)."""
     return f"{n}{ {1: 'st', 2: 'nd', 3: 'rd'}.get(n, 'th')}"
 
 
-def _wheel_table(m):
+def _wheel_table(m: "pd.DataFrame") -> dict[str, dict[str, float | None]]:
     return {w: {"rr_max": _f(m.rr_max[w]), "sr_max": _f(m.sr_max[w])} for w in m.index}
 
 
-def _claim7(dirs, reading=DEFAULT_READING):
+def _claim7(dirs: Dirs, reading: Reading = DEFAULT_READING) -> dict[str, Outcome]:
     m39 = _metrics(dirs["transaxle-39.4"]).set_index("wheel")
     rattles, *calm = CLAIM7_NAMED  # the paper: of these, only the first rattles
     every = "; every wheel RR/SR: " + ", ".join(
@@ -437,7 +464,7 @@ def _claim7(dirs, reading=DEFAULT_READING):
     return {"7": seven}
 
 
-def _claim8(dirs, reading=DEFAULT_READING):
+def _claim8(dirs: Dirs, reading: Reading = DEFAULT_READING) -> dict[str, Outcome]:
     m24 = _metrics(dirs["transaxle-24.2"]).set_index("wheel")
     sr_above = [w for w in m24.index if m24.sr_max[w] > RATTLE]
     eight = Outcome(
@@ -450,7 +477,8 @@ def _claim8(dirs, reading=DEFAULT_READING):
     return {"8": eight}
 
 
-def mesh_line_rank(freq_hz, amplitude, mesh_hz, crank_hz, search=RANK_SEARCH):
+def mesh_line_rank(freq_hz: np.ndarray, amplitude: np.ndarray, mesh_hz: float, crank_hz: float,
+                   search: int = RANK_SEARCH) -> int | None:
     """Rank (1 = strongest) of the mesh line among the spectrum's peaks; None beyond ``search``."""
     bin_hz = freq_hz[1] - freq_hz[0]
     top = labelled_peaks(freq_hz, amplitude, [mesh_hz], crank_hz, count=search)
@@ -460,15 +488,15 @@ def mesh_line_rank(freq_hz, amplitude, mesh_hz, crank_hz, search=RANK_SEARCH):
     return None
 
 
-def _own_modes(directory):
+def _own_modes(directory: str | Path) -> dict[str, float]:
     """``{body: lowest undamped mode [Hz]}`` from a study's stored ``modes`` dataset."""
-    out = {}
+    out: dict[str, float] = {}
     for m in _load(directory, "modes").sort_values("mode").itertuples():
         out.setdefault(m.dominant, m.frequency_hz)
     return out
 
 
-def claim10_lines(dirs, key):
+def claim10_lines(dirs: Dirs, key: str) -> list[tuple[str, float, str]]:
     """The lines claim 10 looks for in one study's casing spectra: ``[(name, Hz, paper)]``.
 
     ``key`` is ``"39.4"`` (the paper's fig. 13) or ``"24.2"`` (fig. 17). Engine
@@ -496,13 +524,14 @@ def claim10_lines(dirs, key):
     return out
 
 
-def casing_peaks(directory, sensor):
+def casing_peaks(directory: str | Path, sensor: str) -> tuple[np.ndarray, np.ndarray]:
     """``(freq, peak indices, strongest first)`` of a study's casing spectrum at ``sensor``."""
     f, a = _spectrum(directory, [], f"casing.{sensor}.accel")
     return f, strongest_peaks(f, a, f.size, fmin=MIN_LINE_HZ)
 
 
-def line_rank(freq_hz, peak_idx, line_hz, tolerance=CLAIM10_TOLERANCE):
+def line_rank(freq_hz: np.ndarray, peak_idx: np.ndarray, line_hz: float,
+              tolerance: float = CLAIM10_TOLERANCE) -> int | None:
     """Rank (1 = strongest) of the first peak within ``tolerance`` of ``line_hz``, or None."""
     if not line_hz > 0:
         return None
@@ -510,10 +539,10 @@ def line_rank(freq_hz, peak_idx, line_hz, tolerance=CLAIM10_TOLERANCE):
     return int(near[0]) + 1 if near.size else None
 
 
-def _claim9(dirs, reading=DEFAULT_READING):
+def _claim9(dirs: Dirs, reading: Reading = DEFAULT_READING) -> dict[str, Outcome]:
     spectra = _load(dirs["transaxle-39.4-long"], "spectra")
     lines = _load(dirs["transaxle-39.4-long"], "lines")
-    ranks = {}
+    ranks: dict[str, int | None] = {}
     for wheel in dict.fromkeys(lines.wheel):
         own = lines[lines.wheel == wheel]
         crank = float(own.freq_hz[own.kind == "crank"].iloc[0])
@@ -524,8 +553,9 @@ def _claim9(dirs, reading=DEFAULT_READING):
     modes24 = _own_modes(dirs["transaxle-24.2"])
     lateral = min((f for name, f in modes39.items() if "." in name), default=float("nan"))
 
-    def top(wheel):
-        return ranks.get(wheel) is not None and ranks[wheel] <= CLAIM9_TOP
+    def top(wheel: str) -> bool:
+        rank = ranks.get(wheel)
+        return rank is not None and rank <= CLAIM9_TOP
 
     low, high = MODE_RANGE_HZ
 
@@ -545,12 +575,12 @@ def _claim9(dirs, reading=DEFAULT_READING):
          "mode_hz_24c": {"W4": _f(modes24["W4"])}, "lowest_lateral_hz": _f(lateral)})}
 
 
-def khz(hz):
+def khz(hz: float) -> str:
     """``1 kHz``."""
     return f"{hz / 1e3:g} kHz"
 
 
-def _claim10(dirs, reading=DEFAULT_READING):
+def _claim10(dirs: Dirs, reading: Reading = DEFAULT_READING) -> dict[str, Outcome]:
     checks, found, numbers = {}, [], {}
     for key, figure in ((f"{PAPER_C:g}", "fig. 13"), (f"{PAPER_24_C:g}", "fig. 17")):
         lines = claim10_lines(dirs, key)
@@ -573,7 +603,7 @@ def _claim10(dirs, reading=DEFAULT_READING):
     return {"10": Outcome(" | ".join(found), checks, numbers)}
 
 
-def band_tracking(dirs, readings=None):
+def band_tracking(dirs: Dirs, readings: Mapping[str, Reading] | None = None) -> Tracking:
     """Does the band estimate follow the pair's film mode (MODEL.md §13)? Per reading.
 
     The ``pair-tracking`` study moves the journal clearance so that the film
@@ -606,12 +636,12 @@ def band_tracking(dirs, readings=None):
     return out
 
 
-def percent(fraction):
+def percent(fraction: float) -> str:
     """``30 %``."""
     return f"{fraction * 100:g} %"
 
 
-def _claim_text():
+def _claim_text() -> dict[str, tuple[str, str, str]]:
     """``{claim: (title, paper, criterion)}``: the paper's words, and ours from our numbers."""
     cold, hot, paper, paper24 = (f"{t:g}" for t in (COLD_C, HOT_C, PAPER_C, PAPER_24_C))
     rr = f"{RATTLE:g}"
@@ -670,7 +700,7 @@ def _claim_text():
 CLAIM_TEXT = _claim_text()
 
 
-def _claims_3_4(dirs, reading=DEFAULT_READING):
+def _claims_3_4(dirs: Dirs, reading: Reading = DEFAULT_READING) -> dict[str, Outcome]:
     return _claim3(dirs, reading) | _claim4(dirs, reading)
 
 
@@ -692,26 +722,26 @@ CLAIMS = (
 NOT_MODELLED = ()  # claims of MODEL.md §11 not judged (none)
 
 
-def needs(claim):
+def needs(claim: str) -> tuple[str, ...]:
     """The studies claim ``claim`` is judged on."""
     return next(n for n, _, keys, _ in CLAIMS if claim in keys)
 
 
-def reading_matters(claim):
+def reading_matters(claim: str) -> bool:
     """Whether a reading setting (smoothing, prominence, lower edge) can change ``claim``."""
     return next(r for _, _, keys, r in CLAIMS if claim in keys)
 
 
-def _not_ok(directories):
+def _not_ok(directories: Iterable[str | Path]) -> dict[str, str]:
     """``case_id: status`` of every case of these studies that did not finish ok."""
-    bad = {}
+    bad: dict[str, str] = {}
     for d in directories:
         cases = _load(d, "cases")
         bad |= {r.case_id: r.status for r in cases.itertuples() if r.status != "ok"}
     return bad
 
 
-def judge(claim, dirs, reading=DEFAULT_READING):
+def judge(claim: str, dirs: Dirs, reading: Reading = DEFAULT_READING) -> Outcome:
     """The outcome of ``claim`` from its studies' directories (``{name: dir}``).
 
     A claim any of whose cases did not finish ok is a miss of every sub-criterion
@@ -729,12 +759,13 @@ def judge(claim, dirs, reading=DEFAULT_READING):
 
 
 @functools.lru_cache(maxsize=256)
-def _group(judge_group, dirs_key, reading):
+def _group(judge_group: Judge, dirs_key: tuple[tuple[str, str, int], ...],
+           reading: Reading) -> dict[str, Outcome]:
     """A judge's outcomes, once per version of its studies' results and reading."""
     return judge_group({n: Path(d) for n, d, _ in dirs_key}, reading)
 
 
-def evaluate_claims(dirs, reading=DEFAULT_READING):
+def evaluate_claims(dirs: Dirs, reading: Reading = DEFAULT_READING) -> dict[str, Outcome]:
     """``{claim: Outcome}`` of every claim whose studies are in ``dirs`` (``{name: dir}``)."""
     return {k: judge(k, dirs, reading) for k in CLAIM_TEXT
             if all(n in dirs for n in needs(k))}

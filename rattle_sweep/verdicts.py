@@ -23,13 +23,19 @@ content-hashed, so a rerun in the same folder is free.
 
 import json
 import math
+from collections.abc import Collection, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from . import criteria, validation
-from .margins import REL_TOL, margin, memoised
+from .margins import REL_TOL, Margin, margin, memoised
+from .model import Solver
+
+if TYPE_CHECKING:
+    from .request import Progress
 
 PHASE_SEEDS = tuple(range(1, 9))
 HOLDS, FAILS, FRAGILE, DEPENDENT, UNMEASURABLE = (
@@ -37,14 +43,14 @@ HOLDS, FAILS, FRAGILE, DEPENDENT, UNMEASURABLE = (
 HALF_WINDOW = "window ½×"
 
 
-def unknown_variants(gearbox="pair"):
+def unknown_variants(gearbox: str = "pair") -> dict[str, dict[str, Any]]:
     """The 11 variants of the unknowns: ``{name: gearbox overrides}`` (MODEL.md §13)."""
     from .gearbox import read_gearbox_table
     from .lubricant import VOGEL_C_DEFAULT, vogel_through
 
     table, _ = read_gearbox_table(gearbox)
     lub, exc = table["lubricant"], table["excitation"]
-    out = {}
+    out: dict[str, dict[str, Any]] = {}
     for seed in PHASE_SEEDS:
         phases = np.random.default_rng(seed).uniform(0.0, 360.0, len(exc["orders"]))
         out[f"phases seed {seed}"] = {"excitation": {
@@ -67,21 +73,20 @@ class Runner:
     """
 
     out: Path
-    solver: object = None
+    solver: Solver = field(default_factory=Solver)
     jobs: int | None = None
-    progress: object = None
-    overrides: dict = field(default_factory=dict)
+    progress: "Progress | None" = None
+    overrides: dict[str, Any] = field(default_factory=dict)
     claim9_window_s: float = validation.CLAIM9_WINDOW_S
     runs: int = 0  # study runs asked for (reruns of finished cases are free)
 
-    def __post_init__(self):
-        from .model import Solver
+    def __post_init__(self) -> None:
+        self.solver = self.solver or Solver()  # None: the defaults
+        self._variants: dict[str, dict[str, Any]] = {"base": {}, **unknown_variants()}
+        self._dirs: dict[tuple[str, float], dict[str, Path]] = {}
 
-        self.solver = self.solver or Solver()
-        self._variants = {"base": {}, **unknown_variants()}
-        self._dirs = {}
-
-    def dirs(self, names, variant="base", scale=1.0):
+    def dirs(self, names: Sequence[str], variant: str = "base",
+             scale: float = 1.0) -> dict[str, Path]:
         """``{study: directory}`` of ``names`` under ``variant`` at ``scale`` (run if new)."""
         from .gearbox import deep_merge
 
@@ -102,7 +107,8 @@ class Runner:
                                            overrides, scale, self.claim9_window_s)
         return {n: have[n] for n in names}
 
-    def outcome(self, claim, variant="base", scale=1.0, reading=validation.DEFAULT_READING):
+    def outcome(self, claim: str, variant: str = "base", scale: float = 1.0,
+                reading: validation.Reading = validation.DEFAULT_READING) -> validation.Outcome:
         """The claim's :class:`~rattle_sweep.validation.Outcome` under these settings."""
         return validation.judge(claim, self.dirs(validation.needs(claim), variant, scale),
                                 reading)
@@ -117,7 +123,7 @@ class Record:
     name: str
     kind: str
     verdict: str
-    margin: list | None
+    margin: list[float | None] | None
     margin_text: str
     variants_held: int
     variants_total: int
@@ -128,16 +134,16 @@ class Record:
     paper: str = ""
     criterion: str = ""
     ours: str = ""
-    numbers: dict = field(default_factory=dict)
-    variants: dict = field(default_factory=dict)  # variant -> holds at 1.0×
-    settings: dict = field(default_factory=dict)  # reading -> holds at 1.0×
+    numbers: dict[str, Any] = field(default_factory=dict)
+    variants: dict[str, bool] = field(default_factory=dict)  # variant -> holds at 1.0×
+    settings: dict[str, bool] = field(default_factory=dict)  # reading -> holds at 1.0×
 
-    def as_dict(self):
+    def as_dict(self) -> dict[str, Any]:
         """A JSON-ready dict."""
         return dict(self.__dict__)
 
 
-def _verdict(nominal, dependent, robust, measurable=True):
+def _verdict(nominal: bool, dependent: bool, robust: bool, measurable: bool = True) -> str:
     if not measurable:
         return UNMEASURABLE
     if not nominal:
@@ -147,21 +153,22 @@ def _verdict(nominal, dependent, robust, measurable=True):
     return HOLDS if robust else FRAGILE
 
 
-def judge_claim(runner, claim, margins=True, variants=True, settings=True,
-                tracking=None, rel_tol=REL_TOL):
+def judge_claim(runner: Runner, claim: str, margins: bool = True, variants: bool = True,
+                settings: bool = True, tracking: "validation.Tracking | None" = None,
+                rel_tol: float = REL_TOL) -> list[Record]:
     """Records of ``claim`` and each of its sub-criteria (the claim's record first)."""
     nominal = runner.outcome(claim)
     sids = list(nominal.checks)
-    unmeasurable = set()
+    unmeasurable: set[str] = set()
     if claim == "3" and tracking is not None and not any(ok for ok, _, _ in tracking.values()):
         unmeasurable = set(criteria.BAND_SUBS)
     judged = [s for s in sids if s not in unmeasurable]
 
-    def holds(sid_set, **kw):
+    def holds(sid_set: Collection[str], **kw: Any) -> bool:
         o = runner.outcome(claim, **kw)
         return all(o.checks.get(s, False) for s in sid_set)
 
-    def margin_of(sid_set):
+    def margin_of(sid_set: Collection[str]) -> Margin | None:
         if not margins:
             return None
         return margin(memoised(lambda s: holds(sid_set, scale=s)), rel_tol)
@@ -173,7 +180,8 @@ def judge_claim(runner, claim, margins=True, variants=True, settings=True,
     if settings:
         set_out[HALF_WINDOW] = runner.outcome(claim, variant=HALF_WINDOW)
 
-    def record(level, sid, name, sid_set, kind, why="", counter=""):
+    def record(level: str, sid: str, name: str, sid_set: Collection[str], kind: str,
+               why: str = "", counter: str = "") -> Record:
         # A sub-criterion that is no test gets no margin of its own (the claim's covers
         # it): each search costs runs, and its edges tell nothing about the gears.
         search = level == "claim" or kind == criteria.TEST
@@ -217,13 +225,14 @@ def judge_claim(runner, claim, margins=True, variants=True, settings=True,
     return out
 
 
-def _counter_of(s):
+def _counter_of(s: criteria.Sub) -> str:
     if s.kind != criteria.TEST or "counter-case " not in s.why:
         return ""
     return s.why.split("counter-case ", 1)[1].split(" ", 1)[0]
 
 
-def _in_the_way(nominal, sid_set, m, seen, at_one, dependent):
+def _in_the_way(nominal: validation.Outcome, sid_set: Collection[str], m: Margin | None,
+                seen: dict[str, bool], at_one: bool, dependent: bool) -> str:
     parts = []
     failed = [s for s in sid_set if not nominal.checks.get(s, False)]
     if failed:
@@ -237,8 +246,9 @@ def _in_the_way(nominal, sid_set, m, seen, at_one, dependent):
     return "; ".join(parts)
 
 
-def validate(runner, claims=None, margins=True, variants=True, settings=True,
-             rel_tol=REL_TOL, light=()):
+def validate(runner: Runner, claims: Sequence[str] | None = None, margins: bool = True,
+             variants: bool = True, settings: bool = True, rel_tol: float = REL_TOL,
+             light: Collection[str] = ()) -> dict[str, Any]:
     """Every claim's records, the band-tracking result and the headline, as a dict.
 
     ``light``: claims judged without margin searches (their records say
@@ -259,7 +269,7 @@ def validate(runner, claims=None, margins=True, variants=True, settings=True,
                               for k, (ok, t, n) in (tracking or {}).items()}}
 
 
-def headline(records):
+def headline(records: Sequence[Record]) -> str:
     """``k of n tests hold`` (sub-criteria of kind test), the rest counted apart."""
     subs = [r for r in records if r.level == "sub-criterion"]
     tests = [r for r in subs if r.kind == criteria.TEST and r.verdict != UNMEASURABLE]
@@ -279,9 +289,9 @@ COLUMNS = ("id", "criterion", "kind", "verdict", "margin", "variants held",
            "settings-dependent", "ours / numbers", "what stands in the way")
 
 
-def markdown(result, note=""):
+def markdown(result: dict[str, Any], note: str = "") -> str:
     """The table of ``validate``: one row per claim and sub-criterion, the JSON's columns."""
-    def cell(text):
+    def cell(text: object) -> str:
         return str(text).replace("|", "\\|").replace("\n", " ")
 
     lines = [f"**{result['headline']}**", "", "| " + " | ".join(COLUMNS) + " |",
@@ -303,9 +313,9 @@ def markdown(result, note=""):
     return text
 
 
-def to_json(result):
+def to_json(result: dict[str, Any]) -> str:
     """``validate --json``: the records as JSON (NaN as null)."""
-    def clean(x):
+    def clean(x: Any) -> Any:
         if isinstance(x, float) and math.isnan(x):
             return None
         if isinstance(x, dict):
