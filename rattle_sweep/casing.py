@@ -28,6 +28,7 @@ every FFT bin count in the case's estimate (:meth:`Casing.response_bytes`).
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -105,7 +106,7 @@ class Casing:
 
 def _participations(raw, path, keys, problems, pair):
     """A ``{name: value}`` table of participations (pairs ``[x, y]`` when ``pair``)."""
-    out = {}
+    out: dict[str, Any] = {}
     if raw is None:
         return out
     if not isinstance(raw, dict):
@@ -251,8 +252,8 @@ def _read_frf_once(file, field):
             sha = hashlib.sha256(fh.read()).hexdigest()
         if len(_FRF_FILES) >= _CACHE_ENTRIES:
             _FRF_FILES.clear()
-        _FRF_FILES[key] = (sha, freq, columns)
-    return _FRF_FILES[key]
+        _FRF_FILES[key] = (sha, freq, columns)  # type: ignore[index]  # None: read_frf raised
+    return _FRF_FILES[key]  # type: ignore[index]
 
 
 def _frf_casing(sha, keys, freq, parsed, file):

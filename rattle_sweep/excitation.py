@@ -10,6 +10,7 @@ consistent, whether the series came from engine orders or a measured record.
 import math
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -82,7 +83,8 @@ class Excitation:
         """An Excitation from itself or from a table (missing keys: the defaults)."""
         if isinstance(table, cls):
             return table
-        known = {k: (tuple(v) if isinstance(v, list) else v) for k, v in table.items()
+        known: dict[str, Any] = {k: (tuple(v) if isinstance(v, list) else v)
+                                 for k, v in table.items()
                  if k in cls.__dataclass_fields__ and v is not None}
         return cls(**known)
 

@@ -16,6 +16,7 @@ are declared as ``gearbox.schema.X_FIELDS`` (``[driveline]`` once it exists).
 """
 
 import fnmatch
+from typing import Any
 
 from .errors import InputError
 
@@ -104,7 +105,7 @@ def overrides(table, values):
     Deep-merged over the gearbox table, it gives the gearbox the values
     describe; nothing is checked but that the paths exist and are numbers.
     """
-    out = {}
+    out: dict[str, Any] = {}
     for pattern, value in values.items():
         for (section, entry, key), field in expand(table, pattern):
             target = out.setdefault(section, {})

@@ -12,6 +12,7 @@ computation changes.
 
 import math
 import sys
+from typing import Any
 
 import numpy as np
 from numba import njit
@@ -68,7 +69,7 @@ def nl_loudness(core_loudness):
     delta = np.roll(core, -1, axis=1)
     delta[:, -1] = 0
     delta = (delta - core) / NL_ITER
-    ui = np.empty((core.shape[0], core.shape[1], NL_ITER))
+    ui: np.ndarray = np.empty((core.shape[0], core.shape[1], NL_ITER))
     ui[:, :, 0] = core
     for i in range(1, NL_ITER):
         ui[:, :, i] = ui[:, :, i - 1] + delta
@@ -88,7 +89,7 @@ def install():
     """Use :func:`nl_loudness` inside MoSQITo's ``loudness_zwtv`` (idempotent); the original."""
     import mosqito.sq_metrics  # noqa: F401 - imports MODULE
 
-    module = sys.modules[MODULE]
+    module: Any = sys.modules[MODULE]
     original = getattr(module, "_rattle_sweep_original", module._nl_loudness)
     module._rattle_sweep_original = original
     module._nl_loudness = nl_loudness

@@ -4,6 +4,8 @@ Inputs are plain numpy (this runs in sweep workers); outputs are dicts of
 columns with units in their names.
 """
 
+from typing import Any
+
 import numpy as np
 
 from .excitation import ENGINE_CYCLE_REVS
@@ -86,7 +88,7 @@ def wheel_metrics(case, raw):
     # Each wheel's channels as contiguous rows (wheel, channel, sample): the stored
     # layout interleaves them, and every reduction below is ~3x slower on a stride.
     window = np.ascontiguousarray(np.moveaxis(raw.wheel[w0:], 0, -1))
-    rows = {}
+    rows: dict[str, Any] = {}
     for i, wheel in enumerate(gb.wheels):
         mesh = gb.mesh_driving(wheel.name)
         m = gb.meshes.index(mesh)
@@ -207,7 +209,7 @@ def shaft_rows(case):
 
 def shaft_metrics(case, raw):
     """One row per lateral shaft direction: RMS acceleration, peak bearing force."""
-    rows = {"shaft": [], "direction": [], "accel_rms_m_s2": [], "disp_rms_nm": [],
+    rows: dict[str, Any] = {"shaft": [], "direction": [], "accel_rms_m_s2": [], "disp_rms_nm": [],
             "disp_max_nm": [], "bearing_force_max_n": [], "bearing_force_mean_n": []}
     for j, (name, axis) in enumerate(shaft_rows(case)):
         ch = raw.shaft[raw.window:, j, :]
@@ -291,8 +293,8 @@ def timeseries(case, raw, casing=((), None)):
     w0 = raw.window
     n = raw.wheel.shape[0] - w0
     t = (np.arange(n) + w0 + 0.5) * raw.store_dt_s
-    cols = {"time_s": [], "wheel": [], "h_drive_um": [], "h_coast_um": [], "accel_rad_s2": [],
-            "rr": [], "sr": []}
+    cols: dict[str, Any] = {"time_s": [], "wheel": [], "h_drive_um": [], "h_coast_um": [],
+                            "accel_rad_s2": [], "rr": [], "sr": []}
     for i, wheel in enumerate(case.gearbox.wheels):
         ch = raw.wheel[w0:, i, :]
         drag = raw.trackers[i, L.TR_DRAG_SUM] / raw.n_window_steps
@@ -336,12 +338,14 @@ def peaks(case, spectra_cols, modes=()):
     gb = case.gearbox
     crank = case.idle_rpm / 60.0
     natural_hz = [m.frequency_hz for m in modes]
-    own_mode = {}
+    own_mode: dict[str, Any] = {}
     for m in modes:  # lowest mode a wheel dominates
         own_mode.setdefault(m.dominant, m.frequency_hz)
     channel = np.asarray(spectra_cols["channel"])
-    cols = {"channel": [], "rank": [], "freq_hz": [], "amplitude": [], "unit": [], "label": []}
-    bands = {"band_hz": [], "band_level_rad_s2": [], "band_prominence": [], "film_mode_hz": []}
+    cols: dict[str, Any] = {"channel": [], "rank": [], "freq_hz": [], "amplitude": [],
+                            "unit": [], "label": []}
+    bands: dict[str, Any] = {"band_hz": [], "band_level_rad_s2": [], "band_prominence": [],
+                             "film_mode_hz": []}
     exc = gb.excitation
     sidebands = band_sideband_orders(exc.orders if exc.kind == "orders" else ())
     for wheel in gb.wheels:
@@ -380,7 +384,7 @@ def expected_lines(case):
     crank = case.idle_rpm / 60.0
     exc = case.gearbox.excitation
     orders = [float(k) for k in exc.orders] if exc.kind == "orders" else []
-    cols = {"wheel": [], "kind": [], "label": [], "order": [], "freq_hz": []}
+    cols: dict[str, Any] = {"wheel": [], "kind": [], "label": [], "order": [], "freq_hz": []}
 
     def add(wheel, kind, label, order, freq):
         for key, value in zip(cols, (wheel, kind, label, order, freq)):

@@ -53,9 +53,9 @@ def parse_range(text, field="range"):
         count = math.floor(steps + GRID_TOLERANCE) + 1 if math.isfinite(steps) else math.inf
         if count > MAX_VALUES:
             raise InputError((field, f"{text!r} gives {count:.6g} values; at most {MAX_VALUES}"))
-        values = (start + k * step for k in range(count))
+        grid = (start + k * step for k in range(int(count)))  # count is an int here
         # A grid point meant to be 0 (-0.3:0.3:0.1) is 0, not 5.55e-17.
-        return [0.0 if abs(v) <= GRID_TOLERANCE * step else canonical(v) for v in values]
+        return [0.0 if abs(v) <= GRID_TOLERANCE * step else canonical(v) for v in grid]
     parts = [p.strip() for p in text.split(",")]
     if parts[-1] == "" and len(parts) > 1:  # a trailing comma, as Python and TOML allow
         parts.pop()

@@ -34,6 +34,7 @@ import math
 import struct
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -211,7 +212,7 @@ def rigid_input_load(case, raw, lateral_too=False):
 
     gb = case.gearbox
     _, sense = kinematic_ratios(gb)
-    net = {}
+    net: dict[str, Any] = {}
     for i in reversed(range(len(gb.wheels))):  # driver-first order: children first
         wheel = gb.wheels[i]
         mesh = gb.mesh_driving(wheel.name)

@@ -719,7 +719,7 @@ CLAIMS = (
 )
 
 
-NOT_MODELLED = ()  # claims of MODEL.md §11 not judged (none)
+NOT_MODELLED: tuple[tuple[str, str, str], ...] = ()  # claims of MODEL.md §11 not judged (none)
 
 
 def needs(claim: str) -> tuple[str, ...]:

@@ -10,6 +10,7 @@ import tomllib
 from dataclasses import replace
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -139,6 +140,7 @@ def parse_gearbox(table, base_dir=None):
     listener = _check_sound(table.get("sound"), list(raw["bearings"]), base_dir, problems)
     if problems:
         raise InputError(problems)
+    assert lubricant is not None  # else a problem above
     resolved = _resolved_table(name, sections, model, table.get("lubricant", {}), excitation)
     # Only a damper or a casing enters the canonical table: a gearbox without them
     # (or with kind = "input") keeps the case ids it had before they existed.
@@ -454,7 +456,7 @@ def _driver_order(meshes, raw_meshes, wheels, problems):
     The count of driving meshes uses every declared mesh, valid or not, so a
     rejected mesh does not also make its wheel 'driven by none'.
     """
-    driven_by = {}
+    driven_by: dict[str, Any] = {}
     for name, entry in raw_meshes.items():
         if isinstance(entry, dict) and isinstance(entry.get("driven"), str):
             driven_by.setdefault(entry["driven"], []).append(name)
@@ -466,9 +468,10 @@ def _driver_order(meshes, raw_meshes, wheels, problems):
     if problems:
         return []
     driver_of = {m.driven: m.driver for m in meshes.values()}
-    order = []
+    order: list[str] = []
     for wheel in wheels:
-        chain, body = [], wheel
+        chain: list[str] = []
+        body = wheel
         while body != INPUT and body not in order:
             if body in chain:
                 problems.append(("meshes", f"driver cycle: {' -> '.join(chain + [body])}"))

@@ -2,6 +2,7 @@
 
 import math
 import shutil
+from typing import Any
 
 from rich.console import Console
 from rich.markup import escape
@@ -86,7 +87,7 @@ class sweep_progress:  # noqa: N801 - used as a context manager like rich's own
                                  TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(),
                                  console=console, transient=False)
         self.total = total
-        self.task = None
+        self.task: Any = None
 
     def __enter__(self):
         self.progress.start()

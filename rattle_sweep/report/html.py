@@ -19,6 +19,7 @@ import html
 import json
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -266,7 +267,8 @@ def _audio(results, sound):
     if sound is None or "wav" not in sound:
         return {}
     top = float(sound.pa_full_scale.max())
-    out, used = {}, 0
+    out: dict[str, Any] = {}
+    used = 0
     for r in sound.itertuples():
         path = Path(results.directory) / r.wav
         if not path.is_file():

@@ -265,15 +265,16 @@ def rattle_map_figure(results, wheel, out_dir, axes=None):
     if finite.size == 0:
         return None, f"rattle map of {wheel} skipped: no RR values"
     spread = max(2.0, float(finite.max()), 1.0 / float(finite.min()))
-    norm = LogNorm(vmin=1.0 / spread, vmax=spread)
+    vmin, vmax = 1.0 / spread, spread
+    norm = LogNorm(vmin=vmin, vmax=vmax)
     fig, ax = _figure(7.5, 5.5)
     ix, iy = np.arange(x.size), np.arange(y.size)
     mesh = ax.pcolormesh(ix, iy, np.ma.masked_invalid(z), shading="nearest", cmap="RdBu_r",
                          norm=norm)
     bar = fig.colorbar(mesh, ax=ax, label=f"RR max of {wheel} [-] (log scale, white: RR = 1)")
     ticks = [m * 10.0**e for e in range(-4, 5) for m in (1, 2, 5)]
-    bar.set_ticks([v for v in ticks if norm.vmin <= v <= norm.vmax],
-                  labels=[f"{v:g}" for v in ticks if norm.vmin <= v <= norm.vmax])
+    bar.set_ticks([v for v in ticks if vmin <= v <= vmax],
+                  labels=[f"{v:g}" for v in ticks if vmin <= v <= vmax])
     bar.minorticks_off()
     logz = np.log(np.where(z > 0, z, np.nan))
     if (z.shape[0] >= 2 and z.shape[1] >= 2 and np.isfinite(logz).all()

@@ -10,11 +10,16 @@ smoothed envelope with the mesh lines removed, :func:`rattle_sweep.peaks.resonan
 figures are asked for).
 """
 
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 from ..axes import AXES
 from ..errors import InputError
+
+if TYPE_CHECKING:  # pandas is imported when a results folder is read
+    import pandas as pd
 
 # case keyword -> (what it is, unit), for axis labels and table headers
 AXIS_LABELS = {kw: (what, unit) for kw, unit, what in AXES.values()}
@@ -59,14 +64,14 @@ class SweepResults:
     directory: Path
     name: str
     gearbox: str
-    axes: list
-    fixed: dict
-    cases: object
-    wheels: list
-    rr: object
-    bands: object
-    lines: object
-    modes: object
+    axes: list[str]
+    fixed: dict[str, Any]
+    cases: "pd.DataFrame"
+    wheels: list[str]
+    rr: "pd.DataFrame"
+    bands: "pd.DataFrame"
+    lines: "pd.DataFrame"
+    modes: "pd.DataFrame"
     sweep: dict = field(default_factory=dict)
     notes: list = field(default_factory=list)
 
@@ -240,14 +245,15 @@ def excitation_orders(results, case_id):
     return sorted({float(k) for k in rows.order}) if len(rows) else []
 
 
-def read_spectra(results, channels, case_ids, fmax_hz=None):
+def read_spectra(results: "SweepResults", channels: Iterable[str], case_ids: Iterable[str],
+                 fmax_hz: float | None = None) -> dict[tuple[str, str], tuple[Any, Any]]:
     """Spectra of ``channels`` for ``case_ids``: ``{(case_id, channel): (freq, amp)}``."""
     from ..storage import load
 
-    out = {}
+    out: dict[tuple[str, str], tuple[Any, Any]] = {}
     ids = list(case_ids)
     for start in range(0, len(ids), SPECTRA_CHUNK):
-        filters = [("case_id", "in", ids[start:start + SPECTRA_CHUNK]),
+        filters: list[tuple[str, str, Any]] = [("case_id", "in", ids[start:start + SPECTRA_CHUNK]),
                    ("channel", "in", list(channels))]
         if fmax_hz is not None:
             filters.append(("freq_hz", "<=", float(fmax_hz)))
