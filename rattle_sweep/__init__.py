@@ -65,7 +65,7 @@ __all__ = ["simulate", "load", "run_study", "CaseSpec", "Grid", "Sample", "Onset
 REQUEST = ("run_study", "CaseSpec", "Grid", "Sample", "Onset", "RunOptions")  # request.py
 
 
-def __getattr__(name):
+def __getattr__(name: str) -> object:
     # Lazy: workers import the kernels without pulling in pandas.
     if name == "simulate":
         from .simulation import simulate

@@ -12,6 +12,7 @@ import os
 import shutil
 import time
 from pathlib import Path
+from typing import Any
 
 KERNEL_DIR = Path(__file__).resolve().parent.parent / "kernels"
 
@@ -45,7 +46,7 @@ def configure() -> str:
     return os.environ["NUMBA_CACHE_DIR"]
 
 
-def prune(root, current, now=None):
+def prune(root: Path, current: Path, now: float | None = None) -> list[Path]:
     """Mark ``current`` used now; remove the other ``numba-*`` caches unused for long."""
     now = time.time() if now is None else now
     try:
@@ -60,7 +61,7 @@ def prune(root, current, now=None):
     return stale
 
 
-def is_cached(dispatcher) -> bool:
+def is_cached(dispatcher: Any) -> bool:
     """Whether Numba's on-disk cache holds machine code of ``dispatcher`` for this machine.
 
     The same test Numba makes before it loads: the function's cache index is

@@ -16,35 +16,41 @@ are declared as ``gearbox.schema.X_FIELDS`` (``[driveline]`` once it exists).
 """
 
 import fnmatch
-from typing import Any
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any
 
 from .errors import InputError
+
+if TYPE_CHECKING:
+    from .schema import Field
 
 NUMERIC = (float, int)
 
 
-def is_path(name):
+def is_path(name: object) -> bool:
     """True for a dotted gearbox path (the named axes have no dot)."""
     return isinstance(name, str) and "." in name
 
 
-def _single_tables(table):
+def _single_tables(table: dict[str, Any]) -> dict[str, dict[str, "Field"]]:
     """``{table name: fields}`` of the gearbox's single (not named-entry) tables."""
     from .excitation import MEASURED_FIELDS, ORDER_FIELDS
     from .gearbox.schema import CASING_FIELDS, DRIVELINE_FIELDS, MODEL_FIELDS
     from .lubricant import LUBRICANT_FIELDS
 
-    exc = table.get("excitation") if isinstance(table.get("excitation"), dict) else {}
+    exc = table.get("excitation")
+    exc = exc if isinstance(exc, dict) else {}
     return {"excitation": MEASURED_FIELDS if exc.get("kind") == "measured" else ORDER_FIELDS,
             "model": MODEL_FIELDS, "lubricant": LUBRICANT_FIELDS,
             "driveline": DRIVELINE_FIELDS, "casing": CASING_FIELDS}
 
 
-def _numeric_keys(fields):
+def _numeric_keys(fields: dict[str, "Field"]) -> list[str]:
     return sorted(k for k, f in fields.items() if f.kind in NUMERIC)
 
 
-def expand(table, pattern):
+def expand(table: dict[str, Any],
+           pattern: str) -> list[tuple[tuple[str, str | None, str], "Field"]]:
     """The concrete paths a pattern names in ``table``, with their schema Field.
 
     Returns ``[((section, entry or None, key), Field), ...]`` (at least one).
@@ -87,19 +93,19 @@ def expand(table, pattern):
     return [((section, e, key), field) for e in entries]
 
 
-def field_of(table, pattern):
+def field_of(table: dict[str, Any], pattern: str) -> "Field":
     """The schema Field of the key a pattern names (the same for every match)."""
     return expand(table, pattern)[0][1]
 
 
-def _typed(field, value):
+def _typed(field: "Field", value: float) -> float:
     """An integral value for an integer key (a range gives floats); else as given."""
     if field.kind is int and isinstance(value, float) and value.is_integer():
         return int(value)
     return value
 
 
-def overrides(table, values):
+def overrides(table: dict[str, Any], values: Mapping[str, float]) -> dict[str, Any]:
     """The override table that sets every ``{pattern: value}`` in ``table``.
 
     Deep-merged over the gearbox table, it gives the gearbox the values
@@ -118,7 +124,7 @@ def overrides(table, values):
 __all__ = ["expand", "field_of", "is_path", "overrides"]
 
 
-def flatten(table, prefix=""):
+def flatten(table: object, prefix: str = "") -> dict[str, Any]:
     """``{"journals": {"W1": {"clearance_um": v}}}`` -> ``{"journals.W1.clearance_um": v}``.
 
     Not a table: ``{}`` (the caller reports its type).

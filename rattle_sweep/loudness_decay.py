@@ -22,7 +22,7 @@ NL_ITER = 24  # its virtual upsampling
 T_SHORT, T_LONG, T_VAR = 0.005, 0.015, 0.075  # its time constants [s]
 
 
-def _coefficients():
+def _coefficients() -> np.ndarray:
     delta_t = 1.0 / (SAMPLE_RATE_HZ * NL_ITER)
     p = (T_VAR + T_LONG) / (T_VAR * T_SHORT)
     q = 1.0 / (T_SHORT * T_VAR)
@@ -38,7 +38,8 @@ def _coefficients():
 
 
 @njit(cache=True, fastmath=False, error_model="numpy")
-def _decay(ui, uo, u2, b):  # pragma: no cover - compiled
+def _decay(ui: np.ndarray, uo: np.ndarray, u2: np.ndarray,
+           b: np.ndarray) -> None:  # pragma: no cover - compiled
     """MoSQITo's column loop, element by element (its masks as branches, same order)."""
     nrow, ncol = ui.shape
     for col in range(ncol):
@@ -62,7 +63,7 @@ def _decay(ui, uo, u2, b):  # pragma: no cover - compiled
                 u2[r, col] = u2_2
 
 
-def nl_loudness(core_loudness):
+def nl_loudness(core_loudness: np.ndarray) -> np.ndarray:
     """Drop-in for MoSQITo's ``_nl_loudness(core_loudness)`` (nrow, ncol) at 2 kHz."""
     core = np.asarray(core_loudness, float)
     b = _coefficients()
@@ -85,7 +86,7 @@ def nl_loudness(core_loudness):
 MODULE = "mosqito.sq_metrics.loudness.loudness_zwtv.loudness_zwtv"
 
 
-def install():
+def install() -> Any:
     """Use :func:`nl_loudness` inside MoSQITo's ``loudness_zwtv`` (idempotent); the original."""
     import mosqito.sq_metrics  # noqa: F401 - imports MODULE
 

@@ -19,6 +19,7 @@ eigenvalue pair is an overdamped mode.
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -26,6 +27,10 @@ from .kernels.bearings import bearing_tangent_stiffness
 from .kernels.films import SQUEEZE_COEFF
 from .model import pack
 from .solve import dof_masses, evaluate, static_state
+
+if TYPE_CHECKING:
+    from .kernels.newmark import Params
+    from .model import Case
 
 
 @dataclass(frozen=True)
@@ -39,14 +44,14 @@ class Mode:
     shape: np.ndarray  # undamped mode shape (mass-normalised)
 
 
-def dof_names(case):
+def dof_names(case: "Case") -> list[str]:
     """Wheel names, then ``S1.x, S1.y, ...`` for the lateral shafts, then ``input`` (damper)."""
     return [w.name for w in case.gearbox.wheels] + [
         f"{s.name}.{ax}" for s in case.gearbox.shafts if s.lateral for ax in "xy"] + (
         ["input"] if case.gearbox.driveline is not None else [])
 
 
-def _gradients(p):
+def _gradients(p: "Params") -> np.ndarray:
     """Per mesh and flank, the vector ``g`` with ``δh = −cos β_b g·δx``."""
     nw = p.inertia.size
     ndof = dof_masses(p).size
@@ -66,7 +71,8 @@ def _gradients(p):
     return grads
 
 
-def matrices(case, p=None, x0=None):
+def matrices(case: "Case", p: "Params | None" = None,
+             x0: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Mass, stiffness and damping matrices about the static state (SI)."""
     p = p or pack(case)
     if x0 is None:
@@ -121,7 +127,8 @@ def matrices(case, p=None, x0=None):
     return mass, stiff, damp
 
 
-def natural_modes(case, x0=None, p=None):
+def natural_modes(case: "Case", x0: np.ndarray | None = None,
+                  p: "Params | None" = None) -> list[Mode]:
     """Every linearised mode, sorted by undamped frequency.
 
     ``x0``: a known static state, ``p``: the case's packed Params (else packed here).
@@ -158,7 +165,7 @@ def natural_modes(case, x0=None, p=None):
     return modes
 
 
-def modes_columns(modes):
+def modes_columns(modes: list[Mode]) -> dict[str, Any]:
     """The ``modes`` dataset of a case: one row per linearised mode, lowest first."""
     return {
         "mode": np.arange(1, len(modes) + 1, dtype=np.int64),

@@ -15,10 +15,14 @@ each other: the grid's step is the resolution of that check.
 """
 
 import math
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 from .errors import InputError
 from .ranges import canonical
+
+RROf = Mapping[float, Mapping[str, float]]  # axis value -> {wheel: RR max}
 
 DEFAULT_COARSE = 7  # coarse grid points: 20:80 °C -> every 10 °C
 MAX_COARSE = 1000
@@ -29,12 +33,12 @@ CROSSES, NEVER, MANY, UNRESOLVED = ("crosses", "never crosses", "crosses more th
                                     "unresolved")
 
 
-def default_tol(key, low, high):
+def default_tol(key: str, low: float, high: float) -> float:
     """0.5 °C for temperature; 1 % of the range for every other axis."""
     return TEMPERATURE_TOL_C if key == "temperature_c" else RELATIVE_TOL * (high - low)
 
 
-def check_search(low, high, tol, coarse):
+def check_search(low: float, high: float, tol: float, coarse: int) -> None:
     """InputError naming the bad setting of a search."""
     if not (math.isfinite(low) and math.isfinite(high) and low < high
             and math.isfinite(high - low)):
@@ -48,7 +52,7 @@ def check_search(low, high, tol, coarse):
         raise InputError(("coarse", f"got {coarse!r}; expected 2 to {MAX_COARSE} grid points"))
 
 
-def coarse_grid(low, high, n):
+def coarse_grid(low: float, high: float, n: int) -> list[float]:
     """``n`` evenly spaced canonical values from ``low`` to ``high``."""
     return [canonical(low + (high - low) * k / (n - 1)) for k in range(n)]
 
@@ -62,23 +66,25 @@ class Bracket:
     high: float
     status: str = CROSSES
 
-    def width(self):
+    def width(self) -> float:
         """``high - low``."""
         return self.high - self.low
 
 
-def _rattles(rr):
+def _rattles(rr: float) -> bool:
     return rr > 1.0
 
 
-def brackets_of(values, rr_of, wheel):
+def brackets_of(values: Iterable[float], rr_of: RROf, wheel: str) -> list[Bracket]:
     """The crossings on a grid: adjacent finite points on either side of RR = 1."""
     finite = [v for v in values if math.isfinite(rr_of[v].get(wheel, math.nan))]
     return [Bracket(wheel, a, b) for a, b in zip(finite, finite[1:])
             if _rattles(rr_of[a][wheel]) != _rattles(rr_of[b][wheel])]
 
 
-def search(evaluate, low, high, tol, coarse=DEFAULT_COARSE, wheels=None):
+def search(evaluate: Callable[[list[float]], RROf], low: float, high: float, tol: float,
+           coarse: int = DEFAULT_COARSE, wheels: Sequence[str] | None = None
+           ) -> tuple[list[dict[str, Any]], dict[float, Mapping[str, float]]]:
     """Find every wheel's crossings of RR max = 1 in ``[low, high]``.
 
     ``evaluate(values)`` returns ``{value: {wheel: RR max}}`` for a list of
@@ -117,7 +123,8 @@ def search(evaluate, low, high, tol, coarse=DEFAULT_COARSE, wheels=None):
     return rows(wheels, grid, brackets, rr_of, low, high), rr_of
 
 
-def rows(wheels, grid, brackets, rr_of, low, high):
+def rows(wheels: Iterable[str], grid: Sequence[float], brackets: Sequence[Bracket], rr_of: RROf,
+         low: float, high: float) -> list[dict[str, Any]]:
     """One row per crossing (or one per wheel that never crosses)."""
     out = []
     for wheel in wheels:

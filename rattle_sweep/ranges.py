@@ -14,12 +14,12 @@ GRID_TOLERANCE = 1e-9  # of the step
 MAX_VALUES = 100_000
 
 
-def canonical(value):
+def canonical(value: float) -> float:
     """Round to 12 significant digits (then -0.0 becomes 0.0)."""
     return float(f"{value:.12g}") + 0.0
 
 
-def _number(text, field, what):
+def _number(text: str, field: str, what: str) -> float:
     if not text.isascii():  # float() reads '２０' and '٢٠' too: not what anyone typed
         raise InputError((field, f"{what} {text!r} has non-ASCII characters; expected digits "
                           "0-9, a sign, a point or an exponent"))
@@ -33,7 +33,7 @@ def _number(text, field, what):
     return value
 
 
-def parse_range(text, field="range"):
+def parse_range(text: str, field: str = "range") -> list[float]:
     """Parse a range into a list of canonical floats (raises InputError)."""
     text = text.strip()
     if not text:

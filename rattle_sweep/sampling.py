@@ -119,7 +119,7 @@ def bounded(param, table):
     mass = (1.0 if high is None else dist.cdf(high)) - (0.0 if low is None else dist.cdf(low))
     if not mass > 1e-12:
         raise InputError((param.key, f"{param.text} puts no probability inside the field's "
-                          f"valid range, {field.accepted()}"))
+                          f"valid range, {field.accepted() if field else 'unbounded'}"))
     return p
 
 

@@ -19,12 +19,12 @@ _TAPS: dict[tuple, np.ndarray] = {}  # key -> read-only taps, this process
 _SOURCE = Path(__file__).resolve().read_bytes()  # the filter's design is in this file
 
 
-def decimation_factor(rate_hz):
+def decimation_factor(rate_hz: float) -> int:
     """Largest integer factor keeping the decimated rate >= 12 kHz."""
     return max(1, int(math.floor(rate_hz / MIN_DECIMATED_RATE_HZ)))
 
 
-def antialias_taps(rate_hz, factor):
+def antialias_taps(rate_hz: float, factor: int) -> np.ndarray:
     """Kaiser FIR passing 0-6 kHz and stopping what would alias into it (read-only).
 
     Designed once per rate and factor: kept in memory per process and on disk
@@ -45,7 +45,7 @@ def antialias_taps(rate_hz, factor):
                                lambda: design_taps(rate_hz, factor), lambda taps: taps.ndim == 1)
 
 
-def design_taps(rate_hz, factor):
+def design_taps(rate_hz: float, factor: int) -> np.ndarray:
     """The FIR of :func:`antialias_taps`, designed with ``scipy.signal`` (uncached)."""
     from scipy import signal  # lazily: its import is ~1 s
 
@@ -58,7 +58,7 @@ def design_taps(rate_hz, factor):
     return signal.firwin(numtaps, cutoff, window=("kaiser", beta), fs=rate_hz)
 
 
-def decimate(x, rate_hz):
+def decimate(x: np.ndarray, rate_hz: float) -> tuple[np.ndarray, float]:
     """Low-pass and decimate ``x`` (samples along axis 0). Returns ``(y, new_rate_hz)``."""
     factor = decimation_factor(rate_hz)
     if factor == 1:
@@ -71,7 +71,8 @@ def decimate(x, rate_hz):
     return y, rate_hz / factor
 
 
-def decimate_window(x, rate_hz, start, count):
+def decimate_window(x: np.ndarray, rate_hz: float, start: int,
+                    count: int) -> tuple[np.ndarray, float]:
     """Samples ``start .. start + count - 1`` of :func:`decimate` ``(x, rate_hz)``.
 
     Bit-identical to slicing the whole decimated record (compiled, only the
@@ -95,7 +96,8 @@ def decimate_window(x, rate_hz, start, count):
     return y, rate_hz / factor
 
 
-def amplitude_spectrum(x, rate_hz, band_hz=BAND_HZ):
+def amplitude_spectrum(x: np.ndarray, rate_hz: float,
+                       band_hz: float = BAND_HZ) -> tuple[np.ndarray, np.ndarray]:
     """Hann-windowed amplitude spectrum: a pure tone of amplitude A reads A.
 
     Parameters
@@ -119,7 +121,8 @@ def amplitude_spectrum(x, rate_hz, band_hz=BAND_HZ):
     return freq[keep], spec[keep]
 
 
-def welch_psd(x, rate_hz, segment_s=0.25):
+def welch_psd(x: np.ndarray, rate_hz: float,
+              segment_s: float = 0.25) -> tuple[np.ndarray, np.ndarray]:
     """Welch power spectral density [unit^2/Hz] with Hann segments."""
     from scipy import signal
 
@@ -127,6 +130,6 @@ def welch_psd(x, rate_hz, segment_s=0.25):
     return signal.welch(x, fs=rate_hz, window="hann", nperseg=nper, axis=0)
 
 
-def to_db(amplitude, reference=1e-6):
+def to_db(amplitude: np.ndarray | float, reference: float = 1e-6) -> np.ndarray:
     """Amplitude in dB re ``reference`` (1e-6 m/s^2 by default)."""
     return 20.0 * np.log10(np.maximum(amplitude, 1e-300) / reference)

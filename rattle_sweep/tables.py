@@ -14,12 +14,17 @@ sees a partial one. An unreadable or unwritable cache is skipped, not an error.
 
 import hashlib
 import os
+from collections.abc import Callable, Hashable
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .kernels.tables import line_integral_table
 from .tempfiles import temp_beside
+
+if TYPE_CHECKING:
+    from .geometry import MeshGeometry
 
 _MEMORY: dict[str, np.ndarray] = {}  # key -> read-only table, this process
 _GEOMETRY_SOURCE = (Path(__file__).resolve().parent / "geometry.py").read_bytes()
@@ -28,13 +33,13 @@ _SHAPE_FIELDS = ("teeth_driver", "teeth_driven", "normal_module", "normal_pressu
                  "shift_driven")
 
 
-def cache_dir():
+def cache_dir() -> Path | None:
     """Folder of the on-disk tables (None when Numba has no cache folder)."""
     base = os.environ.get("NUMBA_CACHE_DIR")
     return Path(base) / "tables" if base else None
 
 
-def table_key(geom, size):
+def table_key(geom: "MeshGeometry", size: int) -> str:
     """SHA-256 of the geometry code, the size and the shape inputs of ``geom``."""
     digest = hashlib.sha256(_GEOMETRY_SOURCE)
     digest.update(str(int(size)).encode())
@@ -44,7 +49,7 @@ def table_key(geom, size):
     return digest.hexdigest()[:32]
 
 
-def build(geom, size):
+def build(geom: "MeshGeometry", size: int) -> np.ndarray:
     """The table of ``geom`` in compiled code (bit-identical to ``geom.line_integrals``)."""
     from .geometry import GAUSS_POINTS
 
@@ -60,7 +65,7 @@ def build(geom, size):
                                bool(lead > 1e-9 * geom.base_pitch), j_max, nodes, weights)
 
 
-def load_array(path):
+def load_array(path: Path) -> np.ndarray | None:
     """A float64 array saved by :func:`save_array`, or None if missing or unreadable."""
     try:
         array = np.load(path, allow_pickle=False)
@@ -69,7 +74,7 @@ def load_array(path):
     return array if array.dtype == np.float64 else None
 
 
-def save_array(path, table):
+def save_array(path: Path, table: np.ndarray) -> None:
     """Store ``table`` at ``path`` atomically (a temp file, renamed); any OSError: skipped."""
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -81,7 +86,9 @@ def save_array(path, table):
         return
 
 
-def cached_array(memory, key, path, build, usable):
+def cached_array(memory: dict[Any, np.ndarray], key: Hashable, path: Path | None,
+                 build: Callable[[], np.ndarray],
+                 usable: Callable[[np.ndarray], bool]) -> np.ndarray:
     """``memory[key]``, else the file ``path`` if ``usable``, else ``build()`` stored there.
 
     The array is read-only and kept in ``memory`` (this process); ``path`` None
@@ -100,7 +107,7 @@ def cached_array(memory, key, path, build, usable):
     return array
 
 
-def mesh_table(geom, size):
+def mesh_table(geom: "MeshGeometry", size: int) -> np.ndarray:
     """The (read-only) table of ``geom``: from memory, else disk, else built and stored."""
     key = table_key(geom, size)
     folder = cache_dir()

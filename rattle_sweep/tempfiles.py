@@ -9,6 +9,7 @@ interrupts, the name of anything created is known and removed.
 
 import os
 import secrets
+from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -16,7 +17,7 @@ ATTEMPTS = 100  # names tried before giving up (each a 64-bit random name)
 
 
 @contextmanager
-def temp_beside(path):
+def temp_beside(path: str | os.PathLike[str]) -> Iterator[Path]:
     """A new empty file ``.<stem>.<random>.tmp`` beside ``path`` (mode 0600), as a Path.
 
     Removed if the block raises anything (KeyboardInterrupt included); a block

@@ -7,11 +7,15 @@ stale).
 """
 
 import re
+from typing import TYPE_CHECKING
 
 from ..excitation import MEASURED_FIELDS, ORDER_FIELDS
 from ..lubricant import LUBRICANT_FIELDS
 from ..schema import REQUIRED
 from .reading import builtin_text
+
+if TYPE_CHECKING:
+    from ..schema import Field
 from .schema import CASING_FIELDS, CASING_MODE_FIELDS, DRIVELINE_FIELDS, MODEL_FIELDS, SECTIONS
 
 TABLES = {**{f"keys {name}": fields for name, fields in SECTIONS.items()},
@@ -23,7 +27,7 @@ BLOCK = re.compile(r"(<!-- generated: (?P<name>[^>]+?) -->\n)(?P<body>.*?)(<!-- 
                    re.S)
 
 
-def key_table(fields):
+def key_table(fields: dict[str, "Field"]) -> str:
     """A markdown table of a table's keys: default, what is accepted, why the bounds."""
     rows = ["| key | required / default | accepted | why these bounds |", "|---|---|---|---|"]
     for name, field in fields.items():
@@ -33,13 +37,13 @@ def key_table(fields):
     return "\n".join(rows) + "\n"
 
 
-def generated(name):
+def generated(name: str) -> str:
     """The text of one generated block."""
     if name.startswith("example "):
         return f"```toml\n{builtin_text(name.split(' ', 1)[1])}```\n"
     return key_table(TABLES[name])
 
 
-def render(text):
+def render(text: str) -> str:
     """``text`` with every generated block rewritten."""
     return BLOCK.sub(lambda m: m.group(1) + generated(m.group("name")) + m.group(4), text)

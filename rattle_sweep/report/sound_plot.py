@@ -5,12 +5,16 @@ with ``--audio`` (matplotlib, through :mod:`rattle_sweep.report.plots`' helpers)
 """
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from .html import SOUND_COLUMNS, _sound
 from .results import axis_label
 
+if TYPE_CHECKING:
+    from .results import SweepResults
 
-def sound_figure(results, out_dir):
+
+def sound_figure(results: "SweepResults", out_dir: str | Path) -> tuple[Path | None, str | None]:
     """``(path, note)``: loudness N5 and sharpness per channel; ``(None, note)`` without sound."""
     from .plots import _figure, _save
 
