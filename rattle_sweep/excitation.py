@@ -79,16 +79,16 @@ class Excitation:
     seed: int = 0
 
     @classmethod
-    def of(cls, table):
+    def of(cls, table: "Excitation | dict[str, Any]") -> "Excitation":
         """An Excitation from itself or from a table (missing keys: the defaults)."""
-        if isinstance(table, cls):
+        if isinstance(table, Excitation):
             return table
         known: dict[str, Any] = {k: (tuple(v) if isinstance(v, list) else v)
                                  for k, v in table.items()
                  if k in cls.__dataclass_fields__ and v is not None}
         return cls(**known)
 
-    def replaced(self, **changes):
+    def replaced(self, **changes: Any) -> "Excitation":
         """A copy with some fields changed."""
         return replace(self, **changes)
 
@@ -111,11 +111,11 @@ class HarmonicSeries:
     phase: np.ndarray
 
     @property
-    def phi_offset(self):
+    def phi_offset(self) -> float:
         """Constant making ``φ_in(0) = 0`` [rad]."""
         return float(np.sum(self.accel / self.omega**2 * np.sin(self.phase)))
 
-    def evaluate(self, t):
+    def evaluate(self, t: np.ndarray | float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(φ, φ̇, φ̈)`` of the input at times ``t`` [s] (numpy reference)."""
         t = np.asarray(t, dtype=float)[..., None]
         arg = self.omega * t + self.phase
@@ -126,7 +126,8 @@ class HarmonicSeries:
         return ang, vel, acc
 
 
-def check_excitation_table(table, path, problems, base_dir=None):
+def check_excitation_table(table: Any, path: str, problems: list[tuple[str, str]],
+                           base_dir: Path | None = None) -> dict[str, Any] | None:
     """Validate an ``[excitation]`` table; return the checked dict (problems appended)."""
     if not isinstance(table, dict):
         problems.append((path, "missing or not a table; expected kind = 'orders' (idle_rpm, "
@@ -157,10 +158,12 @@ def check_excitation_table(table, path, problems, base_dir=None):
     return out
 
 
-def series_from_orders(table, idle_rpm=None):
+def series_from_orders(table: "Excitation | dict[str, Any]",
+                       idle_rpm: float | None = None) -> HarmonicSeries:
     """Build the series from a checked ``kind = 'orders'`` excitation (record or table)."""
     exc = Excitation.of(table)
     rpm = exc.idle_rpm if idle_rpm is None else idle_rpm
+    assert rpm is not None  # a checked 'orders' table has its idle speed
     mean = 2.0 * math.pi * rpm / 60.0
     orders = np.asarray(exc.orders, dtype=float)
     omega = orders * mean
@@ -173,11 +176,13 @@ def series_from_orders(table, idle_rpm=None):
     return HarmonicSeries(mean, omega, accel, np.asarray(phase, dtype=float))
 
 
-def series_from_record(table, idle_rpm=None, field="excitation.file"):
+def series_from_record(table: "Excitation | dict[str, Any]", idle_rpm: float | None = None,
+                       field: str = "excitation.file") -> HarmonicSeries:
     """Fourier series (to ``max_frequency_hz``) of a measured record, cut to whole cycles."""
     from .readers import read_record
 
     exc = Excitation.of(table)
+    assert exc.file is not None  # a checked 'measured' table has its file
     t, column, v = read_record(exc.file, field)
     if column == "accel_rad_s2":
         rpm = idle_rpm if idle_rpm is not None else exc.idle_rpm
@@ -230,14 +235,14 @@ def series_from_record(table, idle_rpm=None, field="excitation.file"):
     return HarmonicSeries(mean, omega, accel, phase)
 
 
-def scaled(series, factor):
+def scaled(series: HarmonicSeries, factor: float) -> HarmonicSeries:
     """The series with its fluctuating part multiplied by ``factor``."""
     if factor == 1.0:
         return series
     return HarmonicSeries(series.mean_speed, series.omega, series.accel * factor, series.phase)
 
 
-def _record_cycles(series):
+def _record_cycles(series: HarmonicSeries) -> int:
     """Smallest whole number of engine cycles over which ``series`` is periodic."""
     cycle_omega = 2.0 * math.pi / (ENGINE_CYCLE_REVS * 2.0 * math.pi / series.mean_speed)
     for q in range(1, MAX_RECORD_CYCLES + 1):
@@ -248,7 +253,8 @@ def _record_cycles(series):
                       "periodic over whole engine cycles (orders that are multiples of 0.5)"))
 
 
-def with_cycle_variability(series, cov, seed, span_s):
+def with_cycle_variability(series: HarmonicSeries, cov: float, seed: int,
+                           span_s: float) -> HarmonicSeries:
     """Seeded cycle-to-cycle variability (MODEL.md §2 v3) as an exact Fourier series.
 
     Engine cycle ``k`` (two crank revolutions) gets the factor ``1 + cov ε_k`` on
@@ -292,7 +298,8 @@ def with_cycle_variability(series, cov, seed, span_s):
                           np.angle(phasor[keep]))
 
 
-def build_series(table, idle_rpm=None, span_s=None):
+def build_series(table: "Excitation | dict[str, Any]", idle_rpm: float | None = None,
+                 span_s: float | None = None) -> HarmonicSeries:
     """The input motion of a checked excitation table, optionally at another idle speed.
 
     ``span_s`` [s], the simulated span (settling + window), is needed when the

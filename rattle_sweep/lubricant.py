@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 import numbers
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -30,6 +30,8 @@ import numpy as np
 from .errors import InputError
 from .reference import PAPER_TEMPERATURES_C, PAPER_VISCOSITIES_PA_S
 from .schema import Field, check_table
+
+Note = Callable[[str, str], None]  # note(key, message): records a problem
 
 __all__ = ["Lubricant", "lubricant_from_table", "DEFAULT_LUBRICANT_TABLE", "LUBRICANT_FIELDS",
            "LAWS"]
@@ -143,8 +145,8 @@ class Lubricant:
     min_temperature_c: float
     max_temperature_c: float
 
-    def __post_init__(self):
-        problems = []
+    def __post_init__(self) -> None:
+        problems: list[tuple[str, str]] = []
         if self.law not in LAWS:
             problems.append(("law", f"must be one of {', '.join(LAWS)} (got {self.law!r})"))
         else:
@@ -161,7 +163,7 @@ class Lubricant:
         if problems:
             raise InputError(problems)
 
-    def check_temperature(self, temperature_c, field: str = "temperature_c") -> None:
+    def check_temperature(self, temperature_c: object, field: str = "temperature_c") -> None:
         """Raise unless ``temperature_c`` is a finite number inside the validity range.
 
         Parameters
@@ -190,7 +192,7 @@ class Lubricant:
             raise InputError((field, f"{_fmt(t)} °C is outside the lubricant law's validity "
                                      f"range [{_fmt(lo)}, {_fmt(hi)}] °C"))
 
-    def density(self, temperature_c) -> float:
+    def density(self, temperature_c: float) -> float:
         """Density at ``temperature_c``.
 
         Parameters
@@ -207,7 +209,7 @@ class Lubricant:
         return _density(self.density_kg_m3, self.density_reference_c, self.expansion_per_k,
                         float(temperature_c))
 
-    def viscosity_pa_s(self, temperature_c) -> float:
+    def viscosity_pa_s(self, temperature_c: float) -> float:
         """Dynamic viscosity at ``temperature_c``.
 
         Parameters
@@ -227,7 +229,7 @@ class Lubricant:
             return self._walther_cst(t) / _CST * self.density(t)
         return self._dynamic(t)
 
-    def kinematic_cst(self, temperature_c) -> float:
+    def kinematic_cst(self, temperature_c: float) -> float:
         """Kinematic viscosity at ``temperature_c``.
 
         Parameters
@@ -349,7 +351,7 @@ def lubricant_from_table(table: dict, path: str = "lubricant") -> Lubricant:
     coefficients = None
     # Fit whenever its own inputs are valid, so fit problems are reported with the rest.
     if law is not None and density_ok and points is not None:
-        def rho(t):
+        def rho(t: float) -> float:
             return _density(rho_ref, t_ref, alpha, t)
 
         coefficients = _fit(note, law, points, rho, t_min)
@@ -362,7 +364,7 @@ def lubricant_from_table(table: dict, path: str = "lubricant") -> Lubricant:
                      min_temperature_c=t_min, max_temperature_c=t_max)
 
 
-def _read_points(table: dict, values: dict, law: str | None, note):
+def _read_points(table: dict, values: dict, law: str | None, note: Note) -> tuple | None:
     """Check that the table gives the viscosity data the law needs, and only that.
 
     ``values`` are the table's values after :func:`~rattle_sweep.schema.check_table`
@@ -428,7 +430,8 @@ def _read_points(table: dict, values: dict, law: str | None, note):
     return ts, vs, key
 
 
-def _fit(note, law: str, points, rho, t_min: float):
+def _fit(note: Note, law: str, points: tuple, rho: Callable[[float], float],
+         t_min: float) -> tuple[float, ...] | None:
     """Fit the law's coefficients through the points (sorted by temperature).
 
     ``note(key, msg)`` records a problem.
@@ -511,8 +514,10 @@ def _fit(note, law: str, points, rho, t_min: float):
 VOGEL_C_DEFAULT = 95.0
 
 
-def vogel_through(temperatures_c, viscosities_pa_s, c_c: float = VOGEL_C_DEFAULT,
-                  third_c: float = 80.0) -> tuple:
+def vogel_through(temperatures_c: Sequence[float], viscosities_pa_s: Sequence[float],
+                  c_c: float = VOGEL_C_DEFAULT,
+                  third_c: float = 80.0) -> tuple[tuple[float, float, float], list[float],
+                                                   list[float]]:
     """A Vogel law through two points with ``c`` fixed: ``(a, b, c)`` and three points.
 
     ``eta = a exp(b / (T + c))`` has three coefficients; two points fix ``a`` and

@@ -22,6 +22,7 @@ not stand :data:`BAND_PROMINENCE` times above the envelope's median is no band.
 """
 
 import math
+from collections.abc import Iterable, Sequence
 
 import numpy as np
 
@@ -35,22 +36,23 @@ MASK_BINS = 2  # a Hann-windowed line spreads over ± 2 bins
 BAND_PROMINENCE = 10 ** 0.5  # a band stands 10 dB above the envelope's median in the band
 
 
-def max_order(crank_hz):
+def max_order(crank_hz: float) -> int:
     """Highest integer crank order inside the analysis band (0-6 kHz)."""
     return int(math.floor(ANALYSIS_BAND_HZ / crank_hz))
 
 
-def tolerance_hz(freq_hz, bin_hz):
+def tolerance_hz(freq_hz: float, bin_hz: float) -> float:
     """Matching tolerance of a linearised mode: max(one bin, 0.5 % of the frequency)."""
     return max(bin_hz, 0.005 * freq_hz)
 
 
-def line_tolerance_hz(bin_hz):
+def line_tolerance_hz(bin_hz: float) -> float:
     """Matching tolerance of a mesh, sideband or order line: the nearest bin (half a bin)."""
     return 0.500001 * bin_hz
 
 
-def label(freq_hz, bin_hz, mesh_hz, crank_hz, natural_hz=()):
+def label(freq_hz: float, bin_hz: float, mesh_hz: Iterable[float], crank_hz: float,
+          natural_hz: Iterable[float] = ()) -> str:
     """Source label of a peak at ``freq_hz``."""
     tol = line_tolerance_hz(bin_hz)
     for f_mesh in mesh_hz:
@@ -71,7 +73,7 @@ def label(freq_hz, bin_hz, mesh_hz, crank_hz, natural_hz=()):
     return "unexplained"
 
 
-def local_maxima(x):
+def local_maxima(x: np.ndarray) -> np.ndarray:
     """Indices of the local maxima of ``x``, as ``scipy.signal.find_peaks(x)[0]``.
 
     A maximum is a sample, or the middle of a flat run of equal samples (the
@@ -102,15 +104,17 @@ def local_maxima(x):
     return ((starts[peak] + ends[peak]) // 2).astype(np.intp)
 
 
-def strongest_peaks(freq_hz, amplitude, count=10, fmin=0.0, fmax=np.inf):
+def strongest_peaks(freq_hz: np.ndarray, amplitude: np.ndarray, count: int = 10,
+                    fmin: float = 0.0, fmax: float = np.inf) -> np.ndarray:
     """Indices of the ``count`` strongest local maxima in [fmin, fmax], strongest first."""
     idx = local_maxima(amplitude)
     idx = idx[(freq_hz[idx] >= fmin) & (freq_hz[idx] <= fmax)]
     return idx[np.argsort(amplitude[idx])[::-1][:count]]
 
 
-def labelled_peaks(freq_hz, amplitude, mesh_hz, crank_hz, natural_hz=(), count=12,
-                   fmin=5.0, fmax=np.inf):
+def labelled_peaks(freq_hz: np.ndarray, amplitude: np.ndarray, mesh_hz: Sequence[float],
+                   crank_hz: float, natural_hz: Iterable[float] = (), count: int = 12,
+                   fmin: float = 5.0, fmax: float = np.inf) -> list[tuple[float, float, str]]:
     """The strongest peaks with their labels: list of (freq_hz, amplitude, label)."""
     bin_hz = freq_hz[1] - freq_hz[0]
     return [(float(freq_hz[i]), float(amplitude[i]),
@@ -118,7 +122,8 @@ def labelled_peaks(freq_hz, amplitude, mesh_hz, crank_hz, natural_hz=(), count=1
             for i in strongest_peaks(freq_hz, amplitude, count, fmin, fmax)]
 
 
-def mesh_line_mask(freq_hz, mesh_hz, crank_hz, sideband_orders=SIDEBAND_ORDERS):
+def mesh_line_mask(freq_hz: np.ndarray, mesh_hz: Iterable[float], crank_hz: float,
+                   sideband_orders: Iterable[int] = SIDEBAND_ORDERS) -> np.ndarray:
     """True on the bins of every mesh harmonic and its ± ``sideband_orders`` sidebands."""
     freq_hz = np.asarray(freq_hz, float)
     bin_hz = freq_hz[1] - freq_hz[0]
@@ -131,7 +136,8 @@ def mesh_line_mask(freq_hz, mesh_hz, crank_hz, sideband_orders=SIDEBAND_ORDERS):
     return mask
 
 
-def smoothed_envelope(freq_hz, amplitude, keep, octaves=SMOOTHING_OCTAVES):
+def smoothed_envelope(freq_hz: np.ndarray, amplitude: np.ndarray, keep: np.ndarray,
+                      octaves: float = SMOOTHING_OCTAVES) -> np.ndarray:
     """RMS amplitude over a window of ``octaves`` centred (geometrically) on each bin.
 
     Only the bins where ``keep`` is true count; a window with none gives 0.
@@ -148,15 +154,17 @@ def smoothed_envelope(freq_hz, amplitude, keep, octaves=SMOOTHING_OCTAVES):
     return np.sqrt(mean)
 
 
-def band_sideband_orders(excitation_orders=()):
+def band_sideband_orders(excitation_orders: Iterable[float] = ()) -> tuple[int, ...]:
     """Sideband orders masked for the band: ±1, ±2 and every integer excitation order."""
     ints = {int(round(k)) for k in excitation_orders if abs(k - round(k)) < 1e-9 and k >= 1}
     return tuple(sorted(set(SIDEBAND_ORDERS) | ints))
 
 
-def resonance_band(freq_hz, amplitude, mesh_hz, crank_hz, sideband_orders=SIDEBAND_ORDERS,
-                   band=RESONANCE_BAND_HZ, octaves=SMOOTHING_OCTAVES,
-                   min_prominence=BAND_PROMINENCE):
+def resonance_band(freq_hz: np.ndarray, amplitude: np.ndarray, mesh_hz: Iterable[float],
+                   crank_hz: float, sideband_orders: Iterable[int] = SIDEBAND_ORDERS,
+                   band: tuple[float, float] = RESONANCE_BAND_HZ,
+                   octaves: float = SMOOTHING_OCTAVES,
+                   min_prominence: float = BAND_PROMINENCE) -> tuple[float, float, float]:
     """Centre [Hz], level and prominence of the resonance band (MODEL.md §8 v3).
 
     The envelope is the ``octaves``-wide (1/6 by default) RMS of the spectrum

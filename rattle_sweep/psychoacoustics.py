@@ -38,7 +38,7 @@ METRIC_COLUMNS = ("laeq_db", "loudness_n5_sone", "loudness_mean_sone", "sharpnes
                   "roughness_asper", "crest_factor", "kurtosis", "peaks_per_s")
 
 
-def a_weighting_db(freq_hz):
+def a_weighting_db(freq_hz: np.ndarray) -> np.ndarray:
     """A-weighting [dB] at ``freq_hz`` (IEC 61672-1 eq. E.6, normalised to 0 dB at 1 kHz)."""
     f2 = np.asarray(freq_hz, float) ** 2
     f1, f2p, f3, f4 = 20.598997, 107.65265, 737.86223, 12194.217
@@ -48,7 +48,7 @@ def a_weighting_db(freq_hz):
         return 20.0 * np.log10(ra) + 2.0
 
 
-def laeq_db(p_pa, fs_hz: float) -> float:
+def laeq_db(p_pa: np.ndarray, fs_hz: float) -> float:
     """A-weighted equivalent continuous level [dB re 20 µPa] of ``p_pa`` (n,)."""
     p = np.asarray(p_pa, float)
     spec = np.fft.rfft(p - p.mean())
@@ -59,7 +59,7 @@ def laeq_db(p_pa, fs_hz: float) -> float:
     return 10.0 * math.log10(ms / P_REF_PA**2) if ms > 0.0 else -math.inf
 
 
-def impulsiveness(p_pa, fs_hz: float) -> dict:
+def impulsiveness(p_pa: np.ndarray, fs_hz: float) -> dict[str, float]:
     """Crest factor, kurtosis (Pearson: 3 for Gaussian noise) and envelope peaks per second."""
     from scipy.signal import find_peaks, hilbert
     from scipy.stats import kurtosis
@@ -79,7 +79,7 @@ def impulsiveness(p_pa, fs_hz: float) -> dict:
             "peaks_per_s": found.size * fs_hz / p.size}
 
 
-def loudness(p_pa, fs_hz: float):
+def loudness(p_pa: np.ndarray, fs_hz: float) -> tuple[float, float]:
     """ISO 532-1 time-varying loudness: ``(N5, mean)`` [sone] after the first 0.2 s.
 
     MoSQITo's, with its nonlinear decay compiled (:mod:`rattle_sweep.loudness_decay`).
@@ -94,7 +94,7 @@ def loudness(p_pa, fs_hz: float):
     return float(np.percentile(keep, 95)), float(np.mean(keep))
 
 
-def sharpness(p_pa, fs_hz: float) -> float:
+def sharpness(p_pa: np.ndarray, fs_hz: float) -> float:
     """DIN 45692 sharpness [acum] (stationary, from ISO 532-1 loudness)."""
     from mosqito.sq_metrics import sharpness_din_st
 
@@ -102,7 +102,7 @@ def sharpness(p_pa, fs_hz: float) -> float:
                                   field_type=FIELD))
 
 
-def roughness(p_pa, fs_hz: float) -> float:
+def roughness(p_pa: np.ndarray, fs_hz: float) -> float:
     """Daniel & Weber roughness [asper], the mean over its 200 ms frames."""
     from mosqito.sq_metrics import roughness_dw
 
@@ -110,14 +110,14 @@ def roughness(p_pa, fs_hz: float) -> float:
     return float(np.mean(r))
 
 
-def repeated(p_pa, fs_hz: float, min_s: float = MIN_METRIC_S):
+def repeated(p_pa: np.ndarray, fs_hz: float, min_s: float = MIN_METRIC_S) -> np.ndarray:
     """``p_pa`` repeated whole until it lasts at least ``min_s`` (itself if it does)."""
     p = np.asarray(p_pa, float)
     need = int(math.ceil(min_s * fs_hz / max(p.size, 1)))
     return np.tile(p, need) if need > 1 else p
 
 
-def metrics(p_pa, fs_hz: float) -> dict:
+def metrics(p_pa: np.ndarray, fs_hz: float) -> dict[str, float]:
     """Every :data:`METRIC_COLUMNS` value of one pressure signal ``p_pa`` (n,) [Pa].
 
     A signal shorter than :data:`MIN_METRIC_S` is first :func:`repeated`.

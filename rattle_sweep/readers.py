@@ -7,17 +7,25 @@ inside the readers that need it.
 """
 
 import tomllib
+from collections.abc import Iterable, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .errors import InputError
 
+if TYPE_CHECKING:
+    import pandas as pd
+
+PathLike = str | Path
+
 RECORD_COLUMNS = ("accel_rad_s2", "speed_rpm", "speed_rad_s")
 MAX_RECORD_ROWS = 1_000_000
 
 
-def _numeric(frame, names, file, field, what):
+def _numeric(frame: "pd.DataFrame", names: Sequence[str], file: PathLike, field: str,
+             what: str) -> list[np.ndarray]:
     """The named columns as float arrays; InputError if any is not numeric."""
     try:
         return [frame[name].to_numpy(dtype=float) for name in names]
@@ -25,7 +33,7 @@ def _numeric(frame, names, file, field, what):
         raise InputError((field, f"{file}: non-numeric {what}")) from None
 
 
-def _finite(arrays, file, field, what):
+def _finite(arrays: Iterable[np.ndarray], file: PathLike, field: str, what: str) -> None:
     if not all(np.all(np.isfinite(a)) for a in arrays):
         raise InputError((field, f"{file}: NaN or infinite {what}"))
 
@@ -34,7 +42,7 @@ MAX_TOML_DEPTH = 16  # tables and arrays within each other: ours need 4
 MAX_TOML_BYTES = 16 * 2**20  # a gearbox or study file is a few kB
 
 
-def read_toml(path, field):
+def read_toml(path: PathLike, field: str) -> dict[str, Any]:
     """A TOML file as a table; InputError on ``field`` if it is not valid TOML."""
     path = Path(path)
     if path.is_dir():
@@ -55,7 +63,7 @@ def read_toml(path, field):
     return table
 
 
-def table_depth(value):
+def table_depth(value: object) -> int:
     """Nesting depth of tables and lists, without recursion (a hostile file may be deep)."""
     deepest, stack = 0, [(value, 1)]
     while stack:
@@ -69,7 +77,8 @@ def table_depth(value):
     return deepest
 
 
-def read_record(file, field="excitation.file"):
+def read_record(file: PathLike,
+                field: str = "excitation.file") -> tuple[np.ndarray, str, np.ndarray]:
     """Read a measured record into ``(time_s, column, values)``; InputError if unusable."""
     import pandas as pd
 
@@ -101,7 +110,7 @@ def read_record(file, field="excitation.file"):
     return t, found[0], v
 
 
-def _row_count(path):
+def _row_count(path: Path) -> int:
     """Rows of a record without parsing it: Parquet's footer, or a CSV's newlines."""
     if path.suffix == ".parquet":
         import pyarrow.parquet as pq
@@ -119,7 +128,7 @@ def _row_count(path):
     return max(0, lines - 1)  # the header
 
 
-def read_measured(path):
+def read_measured(path: PathLike) -> tuple[np.ndarray, np.ndarray]:
     """A measured spectrum CSV (``freq_hz, amplitude``): ``(freq, amp)``; InputError if bad."""
     path = Path(path)
     field = "measured"
@@ -137,7 +146,7 @@ def read_measured(path):
     return freq[order], amp[order]
 
 
-def _read_csv(path, field, expected):
+def _read_csv(path: Path, field: str, expected: str) -> "pd.DataFrame":
     """A user's CSV as a frame with stripped column names; InputError in one line if not."""
     import pandas as pd
 
@@ -160,7 +169,8 @@ MAX_FRF_POINTS = 65_536  # frequency rows: 0.5 Hz steps to 32 kHz
 MAX_ACCELERANCE = 1e6  # |re|, |im| [m/s^2/N]: a gearbox casing's peaks are far below
 
 
-def read_frf(path, field="casing.file"):
+def read_frf(path: PathLike,
+             field: str = "casing.file") -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """An accelerance FRF CSV: ``(freq_hz, {column: values})``; InputError if unusable.
 
     ``freq_hz`` and any number of ``<sensor>.<bearing>.<x|y>.re`` / ``.im``

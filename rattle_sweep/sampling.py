@@ -14,12 +14,17 @@ same case ids and resumes.
 import math
 import re
 import warnings
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .errors import InputError
 from .ranges import canonical
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 METHODS = ("sobol", "lhs", "random")
 MAX_CASES = 100_000  # of one sample
@@ -42,11 +47,11 @@ class Param:
     high: float | None = None
 
     @property
-    def text(self):
+    def text(self) -> str:
         """``path~dist(a,b)`` as given (canonical numbers)."""
         return f"{self.key}~{self.dist}({self.a:g},{self.b:g})"
 
-    def frozen(self):
+    def frozen(self) -> Any:
         """The untruncated ``scipy.stats`` distribution."""
         from scipy import stats
 
@@ -54,7 +59,7 @@ class Param:
             return stats.uniform(loc=self.a, scale=self.b - self.a)
         return stats.norm(loc=self.a, scale=self.b)
 
-    def ppf(self, u):
+    def ppf(self, u: np.ndarray) -> np.ndarray:
         """Values at unit-cube coordinates ``u`` of the distribution truncated to the range."""
         dist = self.frozen()
         lo = 0.0 if self.low is None else float(dist.cdf(self.low))
@@ -67,7 +72,7 @@ class Param:
         return x
 
 
-def parse_param(text, option="param"):
+def parse_param(text: str, option: str = "param") -> "Param":
     """Parse ``PATH~uniform(a,b)`` or ``PATH~normal(mu,sd)`` (bounds are added later)."""
     from .axes import axis_keyword
 
@@ -97,7 +102,7 @@ def parse_param(text, option="param"):
     return Param(axis_keyword(key, option), dist, canonical(a), canonical(b))
 
 
-def bounded(param, table):
+def bounded(param: "Param", table: dict[str, Any]) -> "Param":
     """``param`` with its field's valid range (InputError if the range has no mass)."""
     from dataclasses import replace
 
@@ -123,7 +128,7 @@ def bounded(param, table):
     return p
 
 
-def unit_points(n, d, method="sobol", seed=0):
+def unit_points(n: int, d: int, method: str = "sobol", seed: int = 0) -> np.ndarray:
     """``(n, d)`` points in the unit cube, deterministic per ``seed``."""
     from scipy.stats import qmc
 
@@ -138,7 +143,8 @@ def unit_points(n, d, method="sobol", seed=0):
     raise InputError(("method", f"got {method!r}; expected one of {', '.join(METHODS)}"))
 
 
-def sample_points(params, n, method="sobol", seed=0):
+def sample_points(params: Sequence["Param"], n: int, method: str = "sobol",
+                  seed: int = 0) -> list[dict[str, float]]:
     """The sample: ``n`` dicts ``{key: value}`` (canonical floats), one per case."""
     u = unit_points(n, len(params), method, seed)
     columns = [p.ppf(u[:, k]) for k, p in enumerate(params)]
@@ -146,7 +152,7 @@ def sample_points(params, n, method="sobol", seed=0):
             for i in range(n)]
 
 
-def wilson_interval(k, n, z=Z95):
+def wilson_interval(k: int, n: int, z: float = Z95) -> tuple[float, float]:
     """Wilson score interval of a binomial proportion ``k/n``: ``(low, high)``."""
     if n <= 0:
         return (math.nan, math.nan)
@@ -157,7 +163,7 @@ def wilson_interval(k, n, z=Z95):
     return (max(0.0, centre - half), min(1.0, centre + half))
 
 
-def spearman(x, y):
+def spearman(x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
     """Spearman rank correlation and its p-value (NaN when either is constant)."""
     from scipy import stats
 
@@ -168,7 +174,8 @@ def spearman(x, y):
     return float(res.statistic), float(res.pvalue)
 
 
-def first_order_indices(params, x, y, seed=0):
+def first_order_indices(params: Sequence["Param"], x: np.ndarray, y: np.ndarray, seed: int = 0
+                        ) -> tuple[dict[str, tuple[float, float]] | None, str | None]:
     """First-order variance-based (Sobol') indices by SALib's RBD-FAST, or a note.
 
     RBD-FAST estimates the first-order indices from any sample (no Saltelli
@@ -196,14 +203,17 @@ def first_order_indices(params, x, y, seed=0):
         None
 
 
-def summarise(frame, params, wheels, seed=0):
+def summarise(frame: "pd.DataFrame", params: Sequence["Param"], wheels: Sequence[str],
+              seed: int = 0) -> tuple[list[dict[str, Any]], list[dict[str, Any]], list[str]]:
     """Per wheel: P(RR max > 1) with its Wilson interval, and each parameter's influence.
 
     ``frame``: one row per finished case with a column per parameter key and
     one per wheel (RR max; NaN for a failed case, left out of the counts).
     Returns ``(probabilities, influence, notes)``: lists of dict rows.
     """
-    probabilities, influence, notes = [], [], []
+    probabilities: list[dict[str, Any]] = []
+    influence: list[dict[str, Any]] = []
+    notes: list[str] = []
     keys = [p.key for p in params]
     for wheel in wheels:
         rows = frame[np.isfinite(frame[wheel].to_numpy(float))]

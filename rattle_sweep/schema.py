@@ -7,6 +7,7 @@ so that a gearbox or study file gets one complete report.
 import math
 import re
 from dataclasses import dataclass, replace
+from typing import Any
 
 REQUIRED = object()
 # Names become file and channel names (figures, spectra channels): keep them
@@ -16,7 +17,7 @@ NAME_RULE = ("a name of 1-64 letters, digits, '_', '.', '+' or '-', starting wit
              "or digit")
 
 
-def plain_name(name):
+def plain_name(name: object) -> bool:
     """True for a name safe to use in file names (no separators, no '..')."""
     return isinstance(name, str) and NAME_PATTERN.fullmatch(name) is not None and ".." not in name
 
@@ -46,7 +47,7 @@ class Field:
     why: str = ""
     max_items: int = 64
 
-    def accepted(self):
+    def accepted(self) -> str:
         """Describe what is accepted, for error messages."""
         if self.choices:
             return "one of " + ", ".join(repr(c) for c in self.choices)
@@ -63,22 +64,23 @@ class Field:
         return f"{name} in {lb}{lo}, {hi}{rb}{unit}"
 
 
-def positive(unit="", kind=float, default=REQUIRED, high=None, why=""):
+def positive(unit: str = "", kind: type = float, default: object = REQUIRED,
+             high: float | None = None, why: str = "") -> "Field":
     """A strictly positive number, at most ``high`` (a plausibility bound, said in ``why``)."""
     return Field(kind, default, low=0.0, open_low=True, high=high, unit=unit, why=why)
 
 
-def _short(value, limit=60):
+def _short(value: object, limit: int = 60) -> str:
     """``repr(value)`` cut to ``limit`` characters: a message stays one short line."""
     text = repr(value)
     return text if len(text) <= limit else text[:limit - 3] + "..."
 
 
-def _is_number(value):
+def _is_number(value: object) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
-def _in_range(field, x):
+def _in_range(field: Field, x: float) -> bool:
     if field.low is not None and (x < field.low or (field.open_low and x == field.low)):
         return False
     if field.high is not None and (x > field.high or (field.open_high and x == field.high)):
@@ -86,7 +88,7 @@ def _in_range(field, x):
     return True
 
 
-def check_value(field, value, path, problems):
+def check_value(field: Field, value: Any, path: str, problems: list[tuple[str, str]]) -> Any:
     """Return the converted value, or ``None`` after appending a problem."""
     bad = (path, f"got {_short(value)}; expected {field.accepted()}")
     if field.kind is bool:
@@ -120,7 +122,8 @@ def check_value(field, value, path, problems):
     return field.kind(value)
 
 
-def _check_items(field, value, path, problems):
+def _check_items(field: Field, value: Any, path: str,
+                 problems: list[tuple[str, str]]) -> list[float] | None:
     """A ``per_item`` list: the list of floats, or ``None`` after its problems.
 
     A value that is not a list (a tuple is accepted, for Python callers) is one
@@ -134,7 +137,8 @@ def _check_items(field, value, path, problems):
     return None if any(v is None for v in values) else values
 
 
-def check_table(table, fields, path, problems):
+def check_table(table: Any, fields: dict[str, Field], path: str,
+                problems: list[tuple[str, str]]) -> dict[str, Any]:
     """Check ``table`` against ``fields``; return a dict with defaults filled in.
 
     Missing required keys, unknown keys and bad values are appended to

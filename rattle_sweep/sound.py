@@ -176,9 +176,9 @@ def read_ntf(path, bearings, min_hz: float, where: str = "sound.ntf_file") -> Nt
         k, d = bearings.index(parts[0]), DIRECTIONS.index(parts[1])
         table[:, k, d] += values if parts[2] == "re" else 1j * values
         seen.add(tuple(parts))
-    for b, d, part in seen:
-        if (b, d, "im" if part == "re" else "re") not in seen:
-            raise InputError((where, f"{file}: {b}.{d} needs both .re and .im"))
+    for bearing, direction, part in seen:
+        if (bearing, direction, "im" if part == "re" else "re") not in seen:
+            raise InputError((where, f"{file}: {bearing}.{direction} needs both .re and .im"))
     return Ntf(freq, table, tuple(bearings), str(file))
 
 

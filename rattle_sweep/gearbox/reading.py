@@ -140,7 +140,7 @@ def parse_gearbox(table, base_dir=None):
     listener = _check_sound(table.get("sound"), list(raw["bearings"]), base_dir, problems)
     if problems:
         raise InputError(problems)
-    assert lubricant is not None  # else a problem above
+    assert lubricant is not None and excitation is not None  # else a problem above
     resolved = _resolved_table(name, sections, model, table.get("lubricant", {}), excitation)
     # Only a damper or a casing enters the canonical table: a gearbox without them
     # (or with kind = "input") keeps the case ids it had before they existed.
