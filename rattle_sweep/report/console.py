@@ -2,18 +2,26 @@
 
 import math
 import shutil
-from typing import Any
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Literal
 
 from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
+
+if TYPE_CHECKING:
+    from ..design import OnsetResult, SampleResult
+    from ..model import Case
+    from ..modes import Mode
+    from ..sweep import Outcome, SweepSpec
 
 # At least 140 columns (the geometry table's width): a narrow terminal wraps
 # lines rather than losing digits to rich's truncation.
 console = Console(width=max(140, shutil.get_terminal_size((140, 24)).columns))
 
 
-def print_geometry(case):
+def print_geometry(case: "Case") -> None:
     """Derived geometry of every mesh: radii, contact ratios, mesh frequency."""
     from ..metrics import mesh_frequency_hz
 
@@ -37,7 +45,7 @@ def print_geometry(case):
                   f"{case.viscosity_pa_s:.5g} Pa s")
 
 
-def print_case(case, result, out_dir):
+def print_case(case: "Case", result: Any, out_dir: Path) -> None:
     """Status line and a per-wheel table of one simulated case."""
     row = result.case
     status = row["status"]
@@ -73,7 +81,7 @@ def print_case(case, result, out_dir):
 class sweep_progress:  # noqa: N801 - used as a context manager like rich's own
     """A rich progress bar with ETA; the context value is the per-case callback."""
 
-    def __init__(self, total):
+    def __init__(self, total: int) -> None:
         from rich.progress import (
             BarColumn,
             MofNCompleteColumn,
@@ -89,21 +97,21 @@ class sweep_progress:  # noqa: N801 - used as a context manager like rich's own
         self.total = total
         self.task: Any = None
 
-    def __enter__(self):
+    def __enter__(self) -> Callable[[int, int, Any], None]:
         self.progress.start()
         self.task = self.progress.add_task("sweep", total=None)
 
-        def advance(done, todo, result):
+        def advance(done: int, todo: int, result: Any) -> None:
             self.progress.update(self.task, completed=done, total=todo)
 
         return advance
 
-    def __exit__(self, *exc):
+    def __exit__(self, *exc: object) -> Literal[False]:
         self.progress.stop()
         return False
 
 
-def print_sweep(spec, outcome):
+def print_sweep(spec: "SweepSpec", outcome: "Outcome") -> None:
     """The summary table: one row per case, swept values, RR max per wheel."""
     from ..storage import load
     from .tables import rr_table
@@ -140,7 +148,7 @@ def print_sweep(spec, outcome):
         console.print(f"  [red]{row.status}[/red] {row.case_id}: {escape(str(row.message))}")
 
 
-def print_modes(case, modes):
+def print_modes(case: "Case", modes: Sequence["Mode"]) -> None:
     """One row per linearised mode: frequencies, damping ratio, dominant body."""
     table = Table(title=f"{case.gearbox.name}: linearised modes at {case.temperature_c:g} °C "
                   f"(η = {case.viscosity_pa_s:.4g} Pa s, {case.idle_rpm:g} rpm)")
@@ -154,7 +162,7 @@ def print_modes(case, modes):
     console.print(table)
 
 
-def print_verdicts(verdicts, note):
+def print_verdicts(verdicts: Sequence[Any], note: str) -> None:
     """The paper-validation table: the verdict over 0.9×, 1.0× and 1.1× the amplitudes."""
     from ..validation import NOT_MODELLED
 
@@ -176,7 +184,7 @@ def print_verdicts(verdicts, note):
                   f"differ, of {len(verdicts)} claims judged.")
 
 
-def print_sample(result):
+def print_sample(result: "SampleResult") -> None:
     """P(RR max > 1) per wheel with its 95 % Wilson interval, and the parameter ranking."""
     from .tables import influence_table, probability_table
 
@@ -188,7 +196,7 @@ def print_sample(result):
                   f"{result.out_dir}/sample/)")
 
 
-def print_onsets(result):
+def print_onsets(result: "OnsetResult") -> None:
     """The onsets table: one row per crossing of RR max = 1 (or per wheel that never crosses)."""
     from .tables import onset_table
 

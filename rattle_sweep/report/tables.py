@@ -9,10 +9,19 @@ markdown report are all built from it.
 
 import math
 import os
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 from .results import SHORT, axis_value
+
+if TYPE_CHECKING:
+    import pandas as pd
+    from rich.table import Table
+
+    from ..design import SampleResult
+    from .results import SweepResults
 
 BAND_CAPTION = ("band: centre of the 1/6-octave smoothed spectrum over 150-3000 Hz with the "
                 "mesh lines and their sidebands removed; mode: the wheel's linearised film mode")
@@ -25,12 +34,12 @@ class TableModel:
     """A table of text cells; ``emphasis[(row, col)]`` marks cells to highlight."""
 
     title: str
-    header: list
-    rows: list
-    emphasis: dict = field(default_factory=dict)
+    header: list[str]
+    rows: list[list[str]]
+    emphasis: dict[tuple[int, int], str] = field(default_factory=dict)
     left: int = 0  # the last ``left`` columns are left-aligned and not wrapped
 
-    def rich(self, styles=None):
+    def rich(self, styles: Mapping[str | None, str] | None = None) -> "Table":
         """A ``rich.table.Table`` (bold red: rattles; red: a status not ok)."""
         from rich.table import Table
 
@@ -45,7 +54,7 @@ class TableModel:
                             enumerate(cells)])
         return table
 
-    def markdown(self):
+    def markdown(self) -> str:
         """The table as markdown (bold for any emphasis), pipes escaped."""
         lines = ["| " + " | ".join(self.header) + " |", "|" + "---|" * len(self.header)]
         for r, cells in enumerate(self.rows):
@@ -54,17 +63,18 @@ class TableModel:
         return "\n".join(lines)
 
 
-def _styled(text, style):
+def _styled(text: str, style: str | None) -> str:
     return f"[{style}]{text}[/{style}]" if style else text
 
 
-def _fmt_rr(value):
+def _fmt_rr(value: float | None) -> str:
     if value is None or (isinstance(value, float) and math.isnan(value)):
         return "-"
     return f"{value:.2f}"
 
 
-def rr_table(title, cases, axes, wheels, rr, case_column=True):
+def rr_table(title: str, cases: "pd.DataFrame", axes: Sequence[str], wheels: Sequence[str],
+             rr: Mapping[tuple[str, str], float], case_column: bool = True) -> TableModel:
     """RR max per wheel, one row per case: swept values, rattling wheels, status.
 
     ``rr`` maps ``(case_id, wheel)`` to RR max (absent: no metrics).
@@ -89,7 +99,7 @@ def rr_table(title, cases, axes, wheels, rr, case_column=True):
     return TableModel(title, header, rows, emphasis, left=3 if case_column else 2)
 
 
-def results_rr_table(results):
+def results_rr_table(results: "SweepResults") -> TableModel:
     """The RR table of a collected sweep (:class:`~rattle_sweep.report.results.SweepResults`)."""
     rr = {(cid, w): float(v) for cid, row in results.rr.iterrows() for w, v in row.items()
           if not math.isnan(v)} if results.wheels else {}
@@ -97,12 +107,12 @@ def results_rr_table(results):
                     results.cases, [*results.axes] or [results.primary], results.wheels, rr)
 
 
-def _fmt_band(centre, mode):
+def _fmt_band(centre: float, mode: float) -> str:
     fmt = ["-" if math.isnan(v) else f"{v:.0f}" for v in (centre, mode)]
     return "-" if fmt == ["-", "-"] else f"{fmt[0]} / {fmt[1]}"
 
 
-def band_table(results):
+def band_table(results: "SweepResults") -> TableModel:
     """The resonance-band table: swept values, ``band / film mode`` Hz per wheel."""
     cols = [*results.axes] or [results.primary]
     rows = []
@@ -117,7 +127,7 @@ def band_table(results):
                       + list(results.wheels), rows)
 
 
-def settings_line(results):
+def settings_line(results: "SweepResults") -> str:
     """Gearbox, fixed values and solver settings in one line."""
     parts = [f"gearbox {results.gearbox}"]
     parts += [axis_value(k, v) for k, v in results.fixed.items()]
@@ -130,7 +140,7 @@ def settings_line(results):
     return "; ".join(parts)
 
 
-def print_report(results):
+def print_report(results: "SweepResults") -> None:
     """The summary and resonance-band tables on the terminal (rich)."""
     from .console import console
 
@@ -142,7 +152,8 @@ def print_report(results):
         console.print(f"note: {note}")
 
 
-def markdown(results, figures=(), base_dir=None, figure_notes=()):
+def markdown(results: "SweepResults", figures: Iterable[tuple[str, Path]] = (),
+             base_dir: Path | None = None, figure_notes: Iterable[str] = ()) -> str:
     """The report as markdown.
 
     ``figures`` are ``(caption, path)`` pairs, linked relative to ``base_dir``
@@ -169,12 +180,12 @@ def markdown(results, figures=(), base_dir=None, figure_notes=()):
     return "\n".join(parts)
 
 
-def _g(value, fmt="{:.3g}"):
+def _g(value: Any, fmt: str = "{:.3g}") -> str:
     return "-" if value is None or (isinstance(value, float) and math.isnan(value)) else (
         fmt.format(value))
 
 
-def probability_table(result):
+def probability_table(result: "SampleResult") -> TableModel:
     """Per wheel: rattling cases, P(RR max > 1) and its 95 % Wilson interval."""
     rows, emphasis = [], {}
     for r, p in enumerate(result.probabilities):
@@ -186,7 +197,7 @@ def probability_table(result):
                       ["wheel", "cases", "rattling", "P(rattle)", "95 % interval"], rows, emphasis)
 
 
-def influence_table(result):
+def influence_table(result: "SampleResult") -> TableModel:
     """Per wheel, the parameters by |Spearman rank correlation| of RR max, with Sobol' S1."""
     rows = []
     for wheel in result.wheels:
@@ -202,7 +213,7 @@ def influence_table(result):
                                            "Sobol' S1"], rows, left=0)
 
 
-def onset_table(rows, key):
+def onset_table(rows: Sequence[Mapping[str, Any]], key: str) -> TableModel:
     """The onsets: wheel, onset value, its bracket, status and direction."""
     from ..onset import CROSSES
 
