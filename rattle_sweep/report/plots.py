@@ -358,8 +358,8 @@ def campbell_figure(results, out_dir, fmax_hz=FMAX_HZ):
             ax.annotate(f"{n}×{name}" if n > 1 else name, (1.0, n * f_mesh),
                         xycoords=("axes fraction", "data"), xytext=(3, 0),
                         textcoords="offset points", va="center", fontsize="x-small")
-    for k in orders:
-        ax.axhline(k * crank, color="C7", ls=":", lw=1.0, zorder=2)
+    for order in orders:
+        ax.axhline(order * crank, color="C7", ls=":", lw=1.0, zorder=2)
     ax.set_xlim(temps[0] - 2.0, temps[-1] + 2.0)
     ax.set_ylim(0.0, top)
     ax.set_xlabel(axis_label("temperature_c"))

@@ -21,6 +21,8 @@ from ..errors import InputError
 if TYPE_CHECKING:  # pandas is imported when a results folder is read
     import pandas as pd
 
+    from ..model import Case
+
 # case keyword -> (what it is, unit), for axis labels and table headers
 AXIS_LABELS = {kw: (what, unit) for kw, unit, what in AXES.values()}
 SHORT = {"temperature_c": "T [°C]", "journal_clearance_um": "clearance [µm]",
@@ -75,27 +77,27 @@ class SweepResults:
     sweep: dict = field(default_factory=dict)
     notes: list = field(default_factory=list)
 
-    def lines_of(self, case_id, wheel):
+    def lines_of(self, case_id: str, wheel: str) -> "pd.DataFrame":
         """The stored expected lines of one wheel in one case (empty if none)."""
         if not len(self.lines):
             return self.lines
         return self.lines[(self.lines.case_id == case_id) & (self.lines.wheel == wheel)]
 
-    def case(self, case_id):
+    def case(self, case_id: str) -> "Case | None":
         """The resolved Case of ``case_id``, from its file's metadata (None if not)."""
         return case_from_metadata(self.directory, case_id)
 
     @property
-    def primary(self):
+    def primary(self) -> str:
         """The first swept axis (the x axis of most figures), or ``temperature_c``."""
         return self.axes[0] if self.axes else next(iter(self.fixed), "temperature_c")
 
     @property
-    def ok_cases(self):
+    def ok_cases(self) -> "pd.DataFrame":
         """Rows of the cases that have metrics (status ok or not_settled)."""
         return self.cases[self.cases.case_id.isin(self.rr.dropna(how="all").index)]
 
-    def slice_cases(self, keep):
+    def slice_cases(self, keep: Iterable[str]) -> "pd.DataFrame":
         """Rows whose swept axes other than ``keep`` sit at their first value."""
         rows = self.ok_cases
         for axis in self.axes:
@@ -103,7 +105,7 @@ class SweepResults:
                 rows = rows[rows[axis] == rows[axis].min()] if len(rows) else rows
         return rows
 
-    def slice_note(self, keep):
+    def slice_note(self, keep: Iterable[str]) -> str:
         """Where the slice of :meth:`slice_cases` is taken, as text ('' if nowhere)."""
         rows = self.ok_cases
         parts = [axis_value(a, rows[a].min()) for a in self.axes if a not in keep and len(rows)]
@@ -111,19 +113,19 @@ class SweepResults:
         return ", ".join(parts)
 
 
-def axis_label(keyword):
+def axis_label(keyword: str) -> str:
     """``oil temperature [°C]`` for an axis keyword."""
     what, unit = AXIS_LABELS.get(keyword, (keyword, ""))
     return f"{what} [{unit}]" if unit else what
 
 
-def axis_value(keyword, value):
+def axis_value(keyword: str, value: float) -> str:
     """``temperature_c = 20 °C`` style text."""
     unit = AXIS_LABELS.get(keyword, ("", ""))[1]
     return f"{AXIS_LABELS.get(keyword, (keyword,))[0]} {value:g} {unit}".rstrip()
 
 
-def _read_sweep_toml(directory):
+def _read_sweep_toml(directory: str | Path) -> dict[str, Any]:
     path = Path(directory) / "sweep.toml"
     if not path.is_file():
         return {}
@@ -132,7 +134,7 @@ def _read_sweep_toml(directory):
     return read_toml(path, "dir")
 
 
-def case_from_metadata(directory, case_id):
+def case_from_metadata(directory: str | Path, case_id: str) -> "Case | None":
     """The :class:`~rattle_sweep.model.Case` a result file was computed for, from its metadata.
 
     Resolved from the parameters stored in ``cases/<case_id>.parquet`` (the
@@ -151,7 +153,7 @@ def case_from_metadata(directory, case_id):
         return None
 
 
-def collect(directory):
+def collect(directory: str | Path) -> SweepResults:
     """Read ``directory`` for the report (InputError if it holds no finished case).
 
     The sweep's cases are the ids listed in ``sweep.toml``; a folder without
@@ -220,7 +222,7 @@ def collect(directory):
                         cases, wheels, rr, bands, lines, modes, table, notes)
 
 
-def spectral_lines(results, case_id, wheel):
+def spectral_lines(results: SweepResults, case_id: str, wheel: str) -> tuple[list[float], float]:
     """The lines that explain a wheel's spectrum, as stored in ``lines/``.
 
     Returns
@@ -237,7 +239,7 @@ def spectral_lines(results, case_id, wheel):
             float(crank.iloc[0]) if len(crank) else float("nan"))
 
 
-def excitation_orders(results, case_id):
+def excitation_orders(results: SweepResults, case_id: str) -> list[float]:
     """The excitation's engine orders, as stored (none for a measured record)."""
     rows = results.lines[(results.lines.case_id == case_id)
                          & (results.lines.kind == "excitation_order")] if len(
@@ -268,7 +270,7 @@ def read_spectra(results: "SweepResults", channels: Iterable[str], case_ids: Ite
 
 
 # ------------------------------------------------------------------ choices (checked)
-def choose_wheel(results, wheel=None):
+def choose_wheel(results: SweepResults, wheel: str | None = None) -> str | None:
     """The named wheel, or the one with the highest RR max in the sweep."""
     if wheel is not None:
         if wheel not in results.wheels:
@@ -281,7 +283,7 @@ def choose_wheel(results, wheel=None):
         results.wheels[0])
 
 
-def choose_cases(results, text=None):
+def choose_cases(results: SweepResults, text: str | None = None) -> list[str]:
     """Case ids for time histories: a comma list (unique prefixes), else coldest and hottest."""
     ids = list(results.cases.case_id)
     if text:
@@ -302,7 +304,7 @@ def choose_cases(results, text=None):
     return list(dict.fromkeys([ordered.case_id.iloc[0], ordered.case_id.iloc[-1]]))
 
 
-def check_channel(results, channel, wheel):
+def check_channel(results: SweepResults, channel: str | None, wheel: str | None) -> str:
     """The overlay's channel: the named one (checked) or ``<wheel>.accel_tangential``."""
     from ..storage import load
 
