@@ -339,7 +339,8 @@ def report(
             from .storage import atomic_text
 
             typer.echo(f"wrote {atomic_text(page, results.directory / PAGE_NAME)}")
-        figures, notes = [], []
+        figures: list[tuple[str, Path]] = []
+        notes: list[str] = []
         if plots or spectrum is not None:
             from .report.plots import write_figures
 

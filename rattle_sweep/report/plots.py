@@ -24,7 +24,9 @@ state, and written atomically (temp file, then ``os.replace``).
 """
 
 import math
+from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -37,6 +39,14 @@ from .results import (
     spectral_lines,
 )
 
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+    from ..design import SampleResult
+    from .results import SweepResults
+
+Made = tuple[Path | None, str | None]  # a figure's path, or None and why not
+
 FMAX_HZ = 1500.0  # default top of the waterfall and Campbell plots
 DYNAMIC_RANGE_DB = 80.0  # colour range of the waterfall below its maximum
 HISTORY_SPAN_S = 0.3  # time histories show the first 0.3 s of the window (4 crank revs)
@@ -45,7 +55,8 @@ WATERFALL_ROWS = 400  # at most this many peak-hold bands (at least one crank or
 CAMPBELL_HARMONIC_MESHES = 2  # more meshes: only their fundamentals, or the lines hide the modes
 
 
-def _figure(width=8.0, height=5.0, rows=1, sharex=False):
+def _figure(width: float = 8.0, height: float = 5.0, rows: int = 1,
+            sharex: bool = False) -> tuple["Figure", Any]:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -55,26 +66,26 @@ def _figure(width=8.0, height=5.0, rows=1, sharex=False):
     return fig, axes if rows > 1 else axes[0]
 
 
-def _save(fig, path):
+def _save(fig: "Figure", path: Path) -> Path:
     """Write a PNG atomically: the figure exists whole or not at all."""
     from ..storage import atomic_file
 
     return atomic_file(path, lambda tmp: fig.savefig(tmp, format="png"))
 
 
-def case_text(results, case_id):
+def case_text(results: "SweepResults", case_id: str) -> str:
     """``oil temperature 20 °C, journal clearance 10 µm`` for a case."""
     row = results.cases.set_index("case_id").loc[case_id]
     return ", ".join(axis_value(a, row[a]) for a in dict.fromkeys(
         ["temperature_c", *results.axes]))
 
 
-def _safe(name):
+def _safe(name: object) -> str:
     return "".join(c if c.isalnum() or c in "-_." else "_" for c in str(name))
 
 
 # --------------------------------------------------------------------------- RR max
-def rr_figure(results, out_dir):
+def rr_figure(results: "SweepResults", out_dir: str | Path) -> Made:
     """Each wheel's RR max against the primary swept axis, with the RR = 1 line."""
     x_axis = results.primary
     rows = results.slice_cases({x_axis})
@@ -102,7 +113,8 @@ def rr_figure(results, out_dir):
 
 
 # ------------------------------------------------------------------------ waterfall
-def peak_hold(freq, amplitude, fmax_hz, rows=WATERFALL_ROWS):
+def peak_hold(freq: np.ndarray, amplitude: np.ndarray, fmax_hz: float,
+              rows: int = WATERFALL_ROWS) -> tuple[np.ndarray, np.ndarray]:
     """Maximum amplitude in each of ``rows`` equal bands of 0-``fmax_hz``.
 
     A line spectrum drawn bin by bin at a few hundred pixels aliases into
@@ -122,7 +134,8 @@ def peak_hold(freq, amplitude, fmax_hz, rows=WATERFALL_ROWS):
     return 0.5 * (edges[1:] + edges[:-1]), peaks
 
 
-def waterfall_figure(results, wheel, out_dir, fmax_hz=FMAX_HZ):
+def waterfall_figure(results: "SweepResults", wheel: str, out_dir: str | Path,
+                     fmax_hz: float = FMAX_HZ) -> Made:
     """Swept parameter against frequency for one wheel, amplitude in dB as colour."""
     from matplotlib.lines import Line2D
 
@@ -156,7 +169,7 @@ def waterfall_figure(results, wheel, out_dir, fmax_hz=FMAX_HZ):
     half = 0.5 * (np.diff(x).min() if x.size > 1 else 1.0)
     xs = np.concatenate([[x[0] - half], x, [x[-1] + half]])  # lines across the cells
 
-    def per_case(values):
+    def per_case(values: Any) -> np.ndarray:
         return np.concatenate([[values[0]], values, [values[-1]]])
 
     lines = [spectral_lines(results, cid, wheel) for cid in ids]
@@ -201,7 +214,8 @@ def waterfall_figure(results, wheel, out_dir, fmax_hz=FMAX_HZ):
 
 
 # -------------------------------------------------------------------- time histories
-def history_figure(results, case_id, wheel, out_dir, span_s=HISTORY_SPAN_S):
+def history_figure(results: "SweepResults", case_id: str, wheel: str | None,
+                   out_dir: str | Path, span_s: float = HISTORY_SPAN_S) -> Made:
     """Film thickness, RR and input acceleration of one case (paper figs. 6-8)."""
     from ..storage import load
 
@@ -244,7 +258,8 @@ def history_figure(results, case_id, wheel, out_dir, span_s=HISTORY_SPAN_S):
 
 
 # ------------------------------------------------------------------------ rattle map
-def rattle_map_figure(results, wheel, out_dir, axes=None):
+def rattle_map_figure(results: "SweepResults", wheel: str | None, out_dir: str | Path,
+                      axes: tuple[str, str] | None = None) -> Made:
     """RR max of one wheel over two swept axes (``axes``, default the first two), RR = 1 contour.
 
     The grid is drawn cell by cell (one cell per case, the swept values as tick
@@ -307,7 +322,8 @@ def rattle_map_figure(results, wheel, out_dir, axes=None):
 
 
 # -------------------------------------------------------------------------- Campbell
-def campbell_figure(results, out_dir, fmax_hz=FMAX_HZ):
+def campbell_figure(results: "SweepResults", out_dir: str | Path,
+                    fmax_hz: float = FMAX_HZ) -> Made:
     """Undamped natural frequencies against oil temperature, with mesh and order lines.
 
     Drawn from the stored ``modes`` and ``lines`` datasets of the cases in the
@@ -385,8 +401,9 @@ def campbell_figure(results, out_dir, fmax_hz=FMAX_HZ):
 
 
 # ---------------------------------------------------------------- measured overlay
-def measured_figure(results, measured, channel, case_ids, out_dir, name="measured",
-                    fmax_hz=FMAX_HZ):
+def measured_figure(results: "SweepResults", measured: tuple[np.ndarray, np.ndarray],
+                    channel: str, case_ids: Sequence[str], out_dir: str | Path,
+                    name: str = "measured", fmax_hz: float = FMAX_HZ) -> Made:
     """A measured spectrum over the simulated ``channel`` of ``case_ids``."""
     from ..storage import load
 
@@ -416,8 +433,13 @@ def measured_figure(results, measured, channel, case_ids, out_dir, name="measure
 
 
 # ---------------------------------------------------------------------------- all
-def write_figures(results, out_dir, wheel=None, case_ids=(), measured=None, channel=None,
-                  measured_name="measured", plots=True, fmax_hz=FMAX_HZ, map_axes=None):
+def write_figures(results: "SweepResults", out_dir: str | Path, wheel: str | None = None,
+                  case_ids: Sequence[str] = (),
+                  measured: tuple[np.ndarray, np.ndarray] | None = None,
+                  channel: str | None = None, measured_name: str = "measured",
+                  plots: bool = True, fmax_hz: float = FMAX_HZ,
+                  map_axes: tuple[str, str] | None = None
+                  ) -> tuple[list[tuple[str, Path]], list[str]]:
     """Write the report's figures into ``out_dir``.
 
     Returns
@@ -427,9 +449,10 @@ def write_figures(results, out_dir, wheel=None, case_ids=(), measured=None, chan
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    figures, notes = [], []
+    figures: list[tuple[str, Path]] = []
+    notes: list[str] = []
 
-    def add(caption, made):
+    def add(caption: str, made: Made) -> None:
         path, note = made
         if path is not None:
             figures.append((caption, path))
@@ -449,13 +472,14 @@ def write_figures(results, out_dir, wheel=None, case_ids=(), measured=None, chan
         add("Campbell plot: natural frequencies against oil temperature",
             campbell_figure(results, out, fmax_hz))
     if measured is not None:
+        assert channel is not None, "a measured overlay needs the channel it is drawn over"
         add(f"Measured spectrum over {channel}",
             measured_figure(results, measured, channel, case_ids, out, measured_name, fmax_hz))
     return figures, notes
 
 
 # ---------------------------------------------------------------- design studies
-def onset_figure(rows, out_dir, key):
+def onset_figure(rows: Sequence[Mapping[str, Any]], out_dir: str | Path, key: str) -> Made:
     """Each wheel's onset along ``key`` as a bar from the range's start, bracket as error bar.
 
     A wheel that never crosses is a hatched bar over the whole range, labelled
@@ -495,7 +519,7 @@ def onset_figure(rows, out_dir, key):
     return _save(fig, Path(out_dir) / "onsets.png"), None
 
 
-def histogram_figure(result, out_dir):
+def histogram_figure(result: "SampleResult", out_dir: str | Path) -> Made:
     """RR max per wheel over a tolerance sample: one histogram per wheel, RR = 1 marked."""
     wheels = result.wheels
     frame = result.frame
