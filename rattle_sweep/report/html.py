@@ -18,14 +18,23 @@ import base64
 import html
 import json
 import math
+from collections.abc import Iterable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ..errors import InputError
 from ..spectra import BAND_HZ
 from .results import axis_label, read_spectra
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+    from .results import SweepResults
+
+Column = tuple[str, str, str]  # (dataset column, what, unit)
+Figure = dict[str, Any]  # a plotly figure: {data, layout}
 
 # The metrics columns the page reads, in one place (renamed here at a merge):
 # (column, what, unit). The impact measure is the first of IMPACT_COLUMNS present.
@@ -48,7 +57,7 @@ WATERFALL_MAX_HZ = 1500.0
 PAGE_NAME = "report.html"
 
 
-def _finite(values):
+def _finite(values: Iterable[Any]) -> list[float | None]:
     """JSON-safe list: NaN and inf become None (plotly leaves a gap)."""
     out = []
     for v in np.asarray(values, float).tolist():
@@ -56,21 +65,21 @@ def _finite(values):
     return out
 
 
-def _round(values, digits=5):
+def _round(values: Iterable[Any], digits: int = 5) -> list[float | None]:
     return [None if v is None else float(f"{v:.{digits}g}") for v in _finite(values)]
 
 
-def _title(what, unit):
+def _title(what: str, unit: str) -> str:
     return f"{what} [{unit}]"
 
 
-def _layout(x_title, y_title, **extra):
+def _layout(x_title: str, y_title: str, **extra: Any) -> dict[str, Any]:
     return {"xaxis": {"title": {"text": x_title}}, "yaxis": {"title": {"text": y_title}},
             "margin": {"l": 70, "r": 20, "t": 40, "b": 55}, "hovermode": "closest",
             "legend": {"orientation": "h", "y": -0.25}, **extra}
 
 
-def _metrics(results):
+def _metrics(results: "SweepResults") -> tuple["pd.DataFrame", Column | None]:
     from ..storage import load
 
     ids = list(results.ok_cases.case_id)
@@ -79,7 +88,7 @@ def _metrics(results):
     return frame, impact
 
 
-def _sound(results):
+def _sound(results: "SweepResults") -> "pd.DataFrame | None":
     from ..storage import load
 
     folder = Path(results.directory) / "sound"
@@ -90,12 +99,13 @@ def _sound(results):
     return frame if len(frame) else None
 
 
-def _x(results):
+def _x(results: "SweepResults") -> tuple[str, str, "pd.Series"]:
     key = results.primary
     return key, axis_label(key), results.cases.set_index("case_id")[key]
 
 
-def _per_wheel_figure(results, frame, column, x_of, x_title):
+def _per_wheel_figure(results: "SweepResults", frame: "pd.DataFrame", column: Column,
+                      x_of: "pd.Series", x_title: str) -> Figure:
     name, what, unit = column
     traces = []
     for wheel in results.wheels:
@@ -113,7 +123,8 @@ def _per_wheel_figure(results, frame, column, x_of, x_title):
     return {"data": traces, "layout": layout}
 
 
-def _rattle_map(results, frame, x_of, x_title):
+def _rattle_map(results: "SweepResults", frame: "pd.DataFrame", x_of: "pd.Series",
+                x_title: str) -> Figure:
     """RR max over the first two axes of the wheel with the highest RR (one axis: per wheel)."""
     rows = frame.copy()
     if len(results.axes) >= 2:
@@ -143,7 +154,8 @@ def _rattle_map(results, frame, x_of, x_title):
     return {"data": [trace], "layout": _layout(x_title, y_title, title={"text": title})}
 
 
-def _waterfall(results, frame, x_of, x_title):
+def _waterfall(results: "SweepResults", frame: "pd.DataFrame", x_of: "pd.Series",
+               x_title: str) -> Figure:
     """The highest-RR wheel's spectrum against the first axis, band centre and film mode."""
     from .plots import peak_hold
 
@@ -179,7 +191,8 @@ def _waterfall(results, frame, x_of, x_title):
     return {"data": data, "layout": layout}
 
 
-def _sound_figure(results, sound, x_of, x_title):
+def _sound_figure(results: "SweepResults", sound: "pd.DataFrame", x_of: "pd.Series",
+                  x_title: str) -> Figure:
     data = []
     for k, (col, what, unit) in enumerate(SOUND_COLUMNS[:2]):
         for channel in dict.fromkeys(sound.channel):
@@ -199,7 +212,7 @@ def _sound_figure(results, sound, x_of, x_title):
     return {"data": data, "layout": layout}
 
 
-def _validate_table(directory):
+def _validate_table(directory: Path) -> str | None:
     for name in VALIDATE_FILES:
         path = Path(directory) / name
         if not path.is_file():
@@ -220,7 +233,8 @@ def _validate_table(directory):
     return None
 
 
-def _case_data(results, frame, sound, impact):
+def _case_data(results: "SweepResults", frame: "pd.DataFrame", sound: "pd.DataFrame | None",
+               impact: Column | None) -> tuple[dict[str, Any], list[str]]:
     """Per case: its parameters, spectra (wheels and casing) with labelled peaks, sound."""
     from ..storage import load
 
@@ -262,7 +276,7 @@ def _case_data(results, frame, sound, impact):
     return out, channels
 
 
-def _audio(results, sound):
+def _audio(results: "SweepResults", sound: "pd.DataFrame | None") -> dict[str, Any]:
     """Per case: ``[{channel, src, volume, pa_full_scale, embedded}]``."""
     if sound is None or "wav" not in sound:
         return {}
@@ -287,7 +301,7 @@ def _audio(results, sound):
     return out
 
 
-def build_page(results) -> str:
+def build_page(results: "SweepResults") -> str:
     """The report page (HTML text) of a collected sweep (:func:`results.collect`)."""
     from plotly.offline import get_plotlyjs
 
@@ -331,7 +345,7 @@ def build_page(results) -> str:
                                             f"{len(cases)} cases; x axis: {x_title}"))
 
 
-def write_page(results, path=None) -> Path:
+def write_page(results: "SweepResults", path: str | Path | None = None) -> Path:
     """Write the page atomically (``DIR/report.html`` by default); its path."""
     from ..storage import atomic_text
 
