@@ -12,6 +12,7 @@ integrand ``|u_s|`` changes sign there (a midpoint rule is off by tens of %).
 
 from dataclasses import dataclass
 from functools import cached_property
+from typing import Any
 
 import numpy as np
 
@@ -28,7 +29,7 @@ COLUMNS = TABLE_COLUMNS
 N_COLUMNS = len(COLUMNS)
 
 
-def involute(alpha):
+def involute(alpha: Any) -> Any:
     """``inv α = tan α − α``."""
     return np.tan(alpha) - alpha
 
@@ -66,95 +67,95 @@ class MeshGeometry:
 
     # --- radii and angles -------------------------------------------------------
     @cached_property
-    def transverse_pressure_angle(self):
+    def transverse_pressure_angle(self) -> float:
         """``α_t`` [rad]."""
         return float(np.arctan(np.tan(self.normal_pressure_angle) / np.cos(self.helix_angle)))
 
     @cached_property
-    def base_helix_angle(self):
+    def base_helix_angle(self) -> float:
         """``β_b`` [rad], from ``sin β_b = sin β cos α_n``."""
         return float(np.arcsin(np.sin(self.helix_angle) * np.cos(self.normal_pressure_angle)))
 
-    def _pitch_radius(self, teeth):
+    def _pitch_radius(self, teeth: int) -> float:
         return teeth * self.normal_module / (2.0 * np.cos(self.helix_angle))
 
     @cached_property
-    def pitch_radius_driver(self):
+    def pitch_radius_driver(self) -> float:
         """``r_p`` [m]."""
         return float(self._pitch_radius(self.teeth_driver))
 
     @cached_property
-    def pitch_radius_driven(self):
+    def pitch_radius_driven(self) -> float:
         """``r_w`` [m]."""
         return float(self._pitch_radius(self.teeth_driven))
 
     @cached_property
-    def base_radius_driver(self):
+    def base_radius_driver(self) -> float:
         """``r_bp`` [m]."""
         return self.pitch_radius_driver * np.cos(self.transverse_pressure_angle)
 
     @cached_property
-    def base_radius_driven(self):
+    def base_radius_driven(self) -> float:
         """``r_bw`` [m]."""
         return self.pitch_radius_driven * np.cos(self.transverse_pressure_angle)
 
     @cached_property
-    def tip_radius_driver(self):
+    def tip_radius_driver(self) -> float:
         """``r_ap`` [m]."""
         return self.pitch_radius_driver + (self.addendum_coefficient + self.shift_driver) * (
             self.normal_module
         )
 
     @cached_property
-    def tip_radius_driven(self):
+    def tip_radius_driven(self) -> float:
         """``r_aw`` [m]."""
         return self.pitch_radius_driven + (self.addendum_coefficient + self.shift_driven) * (
             self.normal_module
         )
 
     @cached_property
-    def centre_distance(self):
+    def centre_distance(self) -> float:
         """``a = r_p + r_w`` [m] (profile shifts sum to zero)."""
         return self.pitch_radius_driver + self.pitch_radius_driven
 
     # --- line of action ---------------------------------------------------------
     @cached_property
-    def loa_length(self):
+    def loa_length(self) -> float:
         """``g = a sin α_t``: distance between the base tangent points T1, T2 [m]."""
         return self.centre_distance * np.sin(self.transverse_pressure_angle)
 
     @cached_property
-    def xi_start(self):
+    def xi_start(self) -> float:
         """``ξ_s``: start of the active zone, measured from T1 [m]."""
         return self.loa_length - np.sqrt(self.tip_radius_driven**2 - self.base_radius_driven**2)
 
     @cached_property
-    def xi_end(self):
+    def xi_end(self) -> float:
         """``ξ_e``: end of the active zone (driver tip) [m]."""
         return float(np.sqrt(self.tip_radius_driver**2 - self.base_radius_driver**2))
 
     @cached_property
-    def xi_pitch(self):
+    def xi_pitch(self) -> float:
         """``ξ_P = r_bp tan α_t``: the pitch point [m]."""
         return self.base_radius_driver * np.tan(self.transverse_pressure_angle)
 
     @cached_property
-    def base_pitch(self):
+    def base_pitch(self) -> float:
         """Transverse base pitch ``p_bt = 2π r_bp / z_p`` [m]."""
         return 2.0 * np.pi * self.base_radius_driver / self.teeth_driver
 
     @cached_property
-    def transverse_contact_ratio(self):
+    def transverse_contact_ratio(self) -> float:
         """``ε_α = (ξ_e − ξ_s) / p_bt``."""
         return (self.xi_end - self.xi_start) / self.base_pitch
 
     @cached_property
-    def overlap_ratio(self):
+    def overlap_ratio(self) -> float:
         """``ε_β = b sin β / (π m_n)``."""
         return self.face_width * np.sin(self.helix_angle) / (np.pi * self.normal_module)
 
     @cached_property
-    def coast_phase(self):
+    def coast_phase(self) -> float:
         """``ψ_c``: phase of the coast-flank pairs on the coast LOA [m] (MODEL.md §3)."""
         alpha_t = self.transverse_pressure_angle
         cos_b = np.cos(self.base_helix_angle)
@@ -168,31 +169,31 @@ class MeshGeometry:
         return thickness_base + 2 * rb * alpha_t - 2 * self.xi_start
 
     @cached_property
-    def lead(self):
+    def lead(self) -> float:
         """``b tan β_b``: advance of a contact line along ξ over the face width [m]."""
         return self.face_width * np.tan(self.base_helix_angle)
 
     @cached_property
-    def r_eq_pitch(self):
+    def r_eq_pitch(self) -> float:
         """Equivalent radius at the pitch point [m] (for the pressure monitor)."""
         return float(self.r_eq(np.array(self.xi_pitch)))
 
-    def r_eq(self, xi):
+    def r_eq(self, xi: np.ndarray) -> np.ndarray:
         """Normal-plane equivalent radius ``ρ_p ρ_w / ((ρ_p + ρ_w) cos β_b)`` [m]."""
         rho_p = xi
         rho_w = self.loa_length - xi
         return rho_p * rho_w / ((rho_p + rho_w) * np.cos(self.base_helix_angle))
 
     # --- contact pairs ----------------------------------------------------------
-    def drive_offset(self, phi_driver):
+    def drive_offset(self, phi_driver: Any) -> Any:
         """Offset ``mod(r_bp φ_p + φ_0, p_bt)`` of the drive pairs [m]."""
         return np.mod(self.base_radius_driver * phi_driver + self.phase, self.base_pitch)
 
-    def coast_offset(self, drive_offset):
+    def coast_offset(self, drive_offset: Any) -> Any:
         """Offset of the coast pairs (their ``z = b`` end) from the drive offset [m]."""
         return np.mod(self.coast_phase - self.lead - drive_offset, self.base_pitch)
 
-    def contact_positions(self, phi_driver, z, flank):
+    def contact_positions(self, phi_driver: float, z: float, flank: str) -> np.ndarray:
         """Transverse contact positions ``ξ`` [m] in the section at axial ``z`` [m].
 
         ``flank`` is ``"drive"`` (ξ from T1) or ``"coast"`` (ξ from the driver's
@@ -215,7 +216,7 @@ class MeshGeometry:
         return xi[xi <= self.xi_end]
 
     # --- integrals --------------------------------------------------------------
-    def _integrands(self, xi):
+    def _integrands(self, xi: np.ndarray) -> np.ndarray:
         """The seven integrands at ``xi`` (any shape) -> shape ``(7, *xi.shape)``."""
         rho_p = xi
         rho_w = self.loa_length - xi
@@ -226,7 +227,7 @@ class MeshGeometry:
              sq * rho_w * rho_p, sq * rho_w**2, sq * rho_p**2]
         )
 
-    def line_integrals(self, offsets):
+    def line_integrals(self, offsets: np.ndarray) -> np.ndarray:
         """Line integrals of the pair set at each drive-style offset [SI].
 
         The lines are ``ξ = ξ_s + o + j p_bt + z tan β_b``, ``z ∈ [0, b]``, over every
@@ -277,7 +278,7 @@ class MeshGeometry:
                 out[:, col:col + 3] += integral[4:7].T
         return out
 
-    def table(self, size=TABLE_SIZE):
+    def table(self, size: int = TABLE_SIZE) -> np.ndarray:
         """Line integrals at ``size`` equally spaced offsets over one base pitch.
 
         Returns
