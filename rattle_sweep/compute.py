@@ -46,9 +46,9 @@ class CaseResult:
     timeseries: dict | None = None
     modes: dict | None = None
     lines: dict | None = None
-    raw: object = None
+    raw: Raw | None = None
     sound: dict | None = None  # with --audio: one row per listener channel (sound.py)
-    audio: object = None  # with --audio: the pressure (n, nc) [Pa] the parent writes as WAV
+    audio: np.ndarray | None = None  # with --audio: the pressure (n, nc) [Pa], written as WAV
 
     @property
     def status(self) -> str:

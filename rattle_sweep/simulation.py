@@ -2,14 +2,17 @@
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import pandas as pd
 
-from .compute import compute, strip_raw
+from .compute import CaseResult, compute, strip_raw
 from .model import Case, Solver, resolve_case
 from .sound import with_wavs
 from .storage import prepare_dir, write_case
+
+if TYPE_CHECKING:
+    from .solve import Raw
 
 
 @dataclass
@@ -36,8 +39,8 @@ class Result:
     spectra: pd.DataFrame
     peaks: pd.DataFrame
     timeseries: pd.DataFrame | None
-    raw: object
-    output: object
+    raw: "Raw | None"
+    output: CaseResult  # without its raw arrays
 
     @property
     def ok(self) -> bool:

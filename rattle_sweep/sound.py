@@ -32,13 +32,22 @@ Runs in sweep workers (numpy and scipy only); the parent writes the WAV files
 import hashlib
 import math
 import struct
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .errors import InputError
+
+if TYPE_CHECKING:
+    from .casing import Casing
+    from .compute import CaseResult
+    from .model import Case
+    from .solve import Raw
+
+CasingOut = tuple[tuple[str, ...], np.ndarray | None]  # casing.sensor_accelerations
 
 RHO_KG_M3 = 1.2  # air (MODEL.md §14)
 C_M_S = 343.0
@@ -106,7 +115,7 @@ def check_listener(raw: dict | None, where: str = "sound") -> Listener:
     return Listener(values["radiating_area_m2"], values["distance_m"], ntf)
 
 
-def sphere_transfer(freq_hz, area_m2: float, distance_m: float):
+def sphere_transfer(freq_hz: np.ndarray, area_m2: float, distance_m: float) -> np.ndarray:
     """``p / A`` [Pa per m/s²] of the pulsating sphere at ``freq_hz`` (nf,), MODEL.md §14."""
     a = math.sqrt(area_m2 / (4.0 * math.pi))
     k = 2.0 * math.pi * np.asarray(freq_hz, float) / C_M_S
@@ -114,7 +123,7 @@ def sphere_transfer(freq_hz, area_m2: float, distance_m: float):
             * np.exp(-1j * k * (distance_m - a)))
 
 
-def radiate(accel, dt_s: float, area_m2: float, distance_m: float):
+def radiate(accel: np.ndarray, dt_s: float, area_m2: float, distance_m: float) -> np.ndarray:
     """Pressure (n, nc) [Pa] at the listener from surface accelerations (n, nc) [m/s²]."""
     accel = np.asarray(accel, float)
     n = accel.shape[0]
@@ -134,7 +143,7 @@ class Ntf:
     bearings: tuple
     file: str
 
-    def pressure(self, loads, dt_s: float):
+    def pressure(self, loads: np.ndarray, dt_s: float) -> np.ndarray:
         """Pressure (n,) [Pa] from the loads (n, 2 nk) [N] (zero above the file's range)."""
         n = loads.shape[0]
         f = np.fft.rfftfreq(n, dt_s)
@@ -150,7 +159,8 @@ class Ntf:
         return np.fft.irfft(np.sum(h * np.fft.rfft(loads, axis=0), axis=1), n=n)
 
 
-def read_ntf(path, bearings, min_hz: float, where: str = "sound.ntf_file") -> Ntf:
+def read_ntf(path: str | Path, bearings: Sequence[str], min_hz: float,
+             where: str = "sound.ntf_file") -> Ntf:
     """Read an NTF CSV: ``freq_hz``, ``<bearing>.<x|y>.re`` and ``.im`` [Pa/N].
 
     Validated like the casing's FRF files (:func:`rattle_sweep.readers.read_frf`:
@@ -182,7 +192,7 @@ def read_ntf(path, bearings, min_hz: float, where: str = "sound.ntf_file") -> Nt
     return Ntf(freq, table, tuple(bearings), str(file))
 
 
-def check_ntf(path, bearing_names) -> Ntf:
+def check_ntf(path: str | Path, bearing_names: Sequence[str]) -> Ntf:
     """The gearbox's NTF, which must cover the analysis band (as a casing FRF must)."""
     from .casing import INPUT_BEARING, MIN_FRF_HZ
 
@@ -194,7 +204,7 @@ def check_ntf(path, bearing_names) -> Ntf:
 # --- loads of a gearbox on rigid shafts --------------------------------------------
 
 
-def rigid_input_load(case, raw, lateral_too=False):
+def rigid_input_load(case: "Case", raw: "Raw", lateral_too: bool = False) -> np.ndarray:
     """The input bearings' load ``F_in`` (n, 2) [N, global x, y] of wheels on fixed shafts.
 
     ``lateral_too``: of every mesh the input drives (a test compares it with the
@@ -236,7 +246,7 @@ def rigid_input_load(case, raw, lateral_too=False):
     return load
 
 
-def assumed_casing():
+def assumed_casing() -> "Casing":
     """The :data:`ASSUMED_MODES` casing at the input bearings (casing.Casing, modal)."""
     from .casing import INPUT_BEARING, Casing
 
@@ -268,7 +278,7 @@ def full_scale(peak_pa: float) -> float:
     return next(s * decade for s in (*FULL_SCALE_STEPS, 10.0) if s * decade >= peak_pa)
 
 
-def to_wav_rate(signal, rate_hz: float):
+def to_wav_rate(signal: np.ndarray, rate_hz: float) -> np.ndarray:
     """Resample (n, nc) from ``rate_hz`` to :data:`WAV_RATE_HZ` (polyphase, exact ratio)."""
     from fractions import Fraction
 
@@ -280,7 +290,7 @@ def to_wav_rate(signal, rate_hz: float):
     return resample_poly(signal, ratio.numerator, ratio.denominator, axis=0)
 
 
-def case_sound(case, raw, casing_acc, listener: Listener) -> CaseSound:
+def case_sound(case: "Case", raw: "Raw", casing_acc: CasingOut, listener: Listener) -> CaseSound:
     """Pressure at the listener of one case over its analysis window (MODEL.md §14).
 
     ``casing_acc``: :func:`rattle_sweep.casing.sensor_accelerations`'s
@@ -304,6 +314,7 @@ def case_sound(case, raw, casing_acc, listener: Listener) -> CaseSound:
         source, band = f"NTF {Path(ntf.file).name}", float(ntf.freq_hz[-1])
     else:
         if sensors:
+            assert acc is not None and gb.casing is not None  # sensors come from a casing
             source, window_acc = "casing", acc[w0:]
             band = nyquist if gb.casing.kind == "modal" else float(gb.casing.frf_hz[-1])
         else:  # no casing: the input bearings' load through the assumed one
@@ -323,7 +334,7 @@ def case_sound(case, raw, casing_acc, listener: Listener) -> CaseSound:
 # --- WAV files -----------------------------------------------------------------------
 
 
-def wav_bytes(pressure_pa, pa_full_scale: float, comment: str) -> bytes:
+def wav_bytes(pressure_pa: np.ndarray, pa_full_scale: float, comment: str) -> bytes:
     """A mono 48 kHz 24-bit PCM WAV of ``pressure_pa`` (n,), with a LIST/INFO ICMT comment."""
     top = 2 ** (WAV_BITS - 1) - 1
     q = np.clip(np.round(np.asarray(pressure_pa, float) / pa_full_scale * top), -top, top)
@@ -345,7 +356,7 @@ def calibration_comment(pa_full_scale: float, channel: str, case_id: str) -> str
     return f"pa_full_scale={pa_full_scale!r}; channel={channel}; case_id={case_id}; rattle-sweep"
 
 
-def read_calibration(path) -> float:
+def read_calibration(path: str | Path) -> float:
     """Pa per full scale from a WAV written by :func:`wav_bytes` (its LIST/INFO ICMT)."""
     blob = Path(path).read_bytes()
     at = blob.find(b"ICMT")
@@ -356,12 +367,13 @@ def read_calibration(path) -> float:
     return float(text.split(";")[0].split("=")[1])
 
 
-def wav_path(out_dir, case_id: str, channel: str) -> Path:
+def wav_path(out_dir: str | Path, case_id: str, channel: str) -> Path:
     """Where a case's channel WAV lives: ``audio/<case_id>/<channel>.wav``."""
     return Path(out_dir) / AUDIO_FOLDER / case_id / f"{channel}.wav"
 
 
-def write_wavs(out_dir, case_id: str, sound_cols: dict, pressure_pa) -> dict:
+def write_wavs(out_dir: str | Path, case_id: str, sound_cols: dict[str, Any],
+               pressure_pa: np.ndarray) -> dict[str, Any]:
     """Write each channel's WAV atomically; return the columns with ``wav`` and ``wav_sha256``."""
     from .storage import atomic_file
 
@@ -394,7 +406,8 @@ __all__ = ["Listener", "check_listener", "sphere_transfer", "radiate", "Ntf", "r
 # --- the case-level hooks ----------------------------------------------------------
 
 
-def case_audio(case, raw, casing_acc):
+def case_audio(case: "Case", raw: "Raw",
+               casing_acc: CasingOut) -> tuple[dict[str, Any], dict[str, Any], CaseSound]:
     """``(sound columns, case row columns, CaseSound)`` of one case (worker side).
 
     The ``sound`` dataset has one row per channel: its metrics
@@ -422,11 +435,12 @@ def case_audio(case, raw, casing_acc):
     return cols, row, snd
 
 
-def with_wavs(out_dir, result):
+def with_wavs(out_dir: str | Path, result: "CaseResult") -> "CaseResult":
     """The result with its WAV files written (parent side) and their paths, hashes joined."""
     from dataclasses import replace
 
     if result.audio is None:
         return result
+    assert result.sound is not None  # computed with the audio
     cols = write_wavs(out_dir, result.case_id, result.sound, result.audio)
     return replace(result, sound=cols, audio=None)

@@ -193,7 +193,7 @@ def _check_sound(raw, bearing_names, base_dir, problems):
         from ..sound import check_ntf
 
         try:
-            check_ntf(listener.ntf_file, bearing_names)
+            check_ntf(str(file), bearing_names)
         except InputError as err:
             problems.extend(err.problems)
             return None
