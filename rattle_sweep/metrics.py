@@ -4,7 +4,8 @@ Inputs are plain numpy (this runs in sweep workers); outputs are dicts of
 columns with units in their names.
 """
 
-from typing import Any
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -12,15 +13,25 @@ from .excitation import ENGINE_CYCLE_REVS
 from .kernels import layout as L
 from .spectra import amplitude_spectrum, decimate_window, decimation_factor
 
+if TYPE_CHECKING:
+    from .gearbox.records import Mesh, Wheel
+    from .model import Case
+    from .modes import Mode
+    from .solve import Raw
+
+Columns = dict[str, Any]  # a dataset's columns: name -> list or array
+CasingOut = tuple[tuple[str, ...], np.ndarray | None]  # casing.sensor_accelerations
+
 FLIGHT_FRACTION = 0.05  # a flank flies while its load is below this × the static load
 FLANKS = ("drive", "coast")
 
 
-def _exceedance(series, threshold):
+def _exceedance(series: np.ndarray, threshold: float) -> float:
     return float(np.mean(series > threshold)) if series.size else float("nan")
 
 
-def flank_impacts(load_n, w_static_n, w_flight_n, store_dt_s):
+def flank_impacts(load_n: np.ndarray, w_static_n: float, w_flight_n: float,
+                  store_dt_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Closures after a free flight, from a flank's block-mean load (MODEL.md §13).
 
     Parameters
@@ -79,7 +90,7 @@ def flank_impacts(load_n, w_static_n, w_flight_n, store_dt_s):
     return starts, peaks, impulse * store_dt_s
 
 
-def wheel_metrics(case, raw):
+def wheel_metrics(case: "Case", raw: "Raw") -> Columns:
     """One row per loose wheel: RR, squeeze-to-roll, films, impacts, validity."""
     gb = case.gearbox
     w0 = raw.window
@@ -136,13 +147,15 @@ def wheel_metrics(case, raw):
             "passed_torque_n_m": tr[L.TR_PASSED_SUM] / n_win,
             "mesh_frequency_hz": mesh_frequency_hz(case, mesh),
         }
+        assert raw.w_static is not None  # an analysed case has its static loads
         row.update(impact_columns(case, wheel, ch, raw.w_static[m], raw.store_dt_s))
         for key, value in row.items():
             rows.setdefault(key, []).append(value)
     return rows
 
 
-def impact_columns(case, wheel, ch, w_static_n, store_dt_s):
+def impact_columns(case: "Case", wheel: "Wheel", ch: np.ndarray, w_static_n: np.ndarray,
+                   store_dt_s: float) -> Columns:
     """Per flank: impacts, their rate, impulse, approach speed and energy (MODEL.md §13).
 
     ``ch`` (channels, n): the wheel's stored channels over the window;
@@ -189,12 +202,12 @@ def impact_columns(case, wheel, ch, w_static_n, store_dt_s):
     return cols
 
 
-def _stat(values, fn):
+def _stat(values: np.ndarray, fn: Callable[[np.ndarray], Any]) -> float:
     """``fn(values)`` as a float, 0 for no values (no impacts)."""
     return float(fn(values)) if values.size else 0.0
 
 
-def mesh_frequency_hz(case, mesh):
+def mesh_frequency_hz(case: "Case", mesh: "Mesh") -> float:
     """Meshing frequency [Hz]: driver teeth times driver mean speed."""
     from .model import kinematic_ratios
 
@@ -202,12 +215,12 @@ def mesh_frequency_hz(case, mesh):
     return mesh.geometry.teeth_driver * kappa[mesh.driver] * case.idle_rpm / 60.0
 
 
-def shaft_rows(case):
+def shaft_rows(case: "Case") -> list[tuple[str, str]]:
     """``(shaft, direction)`` of each lateral DOF, in kernel order."""
     return [(s.name, axis) for s in case.gearbox.shafts if s.lateral for axis in "xy"]
 
 
-def shaft_metrics(case, raw):
+def shaft_metrics(case: "Case", raw: "Raw") -> Columns:
     """One row per lateral shaft direction: RMS acceleration, peak bearing force."""
     rows: dict[str, Any] = {"shaft": [], "direction": [], "accel_rms_m_s2": [], "disp_rms_nm": [],
             "disp_max_nm": [], "bearing_force_max_n": [], "bearing_force_mean_n": []}
@@ -226,7 +239,7 @@ def shaft_metrics(case, raw):
     return rows
 
 
-def spectra(case, raw, casing=((), None)):
+def spectra(case: "Case", raw: "Raw", casing: CasingOut = ((), None)) -> Columns:
     """Amplitude spectra of every wheel and shaft channel (long format columns).
 
     Then the input shaft's (``input.accel``, with a clutch damper: MODEL.md §2)
@@ -253,9 +266,11 @@ def spectra(case, raw, casing=((), None)):
     if case.gearbox.driveline is not None:
         channels.append("input.accel")
         units.append("rad/s^2")
+        assert raw.driveline is not None  # a driveline case stores its channels
         extra.append(raw.driveline[:, L.DL_INPUT_ACCEL])
     sensors, acc = casing
     for s, sensor in enumerate(sensors):
+        assert acc is not None  # sensors come with their accelerations
         channels.append(f"casing.{sensor}.accel")
         units.append("m/s^2")
         extra.append(acc[:, s])
@@ -283,7 +298,7 @@ def spectra(case, raw, casing=((), None)):
     }
 
 
-def timeseries(case, raw, casing=((), None)):
+def timeseries(case: "Case", raw: "Raw", casing: CasingOut = ((), None)) -> Columns:
     """Stored block means over the analysis window, one row per sample and wheel.
 
     With a casing (MODEL.md §12), one row per sample and sensor too (``wheel`` =
@@ -315,6 +330,7 @@ def timeseries(case, raw, casing=((), None)):
                 cols[key].append(nan)
             cols["time_s"].append(t)
             cols["wheel"].append(np.full(n, f"casing.{sensor}", dtype=object))
+            assert acc is not None  # sensors come with their accelerations
             cols["accel_m_s2"].append(acc[w0:, s])
     return {k: np.concatenate(v) for k, v in cols.items()}
 
@@ -322,7 +338,8 @@ def timeseries(case, raw, casing=((), None)):
 PEAKS_PER_CHANNEL = 10
 
 
-def peaks(case, spectra_cols, modes=()):
+def peaks(case: "Case", spectra_cols: Columns,
+          modes: Sequence["Mode"] = ()) -> tuple[Columns, Columns]:
     """The strongest peaks of every wheel's acceleration spectrum, labelled by source.
 
     ``modes`` are the case's linearised modes (:func:`rattle_sweep.modes.natural_modes`).
@@ -347,7 +364,7 @@ def peaks(case, spectra_cols, modes=()):
     bands: dict[str, Any] = {"band_hz": [], "band_level_rad_s2": [], "band_prominence": [],
                              "film_mode_hz": []}
     exc = gb.excitation
-    sidebands = band_sideband_orders(exc.orders if exc.kind == "orders" else ())
+    sidebands = band_sideband_orders((exc.orders or ()) if exc.kind == "orders" else ())
     for wheel in gb.wheels:
         name = f"{wheel.name}.accel"
         sel = channel == name
@@ -369,7 +386,7 @@ def peaks(case, spectra_cols, modes=()):
     return cols, bands
 
 
-def expected_lines(case):
+def expected_lines(case: "Case") -> Columns:
     """Each wheel's expected spectral lines (the ``lines`` dataset, one row per line).
 
     Columns: ``wheel``; ``kind``: ``mesh`` (the fundamental of the mesh driving the
@@ -383,10 +400,10 @@ def expected_lines(case):
 
     crank = case.idle_rpm / 60.0
     exc = case.gearbox.excitation
-    orders = [float(k) for k in exc.orders] if exc.kind == "orders" else []
+    orders = [float(k) for k in exc.orders or ()] if exc.kind == "orders" else []
     cols: dict[str, Any] = {"wheel": [], "kind": [], "label": [], "order": [], "freq_hz": []}
 
-    def add(wheel, kind, label, order, freq):
+    def add(wheel: str, kind: str, label: str, order: float, freq: float) -> None:
         for key, value in zip(cols, (wheel, kind, label, order, freq)):
             cols[key].append(value)
 
@@ -406,7 +423,7 @@ def expected_lines(case):
     return cols
 
 
-def wheel_mesh_frequencies_hz(case, wheel_name):
+def wheel_mesh_frequencies_hz(case: "Case", wheel_name: str) -> list[float]:
     """Mesh frequencies [Hz] of a wheel's own meshes: the one driving it and those it drives."""
     return [mesh_frequency_hz(case, m) for m in case.gearbox.meshes
             if wheel_name in (m.driven, m.driver)]
