@@ -26,15 +26,20 @@ every FFT bin count in the case's estimate (:meth:`Casing.response_bytes`).
 """
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .gearbox.schema import CASING_FIELDS, CASING_MODE_FIELDS
 from .schema import NAME_RULE, Field, check_table, check_value, plain_name
 from .spectra import BAND_HZ
+
+if TYPE_CHECKING:
+    from .model import Case
+    from .solve import Raw
 
 INPUT_BEARING = "input"
 DIRECTIONS = ("x", "y")
@@ -47,8 +52,8 @@ class Casing:
     """A checked casing: modal or FRF. ``bearings`` order the load columns (pairs x, y)."""
 
     kind: str
-    sensors: tuple
-    bearings: tuple  # the gearbox's bearings in order, then "input"
+    sensors: tuple[str, ...]
+    bearings: tuple[str, ...]  # the gearbox's bearings in order, then "input"
     mode_hz: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (nr,)
     damping: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (nr,)
     psi_load: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 2)))  # (nr, nk, 2)
@@ -58,12 +63,12 @@ class Casing:
     file: str | None = None
     sha256: str | None = None  # of the FRF file's content (the case id hashes it)
 
-    def nbytes(self):
+    def nbytes(self) -> int:
         """Memory of the casing's own tables (an FRF's, shared by every case of a file)."""
         return sum(a.nbytes for a in (self.mode_hz, self.damping, self.psi_load,
                                       self.psi_sensor, self.frf_hz, self.frf))
 
-    def response_bytes(self, n_store):
+    def response_bytes(self, n_store: int) -> int:
         """Peak memory of :meth:`response` on ``n_store`` samples [bytes].
 
         The accelerance at every FFT bin (``A`` and its interpolation buffer,
@@ -73,7 +78,7 @@ class Casing:
         loads = 2 * len(self.bearings)
         return 16 * nf * (2 * len(self.sensors) * loads + loads + len(self.sensors))
 
-    def accelerance(self, freq_hz):
+    def accelerance(self, freq_hz: np.ndarray) -> np.ndarray:
         """``A[f, s, k, d]`` [m/s²/N] at ``freq_hz`` (nf,): sensor ``s`` per load ``(k, d)``."""
         f = np.asarray(freq_hz, float)
         if self.kind == "modal":
@@ -94,7 +99,7 @@ class Casing:
                          + 1j * np.interp(f, grid, flat[:, c].imag, right=0.0))
         return out.reshape(f.size, *table.shape[1:])
 
-    def response(self, loads, dt_s):
+    def response(self, loads: np.ndarray, dt_s: float) -> np.ndarray:
         """Sensor accelerations (n, ns) [m/s²] from the loads (n, 2 nk) [N] sampled at ``dt_s``."""
         loads = np.asarray(loads, float)
         n = loads.shape[0]
@@ -104,7 +109,8 @@ class Casing:
         return np.fft.irfft(out, n=n, axis=0)
 
 
-def _participations(raw, path, keys, problems, pair):
+def _participations(raw: Any, path: str, keys: Sequence[str] | None,
+                    problems: list[tuple[str, str]], pair: bool) -> dict[str, Any]:
     """A ``{name: value}`` table of participations (pairs ``[x, y]`` when ``pair``)."""
     out: dict[str, Any] = {}
     if raw is None:
@@ -136,7 +142,9 @@ def _participations(raw, path, keys, problems, pair):
     return out
 
 
-def check_casing_table(raw, bearing_names, base_dir, problems):
+def check_casing_table(raw: Any, bearing_names: Sequence[str], base_dir: str | Path | None,
+                       problems: list[tuple[str, str]]
+                       ) -> tuple["Casing | None", dict[str, Any] | None]:
     """Check a ``[casing]`` table: ``(Casing or None, resolved table or None)``."""
     if raw is None:
         return None, None
@@ -171,19 +179,19 @@ def check_casing_table(raw, bearing_names, base_dir, problems):
             modes.append((checked, loads, sensors))
         if problems:
             return None, None
-        sensors = tuple(dict.fromkeys(s for _, _, sens in modes for s in sens))
+        sensor_names = tuple(dict.fromkeys(s for _, _, sens in modes for s in sens))
         psi_load = np.zeros((len(modes), len(keys), 2))
-        psi_sensor = np.zeros((len(modes), len(sensors)))
+        psi_sensor = np.zeros((len(modes), len(sensor_names)))
         for r, (_, loads, sens) in enumerate(modes):
             for k, name in enumerate(keys):
                 psi_load[r, k] = loads.get(name, (0.0, 0.0))
-            for s, name in enumerate(sensors):
+            for s, name in enumerate(sensor_names):
                 psi_sensor[r, s] = sens.get(name, 0.0)
         resolved["modes"] = [{**{k: float(v) for k, v in c.items()},
                               "bearings": {k: [float(x) for x in v] for k, v in lo.items()},
                               "sensors": {k: float(v) for k, v in se.items()}}
                              for c, lo, se in modes]
-        casing = Casing("modal", sensors, keys,
+        casing = Casing("modal", sensor_names, keys,
                         mode_hz=np.array([c["freq_hz"] for c, _, _ in modes], float),
                         damping=np.array([c["damping_ratio"] for c, _, _ in modes], float),
                         psi_load=psi_load, psi_sensor=psi_sensor)
@@ -208,7 +216,7 @@ def check_casing_table(raw, bearing_names, base_dir, problems):
         problems.append((f"{path}.file", f"{file}: freq_hz reaches {freq[-1]:g} Hz; expected "
                          f"the FRF to cover the analysis band (>= {MIN_FRF_HZ:g} Hz)"))
         return None, None
-    parsed = {}
+    parsed: dict[tuple[str, ...], np.ndarray] = {}
     for name in columns:
         parts = name.split(".")
         if (len(parts) != 4 or parts[1] not in keys or parts[2] not in DIRECTIONS
@@ -218,9 +226,10 @@ def check_casing_table(raw, bearing_names, base_dir, problems):
                              f"{', '.join(keys)}"))
             continue
         parsed[tuple(parts)] = columns[name]
-    for (s, k, d, part) in parsed:
-        if (s, k, d, "im" if part == "re" else "re") not in parsed:
-            problems.append((f"{path}.file", f"{file}: {s}.{k}.{d} needs both .re and .im"))
+    for (sensor, bearing, d, part) in parsed:
+        if (sensor, bearing, d, "im" if part == "re" else "re") not in parsed:
+            problems.append((f"{path}.file",
+                             f"{file}: {sensor}.{bearing}.{d} needs both .re and .im"))
             return None, None
     if problems:
         return None, None
@@ -235,7 +244,8 @@ _FRF_TABLES: dict[tuple, "Casing"] = {}  # (sha256, bearings, columns) -> Casing
 _CACHE_ENTRIES = 8
 
 
-def _read_frf_once(file, field):
+def _read_frf_once(file: str | Path,
+                   field: str) -> tuple[str, np.ndarray, dict[str, np.ndarray]]:
     """``(sha256, freq, columns)`` of an FRF file, read and parsed once per process."""
     import hashlib
 
@@ -256,7 +266,8 @@ def _read_frf_once(file, field):
     return _FRF_FILES[key]  # type: ignore[index]
 
 
-def _frf_casing(sha, keys, freq, parsed, file):
+def _frf_casing(sha: str, keys: tuple[str, ...], freq: np.ndarray,
+                parsed: dict[tuple[str, ...], np.ndarray], file: str) -> "Casing":
     key = (sha, keys, tuple(parsed), file)
     if key not in _FRF_TABLES:
         sensors = tuple(dict.fromkeys(s for s, *_ in parsed))
@@ -272,7 +283,7 @@ def _frf_casing(sha, keys, freq, parsed, file):
     return _FRF_TABLES[key]
 
 
-def bearing_loads(case, raw):
+def bearing_loads(case: "Case", raw: "Raw") -> np.ndarray:
     """The casing's loads (n, 2 nb + 2) [N] from the stored shaft channels (block means).
 
     Columns: each bearing's ``Λ_k`` (x, y in its shaft's frame), then the input
@@ -304,7 +315,8 @@ def bearing_loads(case, raw):
     return loads
 
 
-def sensor_accelerations(case, raw):
+def sensor_accelerations(case: "Case",
+                         raw: "Raw") -> tuple[tuple[str, ...], np.ndarray | None]:
     """``(sensors, accelerations (n, ns) [m/s²])`` of a case's casing; ``((), None)`` if none."""
     casing = case.gearbox.casing
     if casing is None:
