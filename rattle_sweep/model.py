@@ -232,10 +232,11 @@ def resolve_case(gearbox: str | Path | dict[str, Any] = "pair", *,
                               if not (k == "step_error_tol" and v == 0.0))),
     }
     if gb.excitation.kind == "measured":
+        assert gb.excitation.file is not None  # a measured record names its file
         parameters["excitation_file_sha256"] = _file_hash(gb.excitation.file)
     if gb.casing is not None and gb.casing.file:  # a measured FRF: its content, not its name
         parameters["casing_file_sha256"] = gb.casing.sha256 or _file_hash(gb.casing.file)
-    if getattr(gb, "listener", None) is not None and gb.listener.ntf_file:  # §14: its content
+    if gb.listener is not None and gb.listener.ntf_file:  # §14: its content
         parameters["ntf_file_sha256"] = _file_hash(gb.listener.ntf_file)
     case = Case(gb, temp, eta, rpm_eff, solver, parameters, swept, series)
     check_case(case, budget)

@@ -7,10 +7,11 @@ never reported again as a consequence of another.
 import copy
 import math
 import tomllib
+from collections.abc import Collection
 from dataclasses import replace
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -32,23 +33,30 @@ from .records import (
 )
 from .schema import DRIVELINE_FIELDS, MODEL_FIELDS, SECTIONS, TOP_FIELDS
 
+if TYPE_CHECKING:
+    from ..schema import Field
+    from ..sound import Listener
+
+Problems = list[tuple[str, str]]
+Entries = dict[str, dict[str, Any]]  # a section's checked entries by name
+
 MODULE_RANGE_MM = (0.3, 50.0)  # normal modules of power-transmission gears, with margin
 MAX_CONTACT_RATIO = 20.0  # a car gear has 2 to 5; the mesh tables' cost grows with it
 
 
 # ---------------------------------------------------------------------------- loading
-def builtin_names():
+def builtin_names() -> list[str]:
     """Names of the built-in gearboxes."""
     files = resources.files("rattle_sweep.gearboxes").iterdir()
     return sorted(p.name[:-5] for p in files if p.name.endswith(".toml"))
 
 
-def builtin_text(name):
+def builtin_text(name: str) -> str:
     """The TOML text of a built-in gearbox."""
     return resources.files("rattle_sweep.gearboxes").joinpath(f"{name}.toml").read_text()
 
 
-def read_gearbox_table(name_or_path):
+def read_gearbox_table(name_or_path: str | Path) -> tuple[dict[str, Any], Path | None]:
     """Read a built-in name or a TOML path into ``(table, base_dir)``."""
     if name_or_path in builtin_names():
         return tomllib.loads(builtin_text(name_or_path)), None
@@ -59,7 +67,8 @@ def read_gearbox_table(name_or_path):
     return read_toml(path, "gearbox"), path.resolve().parent
 
 
-def load_gearbox(name_or_path, overrides=None):
+def load_gearbox(name_or_path: str | Path,
+                 overrides: dict[str, Any] | None = None) -> Gearbox:
     """Load, deep-merge ``overrides`` into, and validate a gearbox."""
     table, base_dir = read_gearbox_table(name_or_path)
     if overrides:
@@ -67,7 +76,7 @@ def load_gearbox(name_or_path, overrides=None):
     return parse_gearbox(table, base_dir)
 
 
-def deep_merge(base, extra):
+def deep_merge(base: Any, extra: Any) -> Any:
     """Return ``base`` with ``extra`` merged into it, tables recursively."""
     out = copy.deepcopy(base)
     for key, value in extra.items():
@@ -79,7 +88,7 @@ def deep_merge(base, extra):
 
 
 # ------------------------------------------------------------------------- validation
-def parse_gearbox(table, base_dir=None):
+def parse_gearbox(table: dict[str, Any], base_dir: Path | None = None) -> Gearbox:
     """Validate a gearbox table and build the :class:`Gearbox` (raises InputError)."""
     from ..excitation import Excitation, check_excitation_table
 
@@ -170,7 +179,8 @@ def parse_gearbox(table, base_dir=None):
     )
 
 
-def _check_sound(raw, bearing_names, base_dir, problems):
+def _check_sound(raw: Any, bearing_names: list[str], base_dir: Path | None,
+                 problems: Problems) -> "Listener | None":
     """A ``[sound]`` table (MODEL.md §14) as a ``sound.Listener``, or None when absent."""
     if raw is None:
         return None
@@ -200,7 +210,8 @@ def _check_sound(raw, bearing_names, base_dir, problems):
     return listener
 
 
-def _check_driveline(raw, problems):
+def _check_driveline(raw: Any,
+                     problems: Problems) -> tuple[Driveline | None, dict[str, Any] | None]:
     """A ``[driveline]`` table: ``(Driveline or None, resolved table or None)``.
 
     ``kind = "input"`` (the default) is the paper's prescribed input shaft: the
@@ -221,7 +232,8 @@ def _check_driveline(raw, problems):
                                            for k, v in checked.items()}
 
 
-def _resolved_table(name, sections, model, lubricant, excitation):
+def _resolved_table(name: str, sections: dict[str, Entries], model: dict[str, Any],
+                    lubricant: dict[str, Any], excitation: dict[str, Any]) -> dict[str, Any]:
     """The gearbox as a canonical table: every key checked, defaults written out.
 
     It is what a case id hashes (so an explicit default and an omitted one are
@@ -232,10 +244,10 @@ def _resolved_table(name, sections, model, lubricant, excitation):
     from ..lubricant import LUBRICANT_FIELDS
     from ..schema import REQUIRED
 
-    def present(entry):
+    def present(entry: dict[str, Any]) -> dict[str, Any]:
         return {k: v for k, v in entry.items() if v is not None}
 
-    def number(field, value):  # 25 and 25.0 are the same value
+    def number(field: "Field", value: Any) -> Any:  # 25 and 25.0 are the same value
         if field.kind is float:
             return float(value)
         return [float(v) for v in value] if field.kind is list else value
@@ -249,13 +261,13 @@ def _resolved_table(name, sections, model, lubricant, excitation):
             "lubricant": lub, "excitation": present(excitation), "model": present(model)}
 
 
-def _complete(entry):
+def _complete(entry: dict[str, Any]) -> bool:
     return all(v is not None for k, v in entry.items() if k not in ("shaft", "inertia_kg_m2",
                                                                     "mass_kg", "normal_module_mm",
                                                                     "centre_distance_mm"))
 
 
-def _build_shafts(entries, raw, problems):
+def _build_shafts(entries: Entries, raw: Entries, problems: Problems) -> dict[str, Shaft]:
     shafts = {}
     for name, e in entries.items():
         path = f"shafts.{name}"
@@ -273,7 +285,8 @@ def _build_shafts(entries, raw, problems):
     return shafts
 
 
-def _build_wheels(entries, raw, shafts, declared_shafts, problems):
+def _build_wheels(entries: Entries, raw: Entries, shafts: dict[str, Shaft],
+                  declared_shafts: Collection[str], problems: Problems) -> dict[str, Wheel]:
     wheels = {}
     inputs = [n for n, e in entries.items() if e["kind"] == "input"]
     if inputs != [INPUT]:
@@ -302,11 +315,12 @@ def _build_wheels(entries, raw, shafts, declared_shafts, problems):
     return wheels
 
 
-def _body_centre(body, wheels, shafts):
+def _body_centre(body: str, wheels: dict[str, Wheel], shafts: dict[str, Shaft]) -> np.ndarray:
     return np.zeros(2) if body == INPUT else shafts[wheels[body].shaft].centre
 
 
-def _build_meshes(entries, wheels, declared_wheels, shafts, problems):
+def _build_meshes(entries: Entries, wheels: dict[str, Wheel], declared_wheels: Collection[str],
+                  shafts: dict[str, Shaft], problems: Problems) -> dict[str, Mesh]:
     meshes = {}
     for name, e in entries.items():
         path = f"meshes.{name}"
@@ -370,14 +384,14 @@ def _build_meshes(entries, wheels, declared_wheels, shafts, problems):
     return meshes
 
 
-def practical_min_shift(teeth, geom):
+def practical_min_shift(teeth: int, geom: MeshGeometry) -> float:
     """Smallest profile shift without harmful undercut (practical limit, 5/6 of z_min)."""
     z_min = 2.0 * geom.addendum_coefficient * math.cos(geom.helix_angle) / math.sin(
         geom.transverse_pressure_angle) ** 2
     return geom.addendum_coefficient * (1.0 - teeth / (5.0 / 6.0 * z_min))
 
 
-def _check_geometry(geom, path, e, problems):
+def _check_geometry(geom: MeshGeometry, path: str, e: dict[str, Any], problems: Problems) -> bool:
     ok = True
     for who, teeth, shift in (("driver", geom.teeth_driver, geom.shift_driver),
                               ("driven", geom.teeth_driven, geom.shift_driven)):
@@ -406,7 +420,8 @@ def _check_geometry(geom, path, e, problems):
     return True
 
 
-def _build_journals(entries, wheels, declared_wheels, problems):
+def _build_journals(entries: Entries, wheels: dict[str, Wheel], declared_wheels: Collection[str],
+                    problems: Problems) -> dict[str, Journal]:
     journals = {}
     for name, e in entries.items():
         if name not in wheels:
@@ -425,7 +440,8 @@ def _build_journals(entries, wheels, declared_wheels, problems):
     return journals
 
 
-def _build_bearings(entries, shafts, declared_shafts, problems):
+def _build_bearings(entries: Entries, shafts: dict[str, Shaft], declared_shafts: Collection[str],
+                    problems: Problems) -> dict[str, Bearing]:
     bearings = {}
     for name, e in entries.items():
         path = f"bearings.{name}"
@@ -450,7 +466,8 @@ def _build_bearings(entries, shafts, declared_shafts, problems):
     return bearings
 
 
-def _driver_order(meshes, raw_meshes, wheels, problems):
+def _driver_order(meshes: dict[str, Mesh], raw_meshes: Entries, wheels: dict[str, Wheel],
+                  problems: Problems) -> list[str]:
     """Wheels ordered so that every driver comes before what it drives.
 
     The count of driving meshes uses every declared mesh, valid or not, so a
