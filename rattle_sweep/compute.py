@@ -38,16 +38,16 @@ class CaseResult:
     """
 
     case_id: str
-    case: dict
-    metrics: dict | None = None
-    shafts: dict | None = None
-    spectra: dict | None = None
-    peaks: dict | None = None
-    timeseries: dict | None = None
-    modes: dict | None = None
-    lines: dict | None = None
+    case: dict[str, Any]
+    metrics: dict[str, Any] | None = None
+    shafts: dict[str, Any] | None = None
+    spectra: dict[str, Any] | None = None
+    peaks: dict[str, Any] | None = None
+    timeseries: dict[str, Any] | None = None
+    modes: dict[str, Any] | None = None
+    lines: dict[str, Any] | None = None
     raw: Raw | None = None
-    sound: dict | None = None  # with --audio: one row per listener channel (sound.py)
+    sound: dict[str, Any] | None = None  # with --audio: one row per listener channel (sound.py)
     audio: np.ndarray | None = None  # with --audio: the pressure (n, nc) [Pa], written as WAV
 
     @property

@@ -14,7 +14,7 @@ import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from .errors import InputError, StorageError
 from .request import DEFAULT_ROOT, Onset, Progress, RunOptions, Sample
@@ -99,12 +99,14 @@ class SampleResult:
     """A finished tolerance sample."""
 
     out_dir: Path
-    params: list
+    params: list[Param]
     frame: "pd.DataFrame"  # one row per case: case_id, status, each parameter, each wheel's RR max
-    wheels: list
-    probabilities: list  # per wheel: cases, rattling, p_rattle, p_low, p_high (Wilson 95 %)
-    influence: list  # per wheel and parameter: spearman, p_value, sobol_s1, sobol_s1_conf
-    notes: list = field(default_factory=list)
+    wheels: list[str]
+    # per wheel: cases, rattling, p_rattle, p_low, p_high (Wilson 95 %)
+    probabilities: list[dict[str, Any]]
+    # per wheel and parameter: spearman, p_value, sobol_s1, sobol_s1_conf
+    influence: list[dict[str, Any]]
+    notes: list[str] = field(default_factory=list)
     outcome: Outcome | None = None  # the sweep that ran the cases (always set by run_study)
 
 
@@ -212,12 +214,12 @@ class OnsetResult:
 
     out_dir: Path
     key: str
-    rows: list  # the onsets table (onset.rows), with the axis and search id
+    rows: list[dict[str, Any]]  # the onsets table (onset.rows), with the axis and search id
     search_id: str
-    evaluated: dict  # axis value -> {wheel: RR max}
+    evaluated: dict[float, Any]  # axis value -> {wheel: RR max}
     computed: int = 0
     skipped: int = 0
-    failed: list = field(default_factory=list)  # case ids of the search that did not end ok
+    failed: list[str] = field(default_factory=list)  # case ids of the search that did not end ok
 
 
 def run_onset(spec: SweepSpec, key: str, low: float, high: float, tol: float | None = None,

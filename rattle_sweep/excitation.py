@@ -68,10 +68,10 @@ class Excitation:
 
     kind: str = "orders"
     idle_rpm: float | None = None
-    orders: tuple | None = None
-    accel_rad_s2: tuple | None = None
-    speed_fluctuation_rpm: tuple | None = None
-    phases_deg: tuple | None = None
+    orders: tuple[float, ...] | None = None
+    accel_rad_s2: tuple[float, ...] | None = None
+    speed_fluctuation_rpm: tuple[float, ...] | None = None
+    phases_deg: tuple[float, ...] | None = None
     file: str | None = None
     max_frequency_hz: float = 1000.0
     scale: float = 1.0

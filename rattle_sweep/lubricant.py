@@ -138,7 +138,7 @@ class Lubricant:
     """
 
     law: str
-    coefficients: tuple
+    coefficients: tuple[float, ...]
     density_kg_m3: float
     density_reference_c: float
     expansion_per_k: float

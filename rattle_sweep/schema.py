@@ -41,7 +41,7 @@ class Field:
     high: float | None = None
     open_low: bool = False
     open_high: bool = False
-    choices: tuple | None = None
+    choices: tuple[Any, ...] | None = None
     unit: str = ""
     per_item: bool = False
     why: str = ""

@@ -140,7 +140,7 @@ class Ntf:
 
     freq_hz: np.ndarray
     table: np.ndarray  # (nf, nk, 2) complex
-    bearings: tuple
+    bearings: tuple[str, ...]
     file: str
 
     def pressure(self, loads: np.ndarray, dt_s: float) -> np.ndarray:
@@ -263,7 +263,7 @@ def assumed_casing() -> "Casing":
 class CaseSound:
     """The pressure at the listener of one case's channels, at :data:`WAV_RATE_HZ`."""
 
-    channels: tuple  # names: ``casing.<sensor>`` or ``ntf``
+    channels: tuple[str, ...]  # names: ``casing.<sensor>`` or ``ntf``
     pressure_pa: np.ndarray  # (n, nc) at WAV_RATE_HZ, the analysis window
     source: str  # what the channels are: casing model, assumed casing, NTF
     bandwidth_hz: float  # up to where the casing (or NTF) model covers the signal

@@ -74,8 +74,8 @@ class SweepResults:
     bands: "pd.DataFrame"
     lines: "pd.DataFrame"
     modes: "pd.DataFrame"
-    sweep: dict = field(default_factory=dict)
-    notes: list = field(default_factory=list)
+    sweep: dict[str, Any] = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)
 
     def lines_of(self, case_id: str, wheel: str) -> "pd.DataFrame":
         """The stored expected lines of one wheel in one case (empty if none)."""
