@@ -8,7 +8,7 @@ shows tracebacks instead. Exit code 1 means a case failed numerically.
 import errno
 import signal
 import sys
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NoReturn, TypeVar
@@ -118,6 +118,11 @@ def solver_from(duration_s: float | None, settle_s: float | None,
     return Solver().replaced(duration_s=duration_s, settle_s=settle_s, dt_us=dt_us).check()
 
 
+def _given(values: Mapping[str, float | None]) -> dict[str, float]:
+    """The options given (not None), as a :class:`~rattle_sweep.request.CaseSpec`'s ``fixed``."""
+    return {k: v for k, v in values.items() if v is not None}
+
+
 @app.command()
 def run(
     gearbox: str = GearboxOpt,
@@ -149,9 +154,9 @@ def run(
         given = {"temperature_c": temperature_c, "viscosity_pa_s": viscosity_pa_s,
                  "journal_clearance_um": journal_clearance_um, "backlash_um": backlash_um,
                  "idle_rpm": idle_rpm}
-        case = resolve(CaseSpec(gearbox, fixed={k: v for k, v in given.items() if v is not None},
-                                solver=solver, budget=budget_from(max_steps, max_memory_gib),
-                                journal=journal, mesh=mesh))
+        case = resolve(CaseSpec(gearbox, fixed=_given(given), solver=solver,
+                                budget=budget_from(max_steps, max_memory_gib), journal=journal,
+                                mesh=mesh))
         out_dir = out or Path("results") / f"{case.gearbox.name}-run"
         check_out_dir(out_dir)  # before the computation: a bad --out costs nothing
         result = simulate(case, timeseries=timeseries, audio=audio)  # a failure is a status
@@ -176,13 +181,14 @@ def modes(
 ) -> None:
     """Linearised natural frequencies about the static state (undamped and damped)."""
     with input_errors(debug):
-        from .model import resolve_case
         from .modes import natural_modes
         from .report.console import print_modes
+        from .request import CaseSpec, resolve
 
-        case = resolve_case(gearbox, temperature_c=temperature_c, viscosity_pa_s=viscosity_pa_s,
-                            journal_clearance_um=journal_clearance_um, backlash_um=backlash_um,
-                            idle_rpm=idle_rpm)
+        given = {"temperature_c": temperature_c, "viscosity_pa_s": viscosity_pa_s,
+                 "journal_clearance_um": journal_clearance_um, "backlash_um": backlash_um,
+                 "idle_rpm": idle_rpm}
+        case = resolve(CaseSpec(gearbox, fixed=_given(given)))
         import numpy as np
 
         try:
@@ -249,14 +255,17 @@ def validate(
                      "its 4.8 s window costs ~40 s a run on the shared machine).")
         runner = vd.Runner(out, solver, jobs, claim9_window_s=window9)
         to_stdout = json_out is not None and str(json_out) == "-"
+
+        def judged() -> dict[str, Any]:  # Ctrl-C: the study's cases kept, exit 130 / 143
+            return _study_outcome(lambda: vd.validate(runner, chosen, margins, variants,
+                                                      settings, rel_tol, light_claims))
+
         if to_stdout:  # the JSON alone on stdout: no progress bar
-            result = vd.validate(runner, chosen, margins, variants, settings, rel_tol,
-                                     light_claims)
+            result = judged()
         else:
             with sweep_progress(0) as advance:
                 runner.progress = advance
-                result = vd.validate(runner, chosen, margins, variants, settings, rel_tol,
-                                     light_claims)
+                result = judged()
         result["note"] = note
         text = "# Paper-claim verdicts (generated)\n\n" + vd.markdown(result, note)
         if to_stdout:
@@ -330,7 +339,8 @@ def report(
             from .storage import atomic_text
 
             typer.echo(f"wrote {atomic_text(page, results.directory / PAGE_NAME)}")
-        figures, notes = [], []
+        figures: list[tuple[str, Path]] = []
+        notes: list[str] = []
         if plots or spectrum is not None:
             from .report.plots import write_figures
 
@@ -369,7 +379,7 @@ def choose_map(results: "SweepResults", text: str | None) -> tuple[str, str] | N
     if len(keys) != 2 or keys[0] == keys[1] or not set(keys) <= set(results.axes):
         raise InputError(("map", f"got {text!r}; expected two different swept axes of this "
                           f"sweep: {', '.join(results.axes) or 'none'}"))
-    return tuple(keys)
+    return keys[0], keys[1]
 
 
 @gearbox_app.command("list")
@@ -400,10 +410,10 @@ def gearbox_check(
 ) -> None:
     """Validate a gearbox file and print its derived geometry."""
     with input_errors(debug):
-        from .model import resolve_case
         from .report.console import print_geometry
+        from .request import CaseSpec, resolve
 
-        case = resolve_case(file, idle_rpm=idle_rpm)
+        case = resolve(CaseSpec(file, fixed=_given({"idle_rpm": idle_rpm})))
         print_geometry(case)
 
 

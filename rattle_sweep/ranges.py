@@ -14,12 +14,12 @@ GRID_TOLERANCE = 1e-9  # of the step
 MAX_VALUES = 100_000
 
 
-def canonical(value):
+def canonical(value: float) -> float:
     """Round to 12 significant digits (then -0.0 becomes 0.0)."""
     return float(f"{value:.12g}") + 0.0
 
 
-def _number(text, field, what):
+def _number(text: str, field: str, what: str) -> float:
     if not text.isascii():  # float() reads '２０' and '٢٠' too: not what anyone typed
         raise InputError((field, f"{what} {text!r} has non-ASCII characters; expected digits "
                           "0-9, a sign, a point or an exponent"))
@@ -33,7 +33,7 @@ def _number(text, field, what):
     return value
 
 
-def parse_range(text, field="range"):
+def parse_range(text: str, field: str = "range") -> list[float]:
     """Parse a range into a list of canonical floats (raises InputError)."""
     text = text.strip()
     if not text:
@@ -53,9 +53,9 @@ def parse_range(text, field="range"):
         count = math.floor(steps + GRID_TOLERANCE) + 1 if math.isfinite(steps) else math.inf
         if count > MAX_VALUES:
             raise InputError((field, f"{text!r} gives {count:.6g} values; at most {MAX_VALUES}"))
-        values = (start + k * step for k in range(count))
+        grid = (start + k * step for k in range(int(count)))  # count is an int here
         # A grid point meant to be 0 (-0.3:0.3:0.1) is 0, not 5.55e-17.
-        return [0.0 if abs(v) <= GRID_TOLERANCE * step else canonical(v) for v in values]
+        return [0.0 if abs(v) <= GRID_TOLERANCE * step else canonical(v) for v in grid]
     parts = [p.strip() for p in text.split(",")]
     if parts[-1] == "" and len(parts) > 1:  # a trailing comma, as Python and TOML allow
         parts.pop()

@@ -1,13 +1,18 @@
 """``simulate()``: one case in one call, results as pandas DataFrames."""
 
 from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import pandas as pd
 
-from .compute import compute, strip_raw
+from .compute import CaseResult, compute, strip_raw
 from .model import Case, Solver, resolve_case
 from .sound import with_wavs
 from .storage import prepare_dir, write_case
+
+if TYPE_CHECKING:
+    from .solve import Raw
 
 
 @dataclass
@@ -34,27 +39,27 @@ class Result:
     spectra: pd.DataFrame
     peaks: pd.DataFrame
     timeseries: pd.DataFrame | None
-    raw: object
-    output: object
+    raw: "Raw | None"
+    output: CaseResult  # without its raw arrays
 
     @property
-    def ok(self):
+    def ok(self) -> bool:
         """True when the case finished with status ``ok``."""
         return self.cases["status"].iloc[0] == "ok"
 
     @property
-    def status(self):
+    def status(self) -> str:
         """The case's status string."""
         return self.cases["status"].iloc[0]
 
-    def write(self, out_dir):
+    def write(self, out_dir: str | Path) -> Path:
         """Write the case's datasets into ``out_dir``."""
         out = prepare_dir(out_dir)
         write_case(out, with_wavs(out, self.output), self.case.parameters)
         return out
 
 
-def _frame(cols, case_id):
+def _frame(cols: dict[str, Any] | None, case_id: str) -> pd.DataFrame:
     if cols is None:
         return pd.DataFrame()
     frame = pd.DataFrame(cols)
@@ -62,8 +67,10 @@ def _frame(cols, case_id):
     return frame
 
 
-def simulate(gearbox="pair", *, timeseries=True, duration_s=None, settle_s=None, dt_us=None,
-             solver=None, audio=False, **overrides):
+def simulate(gearbox: "str | Path | dict[str, Any] | Case" = "pair", *, timeseries: bool = True,
+             duration_s: float | None = None, settle_s: float | None = None,
+             dt_us: float | None = None, solver: Solver | None = None, audio: bool = False,
+             **overrides: Any) -> "Result":
     """Simulate one case.
 
     Parameters
