@@ -115,8 +115,8 @@ def compute(case: Case, with_timeseries: bool = False, audio: bool = False) -> C
 
 def failed_result(case: Case, status: str, message: str, wall_s: float = 0.0) -> CaseResult:
     """The result of a case that produced nothing but its ``cases`` row."""
-    # No arrays in a failed case: solve.Raw's fields are None here (its annotations say
-    # arrays; solve.py is the kernel side's).
+    # No arrays in a failed case: solve.Raw's array fields are None here (its annotations
+    # say arrays, which every run's Raw has; only this row-only record lacks them).
     raw = Raw(status, message, math.nan, "", None, None, None, None, None,  # type: ignore[arg-type]
               0.0, 0, 0, 0.0, wall_s)
     return CaseResult(case.case_id, case_row(case, raw))

@@ -162,28 +162,6 @@ def print_modes(case: "Case", modes: Sequence["Mode"]) -> None:
     console.print(table)
 
 
-def print_verdicts(verdicts: Sequence[Any], note: str) -> None:
-    """The paper-validation table: the verdict over 0.9×, 1.0× and 1.1× the amplitudes."""
-    from ..validation import NOT_MODELLED
-
-    table = Table(title="MODEL.md §11: the paper's results against ours", show_lines=True)
-    for col, width in (("claim", 16), ("paper", 26), ("ours (1.0×)", 40), ("criterion", 26),
-                       ("amplitudes", 12), ("verdict", 9), ("in the way", 30)):
-        table.add_column(col, max_width=width)
-    colours = {"holds": "green", "fragile": "yellow"}
-    for v in verdicts:
-        colour = colours.get(v.verdict, "red")
-        table.add_row(v.claim, v.paper, v.ours, v.criterion, v.amplitudes.replace("; ", "\n"),
-                      f"[{colour}]{v.verdict}[/{colour}]", v.in_the_way)
-    for claim, paper, why in NOT_MODELLED:
-        table.add_row(claim, paper, "-", "-", "-", "not judged", why)
-    console.print(table)
-    console.print(note)
-    counts = {k: sum(v.verdict == k for v in verdicts) for k in ("holds", "fragile", "differs")}
-    console.print(f"{counts['holds']} hold, {counts['fragile']} fragile, {counts['differs']} "
-                  f"differ, of {len(verdicts)} claims judged.")
-
-
 def print_sample(result: "SampleResult") -> None:
     """P(RR max > 1) per wheel with its 95 % Wilson interval, and the parameter ranking."""
     from .tables import influence_table, probability_table
