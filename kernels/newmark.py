@@ -463,9 +463,10 @@ def forces_call(t: float, x: np.ndarray, v: np.ndarray, p: Params,
 def _input_shaft(x: np.ndarray, v: np.ndarray, w_f: float, a_f: float, p: Params, wk: Work) -> None:
     """The clutch damper's input shaft (MODEL.md §2 driveline), after ``forces()``.
 
-    Its callers repeat ``forces(); if p.input_dof >= 0: _input_shaft()`` on purpose:
-    one inlined helper doing both made the pair's step ~3x slower (200 -> 660 ns
-    measured; reference-count pruning, as in driveline.py).
+    Its callers (``integrate``'s start, ``evaluate``) repeat ``forces_call(); if
+    p.input_dof >= 0: _input_shaft()``: the input shaft stays out of the force model,
+    as in the time loop, where one inlined helper doing both made the pair's step ~3x
+    slower (200 -> 660 ns measured; reference-count pruning, as in driveline.py).
     """
     input_shaft(p.input_dof, p.driveline, x, v, w_f, a_f, p.driver, p.r_bp, p.cos_bb,
                 wk.w_roll, wk.w_sq, wk.force, wk.acc, wk.damper,

@@ -144,15 +144,25 @@ def warm_up(case: "Case", n_jobs: int = 1) -> None:
     For a cold cache only (:func:`kernels_cached`): otherwise every worker would
     compile the same kernels at once (and hold a compiler's memory each). With two
     workers or more the time loop compiles in one loky worker while the static
-    state's and the spectra's kernels compile in another (the two halves cost about
-    the same), in the workers the sweep then reuses; with one, here.
-    A case that cannot even be packed fails here too; its worker then says why
-    in its row, so the warm-up never stops a sweep.
+    state's and the spectra's kernels compile in another, in the workers the sweep
+    then reuses (the time loop's half is the longer: both halves compile the force
+    model, ``forces_call``); with one, here.
+    A case that cannot even be packed fails here too, and so may a warm-up worker
+    (killed, out of memory): its cases then compile in their own workers and say
+    why in their rows, so the warm-up never stops a sweep.
     """
     if n_jobs < 2:
         for part in WARM_PARTS:
             _warm_part(case, part)
         return
+    try:
+        _warm_in_workers(case)
+    except Exception:  # noqa: BLE001 - a dead warm-up worker: the sweep's own handle it
+        pass
+
+
+def _warm_in_workers(case: "Case") -> None:
+    """:data:`WARM_PARTS` in two loky workers at once (the sweep reuses the executor)."""
     from joblib import Parallel, delayed
 
     Parallel(n_jobs=len(WARM_PARTS), backend="loky")(

@@ -27,15 +27,16 @@ from nrt_sites import count_module  # noqa: E402
 TARGETS = ("generic", "skylake-avx512", "znver5")
 MAX_SITES = 20  # NRT_incref + NRT_decref over every kernel a case uses (issue 22 item 2)
 # The time loop (issue 22 item 1) is met: 0 call sites on its cycles under generic,
-# skylake-avx512 and znver5 since the block store is written on the loop's own variables
-# (20 before, all _store_block's array parameters) and the loop has one exit (commit
-# 6d872c8; scripts/nrt_sites.py, compile only, numba 0.68.1 / llvmlite 0.50.0, Zen 1 host
-# of 2026-12-21). The totals (item 2) are not: 718 call sites over all kernels on every
-# target (integrate 39 increfs + 203 decrefs, evaluate 59 + 205, fd_jacobian 35 + 121: the
-# arrays each kernel allocates or takes from its tuples, released at its exit).
+# skylake-avx512 and znver5 since the loop has one exit and every helper it calls uses
+# every array it takes on every path and returns once (the block store's 20 sites came
+# from its `k < n_blocks` test inside the helper; benchmarks/NOTES.md, "integrate in named
+# parts"). The totals (item 2) are not: 655 call sites over all kernels on the Zen 3 host
+# of 2026-12-22 (integrate 39 increfs + 203 decrefs, evaluate 41 + 160, fd_jacobian
+# 35 + 121: the arrays each kernel allocates or takes from its tuples, released at its
+# exit), 718 on every target before forces_call.
 # Not strict: an unexpected pass shows as XPASS.
-NOT_MET = pytest.mark.xfail(strict=False, reason="issue 22 item 2: 718 reference-count call "
-                            "sites over all kernels on every target measured (target <= 20)")
+NOT_MET = pytest.mark.xfail(strict=False, reason="issue 22 item 2: 655 reference-count call "
+                            "sites over all kernels measured (target <= 20)")
 # One cold compile of every kernel takes 1.5 CPU-minutes (znver5 alone: 91 s) to 3 minutes
 # of wall time when two run side by side on the shared 2-core machine; the three targets
 # take ~6 minutes, so they run under `make refcount` (RATTLE_REFCOUNT=1), not `make test`.
@@ -138,8 +139,8 @@ def test_the_time_loop_keeps_no_reference_counts_on_the_host_target(tmp_path):
 
     ``integrate`` alone, compiled for this machine in a fresh process and cache (about a
     minute of compile): no NRT_incref / NRT_decref call on the time loop's cycles, nor a
-    call of a function that makes one. It failed on the loop before the block store was
-    written on the loop's own variables (20 call sites, benchmarks/NOTES.md).
+    call of a function that makes one. It failed on the loop whose block-store helper
+    tested ``k < n_blocks`` inside itself (20 call sites, benchmarks/NOTES.md).
     """
     env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CPU_NAME",
                                                             "NUMBA_CPU_FEATURES")}

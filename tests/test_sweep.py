@@ -327,6 +327,36 @@ def test_the_parent_warms_up_only_for_a_cold_cache(tmp_path, monkeypatch, cached
     assert len(calls) == (0 if cached else 1)
 
 
+@pytest.mark.parametrize("jobs, points, workers", [(2, 2, 2), (2, 1, 1), (1, 2, 1)])
+def test_the_warm_up_uses_two_workers_when_the_sweep_has_them(tmp_path, monkeypatch, jobs,
+                                                                points, workers):
+    import rattle_sweep.sweep as sweep_module
+
+    calls = []
+    monkeypatch.setattr(sweep_module, "kernels_cached", lambda: False)
+    monkeypatch.setattr(sweep_module, "warm_up", lambda case, n_jobs=1: calls.append(n_jobs))
+    temperatures = [40.0, 45.0][:points]
+    spec = SweepSpec("w", "pair", {"temperature_c": temperatures}, solver=SOLVER)
+    outcome = execute(spec, tmp_path / "out", jobs=jobs)
+    assert outcome.failed == [] and outcome.computed == points
+    assert calls == [workers]
+
+
+def test_a_warm_up_worker_that_dies_does_not_stop_the_sweep(tmp_path, monkeypatch):
+    from joblib.externals.loky.process_executor import TerminatedWorkerError
+
+    import rattle_sweep.sweep as sweep_module
+
+    def dies(case):
+        raise TerminatedWorkerError("a warm-up worker was killed")
+
+    monkeypatch.setattr(sweep_module, "kernels_cached", lambda: False)
+    monkeypatch.setattr(sweep_module, "_warm_in_workers", dies)
+    spec = SweepSpec("w", "pair", {"temperature_c": [40.0, 45.0]}, solver=SOLVER)
+    outcome = execute(spec, tmp_path / "out", jobs=2)
+    assert outcome.failed == [] and outcome.computed == 2
+
+
 def test_the_kernels_are_cached_once_a_sweep_ran(serial):
     from rattle_sweep.sweep import kernels_cached
 
