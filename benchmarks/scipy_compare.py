@@ -936,16 +936,11 @@ def write_section(res, readme=None):
     """Replace the race's section of the README (between its markers) and its target rows."""
     from pathlib import Path
 
+    from sections import replace_section  # benchmarks/: on the path as script or in tests
+
     readme = readme or Path(__file__).resolve().parent / "README.md"
     text = readme.read_text() if readme.exists() else "# Benchmarks\n"
-    block = "\n".join([BEGIN, *section(res), END])
-    if BEGIN in text and END in text:
-        head, rest = text.split(BEGIN, 1)
-        text = head + block + rest.split(END, 1)[1]
-    else:
-        marker = "## Targets"
-        text = text.replace(marker, block + "\n\n" + marker, 1) if marker in text \
-            else text + "\n" + block + "\n"
+    text = replace_section(text, BEGIN, END, list(section(res)))
     # The summary table of run.py repeats the race's rows: keep them the same.
     head, rest = text.split(END, 1)
     for target, measured, ok in checks(res):

@@ -31,6 +31,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
 import lockcheck  # noqa: E402
+from sections import replace_section  # noqa: E402
 
 # What a target's code needs of the CPU (its defining instruction sets, /proc/cpuinfo names).
 NEEDS = {
@@ -273,14 +274,7 @@ BEGIN, END = "<!-- targets: begin -->", "<!-- targets: end -->"
 def write_section(res, readme=HERE / "README.md"):
     """Replace (or append) the per-target section of the README between its markers."""
     text = readme.read_text() if readme.exists() else "# Benchmarks\n"
-    block = "\n".join([BEGIN, *section(res), END])
-    if BEGIN in text and END in text:
-        head, rest = text.split(BEGIN, 1)
-        text = head + block + rest.split(END, 1)[1]
-    else:
-        marker = "## Targets"
-        text = text.replace(marker, block + "\n\n" + marker, 1) if marker in text \
-            else text + "\n" + block + "\n"
+    text = replace_section(text, BEGIN, END, list(section(res)))
     readme.write_text(text)
 
 

@@ -14,7 +14,7 @@ FAST_MODULES = frozenset({
     "test_arith", "test_case_identity", "test_excitation", "test_lubricant", "test_ranges",
     "test_reynolds", "test_tables", "test_tempfiles", "test_pair_model", "test_settling",
     "test_transaxle", "test_geometry_properties", "test_cli_input_errors", "test_parsers",
-    "test_readme_requests",
+    "test_readme_requests", "test_benchmark_sections",
 })
 
 
