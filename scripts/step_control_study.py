@@ -22,9 +22,9 @@ from scipy_compare import Problem, newmark_run  # noqa: E402
 
 from rattle_sweep.model import Solver  # noqa: E402
 
-CASES = (("pair", 80.0, "one-sided rattle, no flank switch"),
+CASES = (("pair", 80.0, "no impacts, no flank switch (v4 load rule)"),
          ("pair", 120.0, "two-sided rattle: flank switches"),
-         ("transaxle", 60.0, "violent two-sided rattle, chaotic"))
+         ("transaxle", 60.0, "RR max 62 without free flights (v4 load rule), chaotic"))
 FIXED_US = (20.0, 10.0, 5.0, 2.0, 1.0, 0.5)
 CONTROLLED = ((20.0, 1e-3), (20.0, 1e-4), (10.0, 1e-4), (5.0, 1e-4), (5.0, 1e-5))
 
