@@ -11,6 +11,7 @@ import numpy as np
 
 from .excitation import ENGINE_CYCLE_REVS
 from .kernels import layout as L
+from .reference import RATTLE_RR
 from .spectra import amplitude_spectrum, decimate_window, decimation_factor
 
 if TYPE_CHECKING:
@@ -119,14 +120,14 @@ def wheel_metrics(case: "Case", raw: "Raw") -> Columns:
             "mesh": mesh.name,
             "rr_max": wheel.inertia * tr[L.TR_MAX_ABS_ACCEL] / drag,
             "rr_p99": float(np.percentile(rr, 99)),
-            "rr_frac_above_1": _exceedance(rr, 1.0),
+            "rr_frac_above_1": _exceedance(rr, RATTLE_RR),
             "rr_kin_max": wheel.inertia * tr[L.TR_MAX_ABS_DRIVER_ACCEL] * ratio / drag,
             "rr_kin_p99": float(np.percentile(rr_kin, 99)),
-            "rr_kin_frac_above_1": _exceedance(rr_kin, 1.0),
-            "rattles": bool(wheel.inertia * tr[L.TR_MAX_ABS_ACCEL] / drag > 1.0),
+            "rr_kin_frac_above_1": _exceedance(rr_kin, RATTLE_RR),
+            "rattles": bool(wheel.inertia * tr[L.TR_MAX_ABS_ACCEL] / drag > RATTLE_RR),
             "sr_max": tr[L.TR_MAX_SR],
             "sr_p99": float(np.percentile(sr, 99)),
-            "sr_frac_above_1": _exceedance(sr, 1.0),
+            "sr_frac_above_1": _exceedance(sr, RATTLE_RR),
             "h_drive_min_um": hd.min() * 1e6,
             "h_drive_max_um": hd.max() * 1e6,
             "h_drive_pp_um": (hd.max() - hd.min()) * 1e6,

@@ -21,6 +21,7 @@ from typing import Any
 
 from .errors import InputError
 from .ranges import canonical
+from .reference import RATTLE_RR
 
 RROf = Mapping[float, Mapping[str, float]]  # axis value -> {wheel: RR max}
 
@@ -72,7 +73,7 @@ class Bracket:
 
 
 def _rattles(rr: float) -> bool:
-    return rr > 1.0
+    return rr > RATTLE_RR
 
 
 def brackets_of(values: Iterable[float], rr_of: RROf, wheel: str) -> list[Bracket]:

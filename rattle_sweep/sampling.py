@@ -22,6 +22,7 @@ import numpy as np
 
 from .errors import InputError
 from .ranges import canonical
+from .reference import RATTLE_RR
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -217,7 +218,8 @@ def summarise(frame: "pd.DataFrame", params: Sequence["Param"], wheels: Sequence
     keys = [p.key for p in params]
     for wheel in wheels:
         rows = frame[np.isfinite(frame[wheel].to_numpy(float))]
-        n, k = len(rows), int((rows[wheel] > 1.0).sum())
+        rr = rows[wheel]
+        n, k = len(rows), int((rr > RATTLE_RR).sum())
         lo, hi = wilson_interval(k, n)
         probabilities.append({"wheel": wheel, "cases": n, "rattling": k,
                               "p_rattle": k / n if n else math.nan, "p_low": lo, "p_high": hi})

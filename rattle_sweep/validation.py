@@ -31,7 +31,7 @@ from .peaks import (
     resonance_band,
     strongest_peaks,
 )
-from .reference import PAPER_TEMPERATURES_C
+from .reference import PAPER_TEMPERATURES_C, RATTLE_RR
 from .request import CaseSpec, Grid, RunOptions, run_study
 from .study import builtin_study, read_study
 
@@ -52,7 +52,7 @@ COLD_C, HOT_C, STEP_C = 20.0, 80.0, 10.0  # claims 1-3: the pair's grid, 20:80:1
 PAIR_GRID_C = tuple(COLD_C + STEP_C * k for k in range(round((HOT_C - COLD_C) / STEP_C) + 1))
 PAIR_TEMPS = tuple(sorted({*PAIR_GRID_C, PAPER_C}))
 NOMINAL = 1.0
-RATTLE = 1.0  # RR (and SR) above this: the wheel rattles (claims 1, 7, 8)
+RATTLE = RATTLE_RR  # RR (and SR) above this: the wheel rattles (claims 1, 7, 8)
 SPEARMAN_MIN = 0.9  # claim 1: RR max rises with the temperature
 FILM_PP_COLD_UM = (2.0, 5.0)  # claim 2: the film's peak-to-peak at 20 °C (the paper's ≈ 3)
 FILM_PP_HOT_UM = 10.0  # ... and above this at 80 °C

@@ -128,3 +128,40 @@ def test_the_claim_scans_see_a_copy():
     rows = ", ".join(f'"{n}": ("t", "p {n}", "c")' for n in range(2, 11))
     table = ast.parse(f'C = {{"1": ("t 5", "paper 3", f"c {{x}} 7"), {rows}}}')
     assert bare_numbers(claim_texts(table)) == [(1, "5"), (1, "7")]  # not the paper's words
+
+
+# The rattle criterion RR > 1 (reference.RATTLE_RR): no RR or SR value is compared with the
+# literal 1 anywhere else (a copy of "1.0" cannot be grepped for: it is everywhere).
+RR_VALUE = re.compile(r"(^|[^a-z])(rr|sr)(_|\b)")
+
+
+def rr_literal_comparisons(tree):
+    """``(line, text)`` of each comparison of an RR / SR value with a number literal."""
+    found = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Compare):
+            sides = [node.left, *node.comparators]
+            numbers = [s for s in sides if isinstance(s, ast.Constant)
+                       and isinstance(s.value, (int, float)) and not isinstance(s.value, bool)
+                       and s.value == 1]  # the criterion's value (rr > 0 is a filter)
+            if numbers and any(RR_VALUE.search(ast.unparse(s)) for s in sides
+                               if s not in numbers):
+                found.append((node.lineno, ast.unparse(node)))
+    return found
+
+
+def test_the_rattle_criterion_is_written_once():
+    found = []
+    for path in SOURCES:
+        rel = path.relative_to(ROOT).as_posix()
+        if rel == "rattle_sweep/reference.py":
+            continue
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        found += [f"{rel}:{line}: {text}" for line, text in rr_literal_comparisons(tree)]
+    assert not found, f"RR compared with a number literal, not reference.RATTLE_RR: {found}"
+
+
+def test_the_rattle_scan_sees_a_copy():
+    assert rr_literal_comparisons(ast.parse("def f(rr):\n    return rr > 1.0\n")) == [
+        (2, "rr > 1.0")]
+    assert rr_literal_comparisons(ast.parse("x = m.rr_max[w] > RATTLE_RR\n")) == []

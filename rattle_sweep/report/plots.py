@@ -30,6 +30,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ..reference import RATTLE_RR
 from .results import (
     AXIS_LABELS,
     axis_label,
@@ -306,7 +307,7 @@ def rattle_map_figure(results: "SweepResults", wheel: str | None, out_dir: str |
                 text += f"\n({status.iloc[i, j]})"
                 flagged = True
             ax.text(j, i, text, ha="center", va="center", fontsize="small",
-                    weight="bold" if z[i, j] > 1 else "normal",
+                    weight="bold" if z[i, j] > RATTLE_RR else "normal",
                     color="white" if abs(norm(z[i, j]) - 0.5) > 0.3 else "black")
     ax.set_xticks(ix, labels=[f"{v:g}" for v in x])
     ax.set_yticks(iy, labels=[f"{v:g}" for v in y])
@@ -539,7 +540,7 @@ def histogram_figure(result: "SampleResult", out_dir: str | Path) -> Made:
         rr = frame[wheel].to_numpy(float)
         rr = rr[np.isfinite(rr) & (rr > 0)]
         ax.hist(rr, bins=bins, color="tab:blue", alpha=0.7)
-        ax.axvline(1.0, color="tab:red", lw=1.5)
+        ax.axvline(RATTLE_RR, color="tab:red", lw=1.5)
         p = probability.get(wheel)
         text = (f"{wheel}: P(RR > 1) = {p['p_rattle']:.2f} [{p['p_low']:.2f}, "
                 f"{p['p_high']:.2f}]" if p and p["cases"] else wheel)

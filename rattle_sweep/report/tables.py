@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from ..reference import RATTLE_RR
 from .results import SHORT, axis_value
 
 if TYPE_CHECKING:
@@ -87,11 +88,11 @@ def rr_table(title: str, cases: "pd.DataFrame", axes: Sequence[str], wheels: Seq
     for r, row in enumerate(cases.itertuples()):
         cells = [f"{values[c][r]:g}" for c in axes]
         for w in wheels:
-            value = rr.get((row.case_id, w))
-            if value is not None and value > 1.0:
+            rr_value = rr.get((row.case_id, w))
+            if rr_value is not None and rr_value > RATTLE_RR:
                 emphasis[(r, len(cells))] = RATTLES
-            cells.append(_fmt_rr(value))
-        rattling = [w for w in wheels if (rr.get((row.case_id, w)) or 0.0) > 1.0]
+            cells.append(_fmt_rr(rr_value))
+        rattling = [w for w in wheels if (rr.get((row.case_id, w)) or 0.0) > RATTLE_RR]
         if row.status != "ok":
             emphasis[(r, len(cells) + 1)] = NOT_OK
         cells += [", ".join(rattling) or "none", row.status]
