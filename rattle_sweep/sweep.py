@@ -124,18 +124,23 @@ def plan(spec: SweepSpec) -> list["Case"]:
     return [resolve_point(spec, point) for point in spec.combinations()]
 
 
-def kernels_cached() -> bool:
-    """Whether the on-disk Numba cache holds every kernel :func:`warm_up` compiles.
+def kernels_cached(case: "Case | None" = None) -> bool:
+    """Whether the on-disk Numba cache holds every kernel :func:`warm_up` compiles for ``case``.
 
     Then the workers load machine code and the parent has nothing to warm up:
     loading the kernels here would only delay the workers' start (~0.5 s) and
-    this process's exit (~0.4 s to free the loaded code).
+    this process's exit (~0.4 s to free the loaded code). A case with a clutch damper
+    never compiles ``fd_jacobian`` (its static state's Jacobian is the Python one), so
+    it is not asked for; ``None``: every kernel.
     """
     from ._numba_cache import is_cached
     from .kernels import decimate, newmark, statics
 
-    return all(is_cached(d) for d in (newmark.integrate, newmark.evaluate, statics.fd_jacobian,
-                                      decimate.gather_channels, decimate.decimate_outputs))
+    kernels = [newmark.integrate, newmark.evaluate, decimate.gather_channels,
+               decimate.decimate_outputs]
+    if case is None or case.gearbox.driveline is None:
+        kernels.append(statics.fd_jacobian)
+    return all(is_cached(d) for d in kernels)
 
 
 def warm_up(case: "Case", n_jobs: int = 1) -> None:
@@ -394,7 +399,7 @@ def _execute_locked(spec: SweepSpec, cases: list["Case"], out: Path, jobs: int |
     params = {c.case_id: c.parameters for c in todo}
     results = _results(todo, Outputs(spec.timeseries, spec.audio), jobs, client)
     try:
-        if not kernels_cached():
+        if not kernels_cached(todo[0]):
             warm_up(todo[0], 1 if client is not None or len(todo) == 1
                     else jobs or os.cpu_count() or 1)
         for result in results:

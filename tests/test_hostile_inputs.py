@@ -216,7 +216,7 @@ def test_a_sweep_whose_warm_up_fails_records_failed_cases(tmp_path, monkeypatch)
 
     import rattle_sweep.sweep as sweep_module
 
-    monkeypatch.setattr(sweep_module, "kernels_cached", lambda: False)  # a cold cache
+    monkeypatch.setattr(sweep_module, "kernels_cached", lambda case=None: False)  # a cold cache
     monkeypatch.setattr(model_module, "pack", broken)  # the warm-up packs a case
     monkeypatch.setattr(compute_module, "run", broken)
     spec = SweepSpec("s", "pair", {"temperature_c": [40.0]}, solver=SOLVER)  # in-process

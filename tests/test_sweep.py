@@ -34,7 +34,7 @@ from shared import assert_bitwise_equal, invoke
 import rattle_sweep
 from rattle_sweep import load
 from rattle_sweep.errors import InputError
-from rattle_sweep.model import MODEL_VERSION, Solver
+from rattle_sweep.model import MODEL_VERSION, Solver, resolve_case
 from rattle_sweep.storage import finished_cases, read_metadata
 from rattle_sweep.study import read_study
 from rattle_sweep.sweep import AXES, CONFIRM_ABOVE, SweepSpec, execute, plan
@@ -319,7 +319,7 @@ def test_the_parent_warms_up_only_for_a_cold_cache(tmp_path, monkeypatch, cached
     import rattle_sweep.sweep as sweep_module
 
     calls = []
-    monkeypatch.setattr(sweep_module, "kernels_cached", lambda: cached)
+    monkeypatch.setattr(sweep_module, "kernels_cached", lambda case=None: cached)
     monkeypatch.setattr(sweep_module, "warm_up", lambda case, n_jobs=1: calls.append(case))
     spec = SweepSpec("w", "pair", {"temperature_c": [40.0]}, solver=SOLVER)  # in-process
     outcome = execute(spec, tmp_path / "out", jobs=1)
@@ -333,7 +333,7 @@ def test_the_warm_up_uses_two_workers_when_the_sweep_has_them(tmp_path, monkeypa
     import rattle_sweep.sweep as sweep_module
 
     calls = []
-    monkeypatch.setattr(sweep_module, "kernels_cached", lambda: False)
+    monkeypatch.setattr(sweep_module, "kernels_cached", lambda case=None: False)
     monkeypatch.setattr(sweep_module, "warm_up", lambda case, n_jobs=1: calls.append(n_jobs))
     temperatures = [40.0, 45.0][:points]
     spec = SweepSpec("w", "pair", {"temperature_c": temperatures}, solver=SOLVER)
@@ -350,11 +350,23 @@ def test_a_warm_up_worker_that_dies_does_not_stop_the_sweep(tmp_path, monkeypatc
     def dies(case):
         raise TerminatedWorkerError("a warm-up worker was killed")
 
-    monkeypatch.setattr(sweep_module, "kernels_cached", lambda: False)
+    monkeypatch.setattr(sweep_module, "kernels_cached", lambda case=None: False)
     monkeypatch.setattr(sweep_module, "_warm_in_workers", dies)
     spec = SweepSpec("w", "pair", {"temperature_c": [40.0, 45.0]}, solver=SOLVER)
     outcome = execute(spec, tmp_path / "out", jobs=2)
     assert outcome.failed == [] and outcome.computed == 2
+
+
+def test_a_damper_case_does_not_ask_for_the_jacobian_it_never_compiles(monkeypatch):
+    import rattle_sweep._numba_cache as cache_module
+    from rattle_sweep.kernels import statics
+    from rattle_sweep.sweep import kernels_cached
+
+    asked = []
+    monkeypatch.setattr(cache_module, "is_cached", lambda d: asked.append(d) or True)
+    damper = resolve_case("pair", gearbox_overrides={"driveline": {"kind": "damper"}})
+    assert kernels_cached(damper) and statics.fd_jacobian not in asked
+    assert kernels_cached(resolve_case("pair")) and statics.fd_jacobian in asked
 
 
 def test_the_kernels_are_cached_once_a_sweep_ran(serial):
