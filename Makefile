@@ -11,7 +11,7 @@ UV     := uv==0.13.8
 FIGURES := fig06-07 fig08 fig09 fig10 fig11 fig12 fig14-15 fig16 fig18-19
 
 .PHONY: run test test-fast lint lock bench studies readme-figures docs damper-study clean $(FIGURES) \
-	grid-example sample-example onset-example fuzz refcount bench-targets
+	grid-example sample-example onset-example fuzz refcount bench-targets bench-peers
 
 $(STAMP): pyproject.toml $(LOCK)
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -75,6 +75,11 @@ bench: $(BENCH_STAMP)
 # pair kernel), rewriting that section of benchmarks/README.md: ~10 minutes.
 bench-targets: $(STAMP)
 	$(BIN)/python benchmarks/targets.py $(BENCH_ARGS)
+
+# The race against the compiled peers only (benchmarks/scipy_compare.py: CyRK, CVODE, SciPy
+# at equal accuracy), rewriting that section of benchmarks/README.md: ~2-3 minutes.
+bench-peers: $(BENCH_STAMP)
+	$(BIN)/python benchmarks/scipy_compare.py
 
 # One target per paper figure, each running its study file from studies/.
 $(FIGURES): $(STAMP)
