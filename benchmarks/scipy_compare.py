@@ -339,24 +339,20 @@ def cvode_run(prob, method, rtol, per_samples=OUTPUT_PER_SAMPLE, until=None):
 # (the types are the same for every gearbox), the arrays stay the caller's.
 
 
-@intrinsic
-def _f64_ptr(typingctx, addr):
-    """int64 address -> float64*."""
-    sig = types.CPointer(types.float64)(addr)
+def _pointer_cast(item):
+    """An intrinsic: int64 address -> ``item``* (one per item type)."""
+    pointer = types.CPointer(item)
 
-    def codegen(context, builder, signature, args):
-        return builder.inttoptr(args[0], context.get_value_type(types.CPointer(types.float64)))
-    return sig, codegen
+    @intrinsic
+    def cast(typingctx, addr):
+        def codegen(context, builder, signature, args):
+            return builder.inttoptr(args[0], context.get_value_type(pointer))
+        return pointer(addr), codegen
+    return cast
 
 
-@intrinsic
-def _i64_ptr(typingctx, addr):
-    """int64 address -> int64*."""
-    sig = types.CPointer(types.int64)(addr)
-
-    def codegen(context, builder, signature, args):
-        return builder.inttoptr(args[0], context.get_value_type(types.CPointer(types.int64)))
-    return sig, codegen
+_f64_ptr = _pointer_cast(types.float64)  # int64 address -> float64*
+_i64_ptr = _pointer_cast(types.int64)  # int64 address -> int64*
 
 
 @intrinsic

@@ -719,8 +719,7 @@ def integrate(p: Params, x0: np.ndarray, settings: StepSettings, out: Outputs) -
     saved = np.empty((4, ndof))
     # Step control: which flank of each mesh is the thinner one, at the last accepted step.
     drive_thinner = np.empty(nm, dtype=np.bool_)
-    for m in range(nm):
-        drive_thinner[m] = wk.h[m, DRIVE] <= wk.h[m, COAST]
+    _note_thinner(wk.h, drive_thinner)
     # No reference counts in the time loop (benchmarks/NOTES.md): every array it touches
     # is one of these variables, taken once from the tuples here, and every helper it
     # calls gets arrays and scalars, never a tuple of arrays.

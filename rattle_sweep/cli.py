@@ -8,7 +8,7 @@ shows tracebacks instead. Exit code 1 means a case failed numerically.
 import errno
 import signal
 import sys
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NoReturn, TypeVar
@@ -118,7 +118,7 @@ def solver_from(duration_s: float | None, settle_s: float | None,
     return Solver().replaced(duration_s=duration_s, settle_s=settle_s, dt_us=dt_us).check()
 
 
-def _given(values: Mapping[str, float | None]) -> dict[str, float]:
+def _given(**values: float | None) -> dict[str, float]:
     """The options given (not None), as a :class:`~rattle_sweep.request.CaseSpec`'s ``fixed``."""
     return {k: v for k, v in values.items() if v is not None}
 
@@ -151,10 +151,10 @@ def run(
         from .storage import check_out_dir, locked, prepare_dir
 
         solver = solver_from(duration_s, settle_s, dt_us)
-        given = {"temperature_c": temperature_c, "viscosity_pa_s": viscosity_pa_s,
-                 "journal_clearance_um": journal_clearance_um, "backlash_um": backlash_um,
-                 "idle_rpm": idle_rpm}
-        case = resolve(CaseSpec(gearbox, fixed=_given(given), solver=solver,
+        given = _given(temperature_c=temperature_c, viscosity_pa_s=viscosity_pa_s,
+                       journal_clearance_um=journal_clearance_um, backlash_um=backlash_um,
+                       idle_rpm=idle_rpm)
+        case = resolve(CaseSpec(gearbox, fixed=given, solver=solver,
                                 budget=budget_from(max_steps, max_memory_gib), journal=journal,
                                 mesh=mesh))
         out_dir = out or Path("results") / f"{case.gearbox.name}-run"
@@ -185,10 +185,10 @@ def modes(
         from .report.console import print_modes
         from .request import CaseSpec, resolve
 
-        given = {"temperature_c": temperature_c, "viscosity_pa_s": viscosity_pa_s,
-                 "journal_clearance_um": journal_clearance_um, "backlash_um": backlash_um,
-                 "idle_rpm": idle_rpm}
-        case = resolve(CaseSpec(gearbox, fixed=_given(given)))
+        given = _given(temperature_c=temperature_c, viscosity_pa_s=viscosity_pa_s,
+                       journal_clearance_um=journal_clearance_um, backlash_um=backlash_um,
+                       idle_rpm=idle_rpm)
+        case = resolve(CaseSpec(gearbox, fixed=given))
         import numpy as np
 
         try:
@@ -413,7 +413,7 @@ def gearbox_check(
         from .report.console import print_geometry
         from .request import CaseSpec, resolve
 
-        case = resolve(CaseSpec(file, fixed=_given({"idle_rpm": idle_rpm})))
+        case = resolve(CaseSpec(file, fixed=_given(idle_rpm=idle_rpm)))
         print_geometry(case)
 
 

@@ -181,13 +181,13 @@ def _warm_part(case: "Case", part: str) -> None:
     """Compile one of :data:`WARM_PARTS` on ``case`` (its results are thrown away)."""
     from .kernels import newmark
     from .model import pack
-    from .solve import allocate, static_state, step_settings
+    from .solve import allocate, dof_masses, static_state, step_settings
 
     try:
         with np.errstate(all="ignore"):
             p = pack(case)
             if part == WARM_PARTS[0]:  # from a zero state: only the types matter here
-                x0 = np.zeros(p.inertia.size + 2 * p.mass.size + (p.input_dof >= 0))
+                x0 = np.zeros(dof_masses(p).size)
                 newmark.integrate(p, x0, step_settings(case.solver, 1e-6, 2, 0, 1),
                                   allocate(p, 2))
                 return
