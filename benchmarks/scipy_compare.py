@@ -39,6 +39,7 @@ case, so that a comparison without rattle shows.
 """
 
 import ctypes
+import functools
 import importlib.util
 import math
 import time
@@ -424,13 +425,11 @@ def _unpack_source(p_fields, w_fields):
 class Callbacks:
     """The compiled right-hand sides (built once per process, on first use)."""
 
-    _built = None
-
     @classmethod
+    @functools.cache
     def get(cls):
-        if cls._built is None:
-            cls._built = cls()
-        return cls._built
+        """The one instance of this process (built on first use)."""
+        return cls()
 
     def __init__(self):
         self.p_fields, self.w_fields = _layout()
@@ -498,13 +497,11 @@ class Callbacks:
 class _Sundials:
     """The SUNDIALS libraries scikit-sundae ships, through ctypes (compiled callbacks)."""
 
-    _lib = None
-
     @classmethod
+    @functools.cache
     def get(cls):
-        if cls._lib is None:
-            cls._lib = cls()
-        return cls._lib
+        """The one instance of this process (built on first use)."""
+        return cls()
 
     def __init__(self):
         import glob
